@@ -1,0 +1,2 @@
+//! Curves: polylines, arc length, target curves and rotation minimizing frames.
+pub mod frames;

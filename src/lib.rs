@@ -1,0 +1,27 @@
+//! tubemorph: deform tubular meshes (generalized cylinders) along parametric
+//! center curves without self-intersection, after Chen et al., "Deforming
+//! generalized cylinders without self-intersection by means of a parametric
+//! center curve".
+//!
+//! The pipeline, one module per stage:
+//!
+//! ```text
+//! mesh file ─► mesh::TriMesh ─► skeleton::Skeleton ─► deform::Rig ─► positions ─► output / render
+//!              (load, validate)  (centerline, sections,  (frames, fixed vertices,
+//!                                 RCC smoothing, RMF)      cached factorizations)
+//! ```
+//!
+//! `curve` holds the target curves and rotation minimizing frames; `scene`
+//! reads RON scenes with keyframed parameters; `output` writes glTF, PC2, EXR
+//! and PNG; `render` is a CPU rasterizer that knows nothing about skeletons.
+
+pub mod curve;
+pub mod deform;
+pub mod error;
+pub mod mesh;
+pub mod output;
+pub mod render;
+pub mod scene;
+pub mod skeleton;
+
+pub use error::Error;

@@ -1,0 +1,1 @@
+//! PLACEHOLDER — self-intersection audit (output work).

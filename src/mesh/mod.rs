@@ -1,0 +1,128 @@
+//! Stage 1: load and validate triangle meshes.
+//!
+//! A [`TriMesh`] is positions (f64, one per vertex, `#V`) and triangles
+//! (`u32` vertex indices, `#F`). Loaders in [`io`] keep the file's vertex
+//! order and faces; [`topology`] reports components, boundary loops and
+//! non-manifold edges; [`operators`] builds the cotangent Laplacian and the
+//! mixed Voronoi mass matrix used by the bending-energy solve.
+
+pub mod intersect;
+pub mod io;
+pub mod operators;
+pub mod topology;
+
+use nalgebra::{Point3, Vector3};
+use std::path::PathBuf;
+
+pub use io::{load_mesh, write_mesh, LoadedMesh};
+pub use topology::{analyze, MeshReport};
+
+/// An indexed triangle mesh in f64.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct TriMesh {
+    /// Vertex positions, `#V`.
+    pub positions: Vec<Point3<f64>>,
+    /// Triangles as vertex indices, `#F`, counter-clockwise seen from outside when the file is consistently oriented.
+    pub triangles: Vec<[u32; 3]>,
+}
+
+/// Errors while reading, writing or validating a mesh. Each names the file.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum MeshError {
+    /// The file could not be opened, read or written.
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    /// The file extension names no format tubemorph reads or writes.
+    #[error("{path}: unsupported mesh format (expected .obj, .ply, .stl, .off, .gltf or .glb)")]
+    UnsupportedFormat { path: PathBuf },
+    /// The file is not valid in its format; `detail` says where.
+    #[error("{path}: {detail}")]
+    Parse { path: PathBuf, detail: String },
+    /// A vertex coordinate is NaN or infinite.
+    #[error("{path}: vertex {vertex} has a non-finite coordinate")]
+    NonFinite { path: PathBuf, vertex: usize },
+    /// A face refers to a vertex that does not exist.
+    #[error("{path}: face {face} refers to vertex {index}, but the mesh has {vertices} vertices")]
+    BadIndex {
+        path: PathBuf,
+        face: usize,
+        index: u64,
+        vertices: usize,
+    },
+    /// The file holds no triangles.
+    #[error("{path}: the mesh has no triangles")]
+    Empty { path: PathBuf },
+}
+
+impl TriMesh {
+    /// Number of vertices.
+    pub fn vertex_count(&self) -> usize {
+        self.positions.len()
+    }
+
+    /// Axis-aligned bounding box `(min, max)`; `None` for an empty mesh.
+    pub fn bounding_box(&self) -> Option<(Point3<f64>, Point3<f64>)> {
+        let first = *self.positions.first()?;
+        Some(self.positions.iter().fold((first, first), |(lo, hi), p| {
+            (lo.inf(p), hi.sup(p))
+        }))
+    }
+
+    /// Length of the bounding box diagonal (0 for an empty mesh).
+    pub fn diagonal(&self) -> f64 {
+        self.bounding_box().map_or(0.0, |(lo, hi)| (hi - lo).norm())
+    }
+
+    /// Corner positions of triangle `f`.
+    pub fn triangle_points(&self, f: usize) -> [Point3<f64>; 3] {
+        let [a, b, c] = self.triangles[f];
+        [
+            self.positions[a as usize],
+            self.positions[b as usize],
+            self.positions[c as usize],
+        ]
+    }
+
+    /// Area-weighted vertex normals (unit, or zero for isolated vertices), `#V`.
+    pub fn vertex_normals(&self) -> Vec<Vector3<f64>> {
+        vertex_normals(&self.positions, &self.triangles)
+    }
+
+    /// Mean edge length over all triangle edges (0 for an empty mesh).
+    pub fn mean_edge_length(&self) -> f64 {
+        if self.triangles.is_empty() {
+            return 0.0;
+        }
+        let total: f64 = (0..self.triangles.len())
+            .map(|f| {
+                let [a, b, c] = self.triangle_points(f);
+                (b - a).norm() + (c - b).norm() + (a - c).norm()
+            })
+            .sum();
+        total / (3.0 * self.triangles.len() as f64)
+    }
+}
+
+/// Area-weighted unit vertex normals for any positions sharing `triangles`.
+pub fn vertex_normals(positions: &[Point3<f64>], triangles: &[[u32; 3]]) -> Vec<Vector3<f64>> {
+    let mut normals = vec![Vector3::zeros(); positions.len()];
+    for t in triangles {
+        let [a, b, c] = t.map(|i| positions[i as usize]);
+        let n = (b - a).cross(&(c - a));
+        for &i in t {
+            normals[i as usize] += n;
+        }
+    }
+    for n in &mut normals {
+        let len = n.norm();
+        if len > 0.0 {
+            *n /= len;
+        }
+    }
+    normals
+}

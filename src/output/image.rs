@@ -1,0 +1,1 @@
+//! PLACEHOLDER — EXR and PNG image output (renderer work).

@@ -1,0 +1,1 @@
+//! PLACEHOLDER — PC2 point caches.
