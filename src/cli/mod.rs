@@ -5,7 +5,11 @@ use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
 #[derive(Parser, Debug)]
-#[command(name = "tubemorph", version, about = "Deform tubular meshes along parametric curves without self-intersection")]
+#[command(
+    name = "tubemorph",
+    version,
+    about = "Deform tubular meshes along parametric curves without self-intersection"
+)]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Option<Command>,

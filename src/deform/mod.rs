@@ -1,15 +1,473 @@
-//! Stage 3: deformation. PLACEHOLDER API — being implemented.
+//! Stage 3: deformation (paper §5). A [`Rig`] is built once from a mesh —
+//! skeleton, fixed vertices, regions and their factorized bending-energy
+//! systems — and then [`Rig::deform`] maps the tube onto any target curve
+//! cheaply, once per animation frame.
 //!
-//! `Rig::build(mesh, settings)` = skeleton + fixed vertices + factorizations, once;
-//! `rig.deform(&target, &twist, stretch)` = one cheap evaluation per frame.
+//! ```
+//! use tubemorph::mesh::procedural;
+//! use tubemorph::curve::Target;
+//! use tubemorph::deform::{Rig, RigSettings};
+//! let tube = procedural::arc_tube(0.5, 4.0, 1.5, 24, 120, false);
+//! let rig = Rig::build(&tube.mesh, &RigSettings::default()).unwrap();
+//! let line = Target::parse("Line()").unwrap().load_files(std::path::Path::new(".")).unwrap();
+//! let frame = rig.deform(&line, &|_| 0.0, 1.0).unwrap();
+//! assert_eq!(frame.positions.len(), tube.mesh.positions.len());
+//! assert!(!frame.safety.refused());
+//! ```
+
+pub mod bilaplacian;
+pub mod fixed;
+pub mod kabsch;
+pub mod safety;
+
+use crate::curve::frames::{rotation_minimizing_frames, Frame};
+use crate::curve::polyline;
+use crate::curve::target::{place, ResolvedTarget};
+use crate::mesh::spatial::PointIndex;
+use crate::mesh::{operators, topology, TriMesh};
+use crate::skeleton::{extract_skeleton, Skeleton, SkeletonError, SkeletonSettings};
+use bilaplacian::RegionSystem;
+use fixed::FixedVertex;
+use kabsch::{fit_rigid, Rigid};
+use nalgebra::{Point3, UnitQuaternion, Vector3};
+use rayon::prelude::*;
+use std::time::Instant;
+
+pub use safety::Safety;
 
 /// Errors while building a rig or deforming.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum DeformError {
+    /// The skeleton could not be extracted.
+    #[error(transparent)]
+    Skeleton(#[from] SkeletonError),
+    /// The target curve is unusable; the message names the parameter.
     #[error("{0}")]
     Target(String),
-    /// A bug in tubemorph; please report it.
+    /// A bug in tubemorph; please report it with the input mesh.
     #[error("internal error (please report): {0}")]
     Internal(String),
+}
+
+/// Settings of the rig.
+#[derive(Clone, Debug)]
+pub struct RigSettings {
+    pub skeleton: SkeletonSettings,
+    /// ε as a multiple of the section spacing (paper: 0.1).
+    pub epsilon_factor: f64,
+}
+
+impl Default for RigSettings {
+    fn default() -> Self {
+        RigSettings {
+            skeleton: SkeletonSettings::default(),
+            epsilon_factor: 0.1,
+        }
+    }
+}
+
+/// Counts and timings of the rig, for reports.
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct RigStats {
+    pub fixed_vertices: usize,
+    pub regions: usize,
+    /// Vertices that follow one section rigidly (regions without a fixed vertex, other components).
+    pub rigid_vertices: usize,
+    pub largest_region: usize,
+    pub epsilon: f64,
+    pub timings_ms: Vec<(String, f64)>,
+}
+
+/// A vertex set that moves with one cross section's rigid motion.
+#[derive(Clone, Debug)]
+struct RigidGroup {
+    section: usize,
+    vertices: Vec<u32>,
+}
+
+/// Skeleton, frames and factorizations of one mesh: built once, then deformed cheaply per frame.
+/// `Rig` is `Send + Sync`; deform frames from several threads at once.
+pub struct Rig {
+    pub skeleton: Skeleton,
+    rest: Vec<Point3<f64>>,
+    triangles: Vec<[u32; 3]>,
+    fixed: Vec<FixedVertex>,
+    regions: Vec<RegionSystem>,
+    /// For each region: the section whose motion stands in when its fixed vertices fix no rotation.
+    region_sections: Vec<usize>,
+    rigid: Vec<RigidGroup>,
+    /// Direction the source first bends toward (its Frenet normal near the start, or the RMF normal).
+    reference_normal: Vector3<f64>,
+    pub stats: RigStats,
+}
+
+/// One deformed frame.
+#[derive(Clone, Debug)]
+pub struct Deformed {
+    /// New positions, in the input's vertex order, `#V`.
+    pub positions: Vec<Point3<f64>>,
+    /// The target centerline samples, `#N`.
+    pub centerline: Vec<Point3<f64>>,
+    /// The new frames (target RMF with twist), `#N`.
+    pub frames: Vec<Frame>,
+    /// RCC on the deformed skeleton.
+    pub safety: Safety,
+}
+
+fn ms(t: Instant) -> f64 {
+    t.elapsed().as_secs_f64() * 1e3
+}
+
+impl Rig {
+    /// Build the rig: skeleton, fixed vertices, regions, factorizations.
+    ///
+    /// # Errors
+    /// Skeleton extraction errors; `Internal` if a factorization fails.
+    pub fn build(mesh: &TriMesh, settings: &RigSettings) -> Result<Rig, DeformError> {
+        let t_all = Instant::now();
+        faer::set_global_parallelism(faer::Par::Seq);
+        let skeleton = extract_skeleton(mesh, &settings.skeleton)?;
+        Self::from_skeleton(mesh, skeleton, settings, t_all)
+    }
+
+    /// Build the rig on an already extracted skeleton.
+    ///
+    /// # Errors
+    /// `Internal` if a factorization fails.
+    pub fn from_skeleton(
+        mesh: &TriMesh,
+        skeleton: Skeleton,
+        settings: &RigSettings,
+        t_all: Instant,
+    ) -> Result<Rig, DeformError> {
+        let mut stats = RigStats::default();
+        stats.timings_ms.push(("skeleton".into(), ms(t_all)));
+        let n_v = mesh.positions.len();
+        // ε: the paper's 0.1 × spacing, but at least half an edge so each band is closed on coarse meshes.
+        let t = Instant::now();
+        let h = skeleton.spacing;
+        let epsilon = (settings.epsilon_factor * h)
+            .max(0.5 * mesh.mean_edge_length())
+            .min(0.5 * h);
+        stats.epsilon = epsilon;
+        let candidates: Vec<usize> = (0..n_v).filter(|&v| skeleton.in_tube[v]).collect();
+        let fixed = fixed::select_fixed(&skeleton, &mesh.positions, &candidates, epsilon);
+        let mut is_fixed = vec![false; n_v];
+        for f in &fixed {
+            is_fixed[f.vertex as usize] = true;
+        }
+        stats.fixed_vertices = fixed.len();
+        stats.timings_ms.push(("fixed_vertices".into(), ms(t)));
+
+        // Regions: connected components of the tube's free vertices.
+        let t = Instant::now();
+        let adjacency = topology::vertex_adjacency(mesh);
+        let mut vertex_triangles: Vec<Vec<u32>> = vec![Vec::new(); n_v];
+        for (f, tri) in mesh.triangles.iter().enumerate() {
+            for &v in tri {
+                vertex_triangles[v as usize].push(f as u32);
+            }
+        }
+        let mut region_of = vec![u32::MAX; n_v];
+        let mut region_members: Vec<Vec<u32>> = Vec::new();
+        for start in 0..n_v {
+            if !skeleton.in_tube[start] || is_fixed[start] || region_of[start] != u32::MAX {
+                continue;
+            }
+            let id = region_members.len() as u32;
+            let mut members = vec![start as u32];
+            region_of[start] = id;
+            let mut k = 0;
+            while k < members.len() {
+                let v = members[k] as usize;
+                k += 1;
+                for &w in &adjacency.neighbors[adjacency.offsets[v]..adjacency.offsets[v + 1]] {
+                    let w = w as usize;
+                    if !is_fixed[w] && region_of[w] == u32::MAX && skeleton.in_tube[w] {
+                        region_of[w] = id;
+                        members.push(w as u32);
+                    }
+                }
+            }
+            region_members.push(members);
+        }
+        let centre_index = PointIndex::new(&skeleton.centerline);
+        let nearest_section = |pts: &mut dyn Iterator<Item = Point3<f64>>| -> usize {
+            let (sum, count) = pts.fold((Vector3::zeros(), 0usize), |(s, c), p| {
+                (s + p.coords, c + 1)
+            });
+            let centroid = Point3::from(sum / count.max(1) as f64);
+            centre_index.nearest(&centroid).map_or(0, |x| x.0)
+        };
+        let terms = operators::triangle_terms(&mesh.positions, &mesh.triangles);
+        let mut rigid: Vec<RigidGroup> = Vec::new();
+        let mut jobs: Vec<(Vec<u32>, Vec<u32>, Vec<u32>)> = Vec::new();
+        for members in region_members {
+            let id = region_of[members[0] as usize];
+            let mut tris: Vec<u32> = members
+                .iter()
+                .flat_map(|&v| vertex_triangles[v as usize].iter().copied())
+                .collect();
+            tris.sort_unstable();
+            tris.dedup();
+            let mut boundary: Vec<u32> = tris
+                .iter()
+                .flat_map(|&f| mesh.triangles[f as usize])
+                .filter(|&v| region_of[v as usize] != id)
+                .collect();
+            boundary.sort_unstable();
+            boundary.dedup();
+            if boundary.is_empty() {
+                let section =
+                    nearest_section(&mut members.iter().map(|&v| mesh.positions[v as usize]));
+                rigid.push(RigidGroup {
+                    section,
+                    vertices: members,
+                });
+            } else {
+                jobs.push((members, boundary, tris));
+            }
+        }
+        // Other components follow their nearest section rigidly.
+        let others: Vec<usize> = (0..n_v).filter(|&v| !skeleton.in_tube[v]).collect();
+        if !others.is_empty() {
+            let comps = topology::connected_components(mesh);
+            let mut by_comp: std::collections::BTreeMap<u32, Vec<u32>> = Default::default();
+            for v in others {
+                by_comp.entry(comps.label[v]).or_default().push(v as u32);
+            }
+            for (_, vertices) in by_comp {
+                let section =
+                    nearest_section(&mut vertices.iter().map(|&v| mesh.positions[v as usize]));
+                rigid.push(RigidGroup { section, vertices });
+            }
+        }
+        stats.rigid_vertices = rigid.iter().map(|g| g.vertices.len()).sum();
+        stats.timings_ms.push(("regions".into(), ms(t)));
+
+        let t = Instant::now();
+        let built: Result<Vec<(RegionSystem, usize)>, DeformError> = jobs
+            .into_par_iter()
+            .map(|(unknown, boundary, tris)| {
+                let tri_list: Vec<[u32; 3]> =
+                    tris.iter().map(|&f| mesh.triangles[f as usize]).collect();
+                let term_list: Vec<&operators::TriangleTerms> =
+                    tris.iter().map(|&f| &terms[f as usize]).collect();
+                let section =
+                    nearest_section(&mut unknown.iter().map(|&v| mesh.positions[v as usize]));
+                RegionSystem::new(unknown, boundary, &tri_list, &term_list).map(|r| (r, section))
+            })
+            .collect();
+        let (regions, region_sections): (Vec<RegionSystem>, Vec<usize>) =
+            built?.into_iter().unzip();
+        stats.regions = regions.len();
+        stats.largest_region = regions.iter().map(|r| r.unknown.len()).max().unwrap_or(0);
+        stats.timings_ms.push(("factorize".into(), ms(t)));
+        stats.timings_ms.push(("total".into(), ms(t_all)));
+        let reference_normal = start_bend_direction(&skeleton);
+        Ok(Rig {
+            skeleton,
+            rest: mesh.positions.clone(),
+            triangles: mesh.triangles.clone(),
+            fixed,
+            regions,
+            region_sections,
+            rigid,
+            reference_normal,
+            stats,
+        })
+    }
+
+    /// The rest positions, `#V`.
+    pub fn rest_positions(&self) -> &[Point3<f64>] {
+        &self.rest
+    }
+
+    /// The triangles, `#F`.
+    pub fn triangles(&self) -> &[[u32; 3]] {
+        &self.triangles
+    }
+
+    /// The target centerline samples and new frames for `target`, `twist` and `stretch`.
+    ///
+    /// `twist(a)` is the twist in radians at arc-length fraction `a ∈ [0, 1]`
+    /// (0 at the start keeps the first section where it is).
+    ///
+    /// # Errors
+    /// `Target` when `stretch` is not positive or the target cannot be sampled.
+    pub fn target_skeleton(
+        &self,
+        target: &ResolvedTarget,
+        twist: &dyn Fn(f64) -> f64,
+        stretch: f64,
+    ) -> Result<(Vec<Point3<f64>>, Vec<Frame>), DeformError> {
+        if !(stretch.is_finite() && stretch > 0.0) {
+            return Err(DeformError::Target(format!(
+                "--stretch must be a positive number, got {stretch}"
+            )));
+        }
+        let sk = &self.skeleton;
+        let n = sk.centerline.len();
+        let p0 = sk.centerline[0];
+        let points: Vec<Point3<f64>> = match target {
+            ResolvedTarget::Source => sk
+                .centerline
+                .iter()
+                .map(|p| p0 + (p - p0) * stretch)
+                .collect(),
+            other => {
+                let canonical = other.canonical(sk.length() * stretch, n).ok_or_else(|| {
+                    DeformError::Target("the target curve has zero length".into())
+                })?;
+                place(&canonical, p0, sk.tangents[0], self.reference_normal)
+            }
+        };
+        let tangents = if matches!(target, ResolvedTarget::Source) {
+            sk.tangents.clone()
+        } else {
+            polyline::tangents(&points)
+        };
+        let rmf = if matches!(target, ResolvedTarget::Source) && stretch == 1.0 {
+            sk.frames.clone()
+        } else {
+            rotation_minimizing_frames(&points, &tangents, sk.frames[0].u)
+        };
+        let frames = rmf
+            .iter()
+            .enumerate()
+            .map(|(i, f)| {
+                let a = twist(i as f64 / (n - 1).max(1) as f64);
+                if a == 0.0 {
+                    *f
+                } else {
+                    f.twisted(a)
+                }
+            })
+            .collect();
+        Ok((points, frames))
+    }
+
+    /// Deform the mesh onto `target` with `twist` (radians at arc-length
+    /// fraction) and `stretch` (target length / source length).
+    ///
+    /// The result always holds positions; check `safety.refused()` before
+    /// using them: a refused frame would fold the surface.
+    ///
+    /// # Errors
+    /// `Target` for an unusable target or stretch.
+    pub fn deform(
+        &self,
+        target: &ResolvedTarget,
+        twist: &dyn Fn(f64) -> f64,
+        stretch: f64,
+    ) -> Result<Deformed, DeformError> {
+        let (centerline, frames) = self.target_skeleton(target, twist, stretch)?;
+        let safety = safety::check(&self.skeleton, &centerline, &frames);
+        let positions = self.map_vertices(&centerline, &frames);
+        Ok(Deformed {
+            positions,
+            centerline,
+            frames,
+            safety,
+        })
+    }
+
+    /// Map every vertex given the new centerline samples and frames.
+    pub fn map_vertices(&self, centerline: &[Point3<f64>], frames: &[Frame]) -> Vec<Point3<f64>> {
+        let sk = &self.skeleton;
+        let mut out = self.rest.clone();
+        // Section motions: world_new_from_world_old for each section.
+        let motions: Vec<Rigid> = (0..centerline.len())
+            .map(|i| section_motion(&sk.centerline[i], &sk.frames[i], &centerline[i], &frames[i]))
+            .collect();
+        let quats: Vec<UnitQuaternion<f64>> = frames
+            .iter()
+            .map(|f| {
+                UnitQuaternion::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(
+                    f.matrix(),
+                ))
+            })
+            .collect();
+        let n = centerline.len();
+        let fixed_new: Vec<Point3<f64>> = self
+            .fixed
+            .par_iter()
+            .map(|f| {
+                let i = f.segment as usize;
+                let j = (i + 1).min(n - 1);
+                let c = centerline[i] + (centerline[j] - centerline[i]) * f.weight;
+                let q = if f.weight == 0.0 || i == j {
+                    quats[i]
+                } else {
+                    quats[i]
+                        .try_slerp(&quats[j], f.weight, 1e-12)
+                        .unwrap_or(quats[i])
+                };
+                c + q * f.local
+            })
+            .collect();
+        for (f, p) in self.fixed.iter().zip(fixed_new) {
+            out[f.vertex as usize] = p;
+        }
+        for g in &self.rigid {
+            let m = &motions[g.section];
+            for &v in &g.vertices {
+                out[v as usize] = m.apply(&self.rest[v as usize]);
+            }
+        }
+        let solved: Vec<Vec<Point3<f64>>> = self
+            .regions
+            .par_iter()
+            .zip(self.region_sections.par_iter())
+            .map(|(region, &section)| {
+                let from = region.fixed_positions(&self.rest);
+                let to = region.fixed_positions(&out);
+                let t = fit_rigid(&from, &to).unwrap_or(motions[section]);
+                let g_fixed: Vec<Vector3<f64>> =
+                    from.iter().zip(&to).map(|(a, b)| b - t.apply(a)).collect();
+                let g = region.solve(&g_fixed);
+                region
+                    .unknown
+                    .iter()
+                    .zip(g)
+                    .map(|(&v, gv)| t.apply(&self.rest[v as usize]) + gv)
+                    .collect()
+            })
+            .collect();
+        for (region, pts) in self.regions.iter().zip(solved) {
+            for (&v, p) in region.unknown.iter().zip(pts) {
+                out[v as usize] = p;
+            }
+        }
+        out
+    }
+}
+
+/// The rigid motion taking a section from (centre, frame) to (new centre, new frame).
+fn section_motion(c: &Point3<f64>, f: &Frame, c_new: &Point3<f64>, f_new: &Frame) -> Rigid {
+    let rotation = f_new.matrix() * f.matrix().transpose();
+    Rigid {
+        rotation,
+        translation: c_new.coords - rotation * c.coords,
+    }
+}
+
+/// The direction the source centerline first bends toward: the mean
+/// curvature vector over its first tenth, if it bends noticeably; otherwise
+/// the first RMF normal.
+fn start_bend_direction(sk: &Skeleton) -> Vector3<f64> {
+    let n = sk.centerline.len();
+    let window = (n / 10).max(3).min(n);
+    let t0 = sk.tangents[0];
+    let bend: Vector3<f64> = (0..window)
+        .map(|i| sk.normals[i] * sk.curvature[i])
+        .sum::<Vector3<f64>>()
+        / window as f64;
+    let bend = bend - t0 * t0.dot(&bend);
+    if bend.norm() * sk.length() > 0.5 {
+        bend.normalize()
+    } else {
+        sk.frames[0].u
+    }
 }

@@ -1,12 +1,43 @@
-//! Mesh files in and out. PLACEHOLDER — implemented by the mesh-io work.
+//! Stage 1: mesh files in and out.
+//!
+//! [`load_mesh`] reads OBJ, PLY (ascii and binary), STL (ascii and binary),
+//! OFF and glTF/GLB into a [`LoadedMesh`]: a [`TriMesh`] that keeps the
+//! file's vertex order and faces (polygons fan-triangulated), plus notes on
+//! what the loader had to do. [`write_mesh`] writes positions with a mesh's
+//! triangles as OBJ, PLY, STL, OFF or GLB, atomically.
+//!
+//! Bad input is an error naming the file and the problem (with a line
+//! number for the text formats), never a panic. Face numbers in errors count
+//! the file's faces (polygons) from 0; vertex numbers count from 0 too,
+//! except that OBJ errors repeat the 1-based index as written.
+//!
+//! ```
+//! use tubemorph::mesh::{load_mesh, MeshError};
+//!
+//! let dir = tempfile::tempdir().unwrap();
+//! let path = dir.path().join("tri.obj");
+//! std::fs::write(&path, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n").unwrap();
+//! let loaded = load_mesh(&path).unwrap();
+//! assert_eq!(loaded.mesh.triangles, vec![[0, 1, 2]]);
+//!
+//! std::fs::write(&path, "v 0 0 0\nv 1 0 0\nf 1 2 3\n").unwrap();
+//! let err = load_mesh(&path).unwrap_err();
+//! assert!(matches!(err, MeshError::BadIndex { index: 3, vertices: 2, .. }));
+//! assert!(err.to_string().contains("tri.obj"));
+//! ```
 
 use super::{MeshError, TriMesh};
+use nalgebra::{Matrix4, Point3, Vector3};
+use std::collections::HashMap;
+use std::io::Write;
 use std::path::{Path, PathBuf};
 
 /// A mesh as read from a file, with what the loader had to do to it.
 #[derive(Clone, Debug)]
 pub struct LoadedMesh {
+    /// The triangles and positions, in the file's vertex order.
     pub mesh: TriMesh,
+    /// The file it was read from.
     pub path: PathBuf,
     /// For formats that store a vertex per corner (STL): `welded_from[k]` is
     /// the mesh vertex that file corner `k` became. `None` when the file's
@@ -16,16 +47,1320 @@ pub struct LoadedMesh {
     pub notes: Vec<String>,
 }
 
-pub fn load_mesh(_path: &Path) -> Result<LoadedMesh, MeshError> {
-    unimplemented!()
+/// The mesh file formats, chosen by extension (case-insensitive).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Format {
+    Obj,
+    Ply,
+    Stl,
+    Off,
+    Gltf,
+    Glb,
 }
 
+fn format_of(path: &Path) -> Option<Format> {
+    let ext = path.extension()?.to_str()?.to_ascii_lowercase();
+    Some(match ext.as_str() {
+        "obj" => Format::Obj,
+        "ply" => Format::Ply,
+        "stl" => Format::Stl,
+        "off" => Format::Off,
+        "gltf" => Format::Gltf,
+        "glb" => Format::Glb,
+        _ => return None,
+    })
+}
+
+/// Load a triangle mesh; the format follows the extension (case-insensitive):
+/// `.obj`, `.ply`, `.stl`, `.off`, `.gltf`, `.glb`.
+///
+/// Returns `#V` positions in the file's vertex order and `#F` triangles,
+/// polygons fan-triangulated `(p0, pi, pi+1)`. Per format:
+///
+/// - OBJ: `v` and `f` (`a`, `a/b`, `a/b/c`, `a//c`, negative = relative);
+///   `vt`, `vn`, groups and materials are ignored, so vertex order is the
+///   `v` order even when the file has texture coordinates or normals.
+/// - PLY: ascii, binary little and big endian; vertex `x y z` of any numeric
+///   type, face `vertex_indices` (or `vertex_index`) lists.
+/// - STL: ascii or binary. STL stores a vertex per corner: exactly identical
+///   positions are welded in order of first appearance, `welded_from` maps
+///   corner `3·t + k` to its vertex, and a note says how many.
+/// - OFF (also `COFF`, `NOFF`, `CNOFF`; `#` comments): extra per-vertex and
+///   per-face values are ignored.
+/// - glTF/GLB: every triangle primitive (strips and fans converted) of every
+///   mesh in the default scene's node tree (the first scene if none is
+///   marked default, all root nodes if there is no scene), with node world
+///   transforms applied, concatenated in depth-first traversal order. A node
+///   whose transform has a negative determinant gets its triangles flipped
+///   so that they stay counter-clockwise. Other primitives are skipped with
+///   a note.
+///
+/// Triangles with a repeated index are kept (see
+/// [`analyze`](super::topology::analyze)).
+///
+/// # Errors
+/// [`MeshError::UnsupportedFormat`] for an unknown extension,
+/// [`MeshError::Io`] if the file cannot be read, [`MeshError::Parse`] for
+/// content that is not valid in its format (with a line number for the text
+/// formats), [`MeshError::BadIndex`], [`MeshError::NonFinite`], and
+/// [`MeshError::Empty`] when there are no triangles.
+pub fn load_mesh(path: &Path) -> Result<LoadedMesh, MeshError> {
+    let format = format_of(path).ok_or_else(|| MeshError::UnsupportedFormat {
+        path: path.to_path_buf(),
+    })?;
+    let bytes = std::fs::read(path).map_err(|source| MeshError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let ctx = Ctx { path };
+    let raw = match format {
+        Format::Obj => read_obj(&ctx, &bytes)?,
+        Format::Ply => read_ply(&ctx, &bytes)?,
+        Format::Stl => read_stl(&ctx, &bytes)?,
+        Format::Off => read_off(&ctx, &bytes)?,
+        Format::Gltf | Format::Glb => read_gltf(&ctx, &bytes)?,
+    };
+    raw.finish(&ctx)
+}
+
+/// The file being read, for error messages.
+struct Ctx<'a> {
+    path: &'a Path,
+}
+
+impl Ctx<'_> {
+    fn parse(&self, detail: impl Into<String>) -> MeshError {
+        MeshError::Parse {
+            path: self.path.to_path_buf(),
+            detail: detail.into(),
+        }
+    }
+
+    fn at_line(&self, line: usize, detail: impl std::fmt::Display) -> MeshError {
+        self.parse(format!("line {line}: {detail}"))
+    }
+
+    fn bad_index(&self, face: usize, index: u64, vertices: usize) -> MeshError {
+        MeshError::BadIndex {
+            path: self.path.to_path_buf(),
+            face,
+            index,
+            vertices,
+        }
+    }
+}
+
+/// What a format reader produced, before the common checks.
+#[derive(Default)]
+struct Raw {
+    positions: Vec<Point3<f64>>,
+    triangles: Vec<[u32; 3]>,
+    welded_from: Option<Vec<u32>>,
+    notes: Vec<String>,
+}
+
+impl Raw {
+    /// Fan-triangulate `polygon` (already range-checked) onto the triangles.
+    fn push_polygon(&mut self, polygon: &[u32]) {
+        for i in 1..polygon.len().saturating_sub(1) {
+            self.triangles
+                .push([polygon[0], polygon[i], polygon[i + 1]]);
+        }
+    }
+
+    /// Common checks: finite coordinates, at least one triangle.
+    fn finish(self, ctx: &Ctx) -> Result<LoadedMesh, MeshError> {
+        if let Some(vertex) = self
+            .positions
+            .iter()
+            .position(|p| !p.coords.iter().all(|c| c.is_finite()))
+        {
+            return Err(MeshError::NonFinite {
+                path: ctx.path.to_path_buf(),
+                vertex,
+            });
+        }
+        if self.triangles.is_empty() {
+            return Err(MeshError::Empty {
+                path: ctx.path.to_path_buf(),
+            });
+        }
+        Ok(LoadedMesh {
+            mesh: TriMesh {
+                positions: self.positions,
+                triangles: self.triangles,
+            },
+            path: ctx.path.to_path_buf(),
+            welded_from: self.welded_from,
+            notes: self.notes,
+        })
+    }
+}
+
+/// Check a 0-based index read from a file against the vertex count.
+fn checked_index(ctx: &Ctx, face: usize, index: i64, vertices: usize) -> Result<u32, MeshError> {
+    if index < 0 {
+        return Err(ctx.parse(format!("face {face} has a negative vertex index {index}")));
+    }
+    if index as u64 >= vertices as u64 {
+        return Err(ctx.bad_index(face, index as u64, vertices));
+    }
+    Ok(index as u32)
+}
+
+/// Collapse a multi-line message from a parser crate into one line.
+fn one_line(s: &str) -> String {
+    s.split_whitespace().collect::<Vec<_>>().join(" ")
+}
+
+fn parse_f64(token: &str) -> Option<f64> {
+    token.parse::<f64>().ok()
+}
+
+// ---------------------------------------------------------------- OBJ
+
+/// OBJ statements that carry nothing tubemorph needs.
+const OBJ_IGNORED: &[&str] = &[
+    "vt",
+    "vn",
+    "vp",
+    "mtllib",
+    "usemtl",
+    "o",
+    "g",
+    "s",
+    "mg",
+    "usemap",
+    "maplib",
+    "lod",
+    "bevel",
+    "c_interp",
+    "d_interp",
+    "shadow_obj",
+    "trace_obj",
+    "cstype",
+    "deg",
+    "bmat",
+    "step",
+    "curv",
+    "curv2",
+    "surf",
+    "parm",
+    "trim",
+    "hole",
+    "scrv",
+    "sp",
+    "end",
+    "con",
+    "ctech",
+    "stech",
+    "call",
+    "csh",
+];
+
+fn read_obj(ctx: &Ctx, bytes: &[u8]) -> Result<Raw, MeshError> {
+    let text = String::from_utf8_lossy(bytes.strip_prefix(b"\xef\xbb\xbf").unwrap_or(bytes));
+    let mut raw = Raw::default();
+    let mut polygon: Vec<u32> = Vec::new();
+    // Triangle index → file face number, for index errors found at the end.
+    let mut face_of_triangle: Vec<u32> = Vec::new();
+    let mut faces = 0usize;
+    let mut skipped_elements = 0usize;
+    let mut unknown = 0usize;
+    let mut first_unknown: Option<(usize, String)> = None;
+
+    for (line_index, line) in text.lines().enumerate() {
+        let line_no = line_index + 1;
+        let content = match line.find('#') {
+            Some(i) => &line[..i],
+            None => line,
+        };
+        let mut tokens = content.split_ascii_whitespace();
+        let Some(keyword) = tokens.next() else {
+            continue;
+        };
+        match keyword {
+            "v" => {
+                let mut xyz = [0.0f64; 3];
+                for (k, c) in xyz.iter_mut().enumerate() {
+                    let token = tokens.next().ok_or_else(|| {
+                        ctx.at_line(
+                            line_no,
+                            format!("vertex has {k} coordinates, expected 3: `{}`", line.trim()),
+                        )
+                    })?;
+                    *c = parse_f64(token).ok_or_else(|| {
+                        ctx.at_line(line_no, format!("`{token}` is not a number"))
+                    })?;
+                }
+                raw.positions.push(Point3::from(xyz));
+            }
+            "f" | "fo" => {
+                polygon.clear();
+                for token in tokens {
+                    let first = token.split('/').next().unwrap_or("");
+                    let index: i64 = first.parse().map_err(|_| {
+                        ctx.at_line(line_no, format!("`{token}` is not a vertex reference"))
+                    })?;
+                    let defined = raw.positions.len() as i64;
+                    let resolved = if index > 0 {
+                        index - 1
+                    } else if index < 0 {
+                        if -index > defined {
+                            return Err(ctx.at_line(
+                                line_no,
+                                format!(
+                                    "relative vertex index {index}, but only {defined} vertices \
+                                     are defined before it"
+                                ),
+                            ));
+                        }
+                        defined + index
+                    } else {
+                        return Err(ctx.at_line(line_no, "vertex index 0 (OBJ indices start at 1)"));
+                    };
+                    if resolved > u32::MAX as i64 - 1 {
+                        return Err(ctx.bad_index(faces, index as u64, raw.positions.len()));
+                    }
+                    polygon.push(resolved as u32);
+                }
+                if polygon.len() < 3 {
+                    return Err(ctx.at_line(
+                        line_no,
+                        format!("face has {} vertices, at least 3 needed", polygon.len()),
+                    ));
+                }
+                raw.push_polygon(&polygon);
+                face_of_triangle.resize(raw.triangles.len(), faces as u32);
+                faces += 1;
+            }
+            "l" | "p" => skipped_elements += 1,
+            k if OBJ_IGNORED.contains(&k) => {}
+            k => {
+                unknown += 1;
+                if first_unknown.is_none() {
+                    first_unknown = Some((line_no, k.chars().take(40).collect()));
+                }
+            }
+        }
+    }
+
+    if raw.positions.is_empty() && raw.triangles.is_empty() {
+        if let Some((line_no, k)) = first_unknown {
+            return Err(ctx.at_line(
+                line_no,
+                format!("`{k}` is not an OBJ statement (is this an OBJ file?)"),
+            ));
+        }
+    }
+    // Positive indices may refer forward; check them once all `v` are read.
+    let n = raw.positions.len();
+    if let Some(t) = raw
+        .triangles
+        .iter()
+        .position(|t| t.iter().any(|&i| i as usize >= n))
+    {
+        let bad = raw.triangles[t].iter().find(|&&i| i as usize >= n).copied();
+        let index = bad.map_or(0, |i| i as u64 + 1);
+        return Err(ctx.bad_index(face_of_triangle[t] as usize, index, n));
+    }
+    if skipped_elements > 0 {
+        raw.notes.push(format!(
+            "skipped {skipped_elements} line/point elements (`l`, `p`): only faces are read"
+        ));
+    }
+    if let Some((line_no, k)) = first_unknown {
+        raw.notes.push(format!(
+            "ignored {unknown} lines with unknown statements (first at line {line_no}: `{k}`)"
+        ));
+    }
+    Ok(raw)
+}
+
+// ---------------------------------------------------------------- OFF
+
+fn read_off(ctx: &Ctx, bytes: &[u8]) -> Result<Raw, MeshError> {
+    let text = String::from_utf8_lossy(bytes.strip_prefix(b"\xef\xbb\xbf").unwrap_or(bytes));
+    // Content lines with their numbers, comments and blank lines dropped.
+    let mut lines = text.lines().enumerate().filter_map(|(i, l)| {
+        let content = match l.find('#') {
+            Some(k) => &l[..k],
+            None => l,
+        };
+        let content = content.trim();
+        (!content.is_empty()).then_some((i + 1, content))
+    });
+
+    let (header_line, header) = lines
+        .next()
+        .ok_or_else(|| ctx.parse("empty file, expected an `OFF` header"))?;
+    let mut header_tokens = header.split_ascii_whitespace();
+    let magic = header_tokens.next().unwrap_or("");
+    if !matches!(
+        magic,
+        "OFF" | "COFF" | "NOFF" | "CNOFF" | "STOFF" | "STCOFF" | "STNOFF"
+    ) {
+        return Err(ctx.at_line(
+            header_line,
+            format!(
+                "expected an `OFF` header, found `{}`",
+                magic.chars().take(40).collect::<String>()
+            ),
+        ));
+    }
+    let rest: Vec<&str> = header_tokens.collect();
+    if rest.first() == Some(&"BINARY") {
+        return Err(ctx.at_line(header_line, "binary OFF is not supported"));
+    }
+    // The counts may follow the keyword on the same line.
+    let (counts_line, counts): (usize, Vec<&str>) = if rest.is_empty() {
+        let (l, c) = lines
+            .next()
+            .ok_or_else(|| ctx.parse("the file ends before the vertex and face counts"))?;
+        (l, c.split_ascii_whitespace().collect())
+    } else {
+        (header_line, rest)
+    };
+    let count = |k: usize, what: &str| -> Result<usize, MeshError> {
+        let token = counts
+            .get(k)
+            .ok_or_else(|| ctx.at_line(counts_line, format!("missing the {what} count")))?;
+        token
+            .parse::<usize>()
+            .ok()
+            .filter(|&c| c <= u32::MAX as usize)
+            .ok_or_else(|| ctx.at_line(counts_line, format!("bad {what} count `{token}`")))
+    };
+    let nv = count(0, "vertex")?;
+    let nf = count(1, "face")?;
+
+    let mut raw = Raw::default();
+    raw.positions.reserve(nv.min(1 << 24));
+    let mut last_line = counts_line;
+    for v in 0..nv {
+        let (line_no, line) = lines.next().ok_or_else(|| {
+            ctx.parse(format!(
+                "the header (line {counts_line}) promises {nv} vertices and {nf} faces, but \
+                 the file ends after {v} vertices (line {last_line})"
+            ))
+        })?;
+        last_line = line_no;
+        let mut xyz = [0.0f64; 3];
+        let mut tokens = line.split_ascii_whitespace();
+        for (k, c) in xyz.iter_mut().enumerate() {
+            let token = tokens.next().ok_or_else(|| {
+                ctx.at_line(
+                    line_no,
+                    format!("vertex {v} has {k} coordinates, expected 3"),
+                )
+            })?;
+            *c = parse_f64(token)
+                .ok_or_else(|| ctx.at_line(line_no, format!("`{token}` is not a number")))?;
+        }
+        raw.positions.push(Point3::from(xyz));
+    }
+    let mut polygon: Vec<u32> = Vec::new();
+    for f in 0..nf {
+        let (line_no, line) = lines.next().ok_or_else(|| {
+            ctx.parse(format!(
+                "the header (line {counts_line}) promises {nv} vertices and {nf} faces, but \
+                 the file ends after {f} faces (line {last_line})"
+            ))
+        })?;
+        last_line = line_no;
+        let mut tokens = line.split_ascii_whitespace();
+        let first = tokens.next().unwrap_or("");
+        let k: usize = first.parse().map_err(|_| {
+            ctx.at_line(
+                line_no,
+                format!("face {f}: `{first}` is not a vertex count"),
+            )
+        })?;
+        if k < 3 {
+            return Err(ctx.at_line(
+                line_no,
+                format!("face {f} has {k} vertices, at least 3 needed"),
+            ));
+        }
+        polygon.clear();
+        for j in 0..k {
+            let token = tokens.next().ok_or_else(|| {
+                ctx.at_line(
+                    line_no,
+                    format!("face {f} announces {k} vertices but lists {j}"),
+                )
+            })?;
+            let index: i64 = token.parse().map_err(|_| {
+                ctx.at_line(
+                    line_no,
+                    format!("face {f}: `{token}` is not a vertex index"),
+                )
+            })?;
+            polygon.push(checked_index(ctx, f, index, nv)?);
+        }
+        raw.push_polygon(&polygon);
+    }
+    Ok(raw)
+}
+
+// ---------------------------------------------------------------- PLY
+
+/// One PLY element as read by ply-rs-bw: the coordinates of a vertex, or the
+/// index list of a face. Other properties are ignored.
+#[derive(Default)]
+struct PlyRecord {
+    xyz: [f64; 3],
+    ints: Vec<i32>,
+    uints: Vec<u32>,
+    other: Vec<i64>,
+}
+
+impl PlyRecord {
+    fn set_coord(&mut self, name: &str, value: f64) -> ply_rs_bw::ply::PropertyAccessResult {
+        use ply_rs_bw::ply::PropertyAccessResult;
+        let k = match name {
+            "x" => 0,
+            "y" => 1,
+            "z" => 2,
+            _ => return PropertyAccessResult::Ignored,
+        };
+        self.xyz[k] = value;
+        PropertyAccessResult::Set
+    }
+
+    fn is_index_list(name: &str) -> bool {
+        name == "vertex_indices" || name == "vertex_index"
+    }
+
+    fn set_other(
+        &mut self,
+        name: &str,
+        values: impl Iterator<Item = i64>,
+    ) -> ply_rs_bw::ply::PropertyAccessResult {
+        use ply_rs_bw::ply::PropertyAccessResult;
+        if Self::is_index_list(name) {
+            self.other = values.collect();
+            PropertyAccessResult::Set
+        } else {
+            PropertyAccessResult::Ignored
+        }
+    }
+
+    fn indices(&self) -> impl Iterator<Item = i64> + '_ {
+        self.ints
+            .iter()
+            .map(|&i| i as i64)
+            .chain(self.uints.iter().map(|&i| i as i64))
+            .chain(self.other.iter().copied())
+    }
+}
+
+impl ply_rs_bw::ply::PropertyAccess for PlyRecord {
+    fn new() -> Self {
+        Self::default()
+    }
+    fn set_char(&mut self, n: &str, v: i8) -> ply_rs_bw::ply::PropertyAccessResult {
+        self.set_coord(n, v as f64)
+    }
+    fn set_uchar(&mut self, n: &str, v: u8) -> ply_rs_bw::ply::PropertyAccessResult {
+        self.set_coord(n, v as f64)
+    }
+    fn set_short(&mut self, n: &str, v: i16) -> ply_rs_bw::ply::PropertyAccessResult {
+        self.set_coord(n, v as f64)
+    }
+    fn set_ushort(&mut self, n: &str, v: u16) -> ply_rs_bw::ply::PropertyAccessResult {
+        self.set_coord(n, v as f64)
+    }
+    fn set_int(&mut self, n: &str, v: i32) -> ply_rs_bw::ply::PropertyAccessResult {
+        self.set_coord(n, v as f64)
+    }
+    fn set_uint(&mut self, n: &str, v: u32) -> ply_rs_bw::ply::PropertyAccessResult {
+        self.set_coord(n, v as f64)
+    }
+    fn set_float(&mut self, n: &str, v: f32) -> ply_rs_bw::ply::PropertyAccessResult {
+        self.set_coord(n, v as f64)
+    }
+    fn set_double(&mut self, n: &str, v: f64) -> ply_rs_bw::ply::PropertyAccessResult {
+        self.set_coord(n, v)
+    }
+    fn begin_list_int(&mut self, n: &str, _len: usize) -> ply_rs_bw::ply::BeginList<'_, i32> {
+        if Self::is_index_list(n) {
+            ply_rs_bw::ply::BeginList::Fill(&mut self.ints)
+        } else {
+            ply_rs_bw::ply::BeginList::UseSetter
+        }
+    }
+    fn begin_list_uint(&mut self, n: &str, _len: usize) -> ply_rs_bw::ply::BeginList<'_, u32> {
+        if Self::is_index_list(n) {
+            ply_rs_bw::ply::BeginList::Fill(&mut self.uints)
+        } else {
+            ply_rs_bw::ply::BeginList::UseSetter
+        }
+    }
+    fn set_list_char(&mut self, n: &str, v: Vec<i8>) -> ply_rs_bw::ply::PropertyAccessResult {
+        self.set_other(n, v.into_iter().map(i64::from))
+    }
+    fn set_list_uchar(&mut self, n: &str, v: Vec<u8>) -> ply_rs_bw::ply::PropertyAccessResult {
+        self.set_other(n, v.into_iter().map(i64::from))
+    }
+    fn set_list_short(&mut self, n: &str, v: Vec<i16>) -> ply_rs_bw::ply::PropertyAccessResult {
+        self.set_other(n, v.into_iter().map(i64::from))
+    }
+    fn set_list_ushort(&mut self, n: &str, v: Vec<u16>) -> ply_rs_bw::ply::PropertyAccessResult {
+        self.set_other(n, v.into_iter().map(i64::from))
+    }
+    fn set_list_int(&mut self, n: &str, v: Vec<i32>) -> ply_rs_bw::ply::PropertyAccessResult {
+        self.set_other(n, v.into_iter().map(i64::from))
+    }
+    fn set_list_uint(&mut self, n: &str, v: Vec<u32>) -> ply_rs_bw::ply::PropertyAccessResult {
+        self.set_other(n, v.into_iter().map(i64::from))
+    }
+}
+
+fn read_ply(ctx: &Ctx, bytes: &[u8]) -> Result<Raw, MeshError> {
+    use ply_rs_bw::parser::{Parser, Reader};
+    use ply_rs_bw::ply::{PropertyType, ScalarType};
+
+    if !bytes.starts_with(b"ply") {
+        return Err(ctx.parse("not a PLY file (it does not start with `ply`)"));
+    }
+    let parser = Parser::<PlyRecord>::new();
+    let mut reader = Reader::new(std::io::Cursor::new(bytes));
+    let ply_error =
+        |e: ply_rs_bw::parser::ParseError| ctx.parse(format!("PLY: {}", one_line(&e.to_string())));
+    let header = parser.read_header(&mut reader).map_err(ply_error)?;
+
+    let vertex = header
+        .elements
+        .get("vertex")
+        .ok_or_else(|| ctx.parse("PLY header declares no `vertex` element"))?;
+    for axis in ["x", "y", "z"] {
+        match vertex.properties.get(axis).map(|p| &p.data_type) {
+            Some(PropertyType::Scalar(_)) => {}
+            Some(PropertyType::List(..)) => {
+                return Err(ctx.parse(format!("PLY vertex property `{axis}` is a list")))
+            }
+            None => return Err(ctx.parse(format!("PLY vertex element has no `{axis}` property"))),
+        }
+    }
+    let nv = vertex.count;
+    if nv > u32::MAX as usize {
+        return Err(ctx.parse(format!(
+            "PLY declares {nv} vertices, more than u32 indices hold"
+        )));
+    }
+    let face_list = header.elements.get("face").map(|face| {
+        face.properties
+            .values()
+            .find(|p| PlyRecord::is_index_list(&p.name))
+            .map(|p| p.data_type.clone())
+    });
+    match face_list {
+        Some(None) => {
+            return Err(
+                ctx.parse("PLY face element has no `vertex_indices` (or `vertex_index`) property")
+            )
+        }
+        Some(Some(PropertyType::List(_, ScalarType::Float | ScalarType::Double))) => {
+            return Err(ctx.parse("PLY face indices are floating point, expected integers"))
+        }
+        Some(Some(PropertyType::Scalar(_))) => {
+            return Err(ctx.parse("PLY face `vertex_indices` is not a list"))
+        }
+        _ => {}
+    }
+
+    let mut raw = Raw::default();
+    let mut polygon: Vec<u32> = Vec::new();
+    let mut skipped: Vec<String> = Vec::new();
+    for (name, element) in &header.elements {
+        let records = parser
+            .read_payload_for_element(&mut reader, element, &header)
+            .map_err(ply_error)?;
+        match name.as_str() {
+            "vertex" => raw.positions = records.iter().map(|r| Point3::from(r.xyz)).collect(),
+            "face" => {
+                for (f, r) in records.iter().enumerate() {
+                    polygon.clear();
+                    for index in r.indices() {
+                        polygon.push(checked_index(ctx, f, index, nv)?);
+                    }
+                    if polygon.len() < 3 {
+                        return Err(ctx.parse(format!(
+                            "PLY face {f} has {} vertices, at least 3 needed",
+                            polygon.len()
+                        )));
+                    }
+                    raw.push_polygon(&polygon);
+                }
+            }
+            other => skipped.push(format!("`{other}` ({})", element.count)),
+        }
+    }
+    if !skipped.is_empty() {
+        raw.notes
+            .push(format!("ignored PLY elements {}", skipped.join(", ")));
+    }
+    Ok(raw)
+}
+
+// ---------------------------------------------------------------- STL
+
+fn read_stl(ctx: &Ctx, bytes: &[u8]) -> Result<Raw, MeshError> {
+    let binary_size = |n: u32| 84u64 + 50 * n as u64;
+    let declared = (bytes.len() >= 84)
+        .then(|| u32::from_le_bytes([bytes[80], bytes[81], bytes[82], bytes[83]]));
+    let size_matches = declared.is_some_and(|n| binary_size(n) == bytes.len() as u64);
+    let head = &bytes[..bytes.len().min(512)];
+    let looks_like_text = head
+        .iter()
+        .all(|&b| b.is_ascii_graphic() || b.is_ascii_whitespace());
+    // Binary files may also begin with `solid`: trust the size formula then,
+    // unless the start of the file is plain text.
+    let ascii = bytes.starts_with(b"solid") && (!size_matches || looks_like_text);
+
+    let mut data: Vec<u8>;
+    let mut notes = Vec::new();
+    if ascii {
+        data = bytes.to_vec();
+        // stl_io wants `solid ` with a space.
+        if data.get(5).is_none_or(|&b| b != b' ') {
+            data.insert(5, b' ');
+        }
+    } else {
+        let Some(n) = declared else {
+            return Err(ctx.parse(format!(
+                "not an STL file: {} bytes is too short for a binary STL header (84 bytes) \
+                 and it does not start with `solid`",
+                bytes.len()
+            )));
+        };
+        let expected = binary_size(n);
+        if (bytes.len() as u64) < expected {
+            return Err(ctx.parse(format!(
+                "truncated binary STL: the header declares {n} triangles ({expected} bytes), \
+                 but the file has {} bytes",
+                bytes.len()
+            )));
+        }
+        if (bytes.len() as u64) > expected {
+            notes.push(format!(
+                "ignored {} bytes after the {n} triangles of the binary STL",
+                bytes.len() as u64 - expected
+            ));
+        }
+        data = bytes[..expected as usize].to_vec();
+        // A binary header may begin with `solid`; hide it from stl_io's probe.
+        data[0] = 0;
+    }
+    let mut cursor = std::io::Cursor::new(data);
+    let stl_error = |e: std::io::Error| {
+        let kind = if ascii { "ascii" } else { "binary" };
+        ctx.parse(format!("{kind} STL: {}", one_line(&e.to_string())))
+    };
+    let triangles = stl_io::create_stl_reader(&mut cursor).map_err(stl_error)?;
+
+    // Weld exactly identical positions (−0 equals +0), in order of first use.
+    let mut raw = Raw::default();
+    let mut welded_from: Vec<u32> = Vec::new();
+    let mut index_of: HashMap<[u32; 3], u32, BitsHasher> = HashMap::default();
+    for t in triangles {
+        let t = t.map_err(stl_error)?;
+        let mut tri = [0u32; 3];
+        for (k, v) in t.vertices.iter().enumerate() {
+            let key = v.0.map(|c| (c + 0.0).to_bits());
+            let next = raw.positions.len() as u32;
+            let i = *index_of.entry(key).or_insert(next);
+            if i == next {
+                raw.positions
+                    .push(Point3::new(v.0[0] as f64, v.0[1] as f64, v.0[2] as f64));
+            }
+            tri[k] = i;
+            welded_from.push(i);
+        }
+        raw.triangles.push(tri);
+    }
+    if !raw.triangles.is_empty() {
+        notes.insert(
+            0,
+            format!(
+                "welded {} STL corners into {} vertices (exactly identical positions)",
+                welded_from.len(),
+                raw.positions.len()
+            ),
+        );
+    }
+    raw.welded_from = Some(welded_from);
+    raw.notes = notes;
+    Ok(raw)
+}
+
+/// A fast hasher for the coordinate bit patterns of STL corners (SipHash,
+/// the default, dominates STL loading). Mixes with the 64-bit finalizer of
+/// SplitMix64, so clustered coordinates still spread over the table.
+#[derive(Clone, Copy, Default)]
+struct BitsHasher(u64);
+
+impl std::hash::BuildHasher for BitsHasher {
+    type Hasher = BitsHasher;
+    fn build_hasher(&self) -> BitsHasher {
+        BitsHasher(0x9e37_79b9_7f4a_7c15)
+    }
+}
+
+impl std::hash::Hasher for BitsHasher {
+    fn finish(&self) -> u64 {
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        let mut chunks = bytes.chunks_exact(4);
+        for c in &mut chunks {
+            self.write_u32(u32::from_le_bytes([c[0], c[1], c[2], c[3]]));
+        }
+        for &b in chunks.remainder() {
+            self.write_u32(b as u32);
+        }
+    }
+    fn write_u32(&mut self, x: u32) {
+        self.0 = (self.0.rotate_left(23) ^ x as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15);
+    }
+    fn write_usize(&mut self, x: usize) {
+        self.write_u32(x as u32);
+        self.write_u32((x as u64 >> 32) as u32);
+    }
+}
+
+// ---------------------------------------------------------------- glTF
+
+fn read_gltf(ctx: &Ctx, bytes: &[u8]) -> Result<Raw, MeshError> {
+    use gltf::mesh::Mode;
+
+    if bytes.starts_with(b"glTF") {
+        // Check the GLB header ourselves: gltf trusts its length field.
+        if bytes.len() < 20 {
+            return Err(ctx.parse(format!("truncated GLB: {} bytes", bytes.len())));
+        }
+        let length = u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]) as usize;
+        if length < 20 || length > bytes.len() {
+            return Err(ctx.parse(format!(
+                "truncated GLB: the header declares {length} bytes, the file has {}",
+                bytes.len()
+            )));
+        }
+    }
+    let gltf_error = |e: gltf::Error| ctx.parse(format!("glTF: {}", one_line(&e.to_string())));
+    let gltf::Gltf { document, blob } = gltf::Gltf::from_slice(bytes).map_err(gltf_error)?;
+    let base = ctx.path.parent().filter(|p| !p.as_os_str().is_empty());
+    let buffers = gltf::import_buffers(&document, Some(base.unwrap_or(Path::new("."))), blob)
+        .map_err(gltf_error)?;
+
+    // Roots: the default scene, else the first scene, else all parentless nodes.
+    let roots: Vec<gltf::Node> = match document
+        .default_scene()
+        .or_else(|| document.scenes().next())
+    {
+        Some(scene) => scene.nodes().collect(),
+        None => {
+            let mut is_child = vec![false; document.nodes().len()];
+            for node in document.nodes() {
+                for child in node.children() {
+                    is_child[child.index()] = true;
+                }
+            }
+            document.nodes().filter(|n| !is_child[n.index()]).collect()
+        }
+    };
+
+    let mut raw = Raw::default();
+    let mut skipped: Vec<String> = Vec::new();
+    let mut converted = 0usize;
+    let mut primitives = 0usize;
+    // Depth-first, children in order; a depth bound guards against cycles.
+    let max_depth = document.nodes().len();
+    let mut stack: Vec<(gltf::Node, Matrix4<f64>, usize)> = roots
+        .into_iter()
+        .rev()
+        .map(|n| (n, Matrix4::identity(), 0))
+        .collect();
+    while let Some((node, parent, depth)) = stack.pop() {
+        if depth > max_depth {
+            return Err(ctx.parse("glTF node hierarchy contains a cycle"));
+        }
+        let local = node.transform().matrix();
+        let local = Matrix4::from_fn(|r, c| local[c][r] as f64);
+        let world_from_local = parent * local;
+        if let Some(mesh) = node.mesh() {
+            let flip = world_from_local.fixed_view::<3, 3>(0, 0).determinant() < 0.0;
+            for primitive in mesh.primitives() {
+                let label = || {
+                    format!(
+                        "mesh {} primitive {} ({:?})",
+                        mesh.name()
+                            .map_or(mesh.index().to_string(), |s| format!("`{s}`")),
+                        primitive.index(),
+                        primitive.mode()
+                    )
+                };
+                let mode = primitive.mode();
+                if !matches!(
+                    mode,
+                    Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan
+                ) {
+                    skipped.push(label());
+                    continue;
+                }
+                let Some(accessor) = primitive.get(&gltf::Semantic::Positions) else {
+                    skipped.push(format!("{} without POSITION", label()));
+                    continue;
+                };
+                let local_positions = read_accessor(&accessor, &buffers, 3)
+                    .map_err(|d| ctx.parse(format!("glTF {} POSITION: {d}", label())))?;
+                let count = local_positions.len() / 3;
+                let indices: Vec<u32> = match primitive.indices() {
+                    Some(a) => {
+                        if a.dimensions() != gltf::accessor::Dimensions::Scalar {
+                            return Err(
+                                ctx.parse(format!("glTF {} indices are not scalars", label()))
+                            );
+                        }
+                        read_accessor(&a, &buffers, 1)
+                            .map_err(|d| ctx.parse(format!("glTF {} indices: {d}", label())))?
+                            .into_iter()
+                            .map(|i| i as u32)
+                            .collect()
+                    }
+                    None => (0..count as u32).collect(),
+                };
+                let offset = raw.positions.len();
+                if offset + count > u32::MAX as usize {
+                    return Err(ctx.parse("glTF has more vertices than u32 indices hold"));
+                }
+                raw.positions
+                    .extend(local_positions.chunks_exact(3).map(|p| {
+                        Point3::from_homogeneous(
+                            world_from_local * nalgebra::Vector4::new(p[0], p[1], p[2], 1.0),
+                        )
+                        .unwrap_or_else(|| Point3::new(f64::NAN, f64::NAN, f64::NAN))
+                    }));
+                let triangles = match mode {
+                    Mode::Triangles => indices
+                        .chunks_exact(3)
+                        .map(|c| [c[0], c[1], c[2]])
+                        .collect::<Vec<_>>(),
+                    Mode::TriangleStrip => {
+                        converted += 1;
+                        (2..indices.len())
+                            .map(|i| {
+                                let (a, b, c) = (indices[i - 2], indices[i - 1], indices[i]);
+                                if i % 2 == 0 {
+                                    [a, b, c]
+                                } else {
+                                    [b, a, c]
+                                }
+                            })
+                            .collect()
+                    }
+                    _ => {
+                        converted += 1;
+                        (2..indices.len())
+                            .map(|i| [indices[0], indices[i - 1], indices[i]])
+                            .collect()
+                    }
+                };
+                let face_base = raw.triangles.len();
+                for (f, t) in triangles.into_iter().enumerate() {
+                    if let Some(&bad) = t.iter().find(|&&i| i as usize >= count) {
+                        return Err(ctx.bad_index(face_base + f, bad as u64, count));
+                    }
+                    let t = t.map(|i| i + offset as u32);
+                    raw.triangles
+                        .push(if flip { [t[0], t[2], t[1]] } else { t });
+                }
+                primitives += 1;
+            }
+        }
+        for child in node.children().collect::<Vec<_>>().into_iter().rev() {
+            stack.push((child, world_from_local, depth + 1));
+        }
+    }
+    if primitives > 1 {
+        raw.notes.push(format!(
+            "concatenated {primitives} glTF triangle primitives in scene order"
+        ));
+    }
+    if converted > 0 {
+        raw.notes.push(format!(
+            "converted {converted} triangle strips/fans to triangles"
+        ));
+    }
+    if !skipped.is_empty() {
+        raw.notes.push(format!(
+            "skipped {} non-triangle glTF primitives: {}",
+            skipped.len(),
+            skipped.join(", ")
+        ));
+    }
+    Ok(raw)
+}
+
+/// Read an accessor's components as f64, `count × dims` values, applying
+/// sparse substitution and integer normalization. Every range is checked.
+fn read_accessor(
+    accessor: &gltf::Accessor,
+    buffers: &[gltf::buffer::Data],
+    dims: usize,
+) -> Result<Vec<f64>, String> {
+    use gltf::accessor::{DataType, Dimensions};
+
+    let multiplicity = match accessor.dimensions() {
+        Dimensions::Scalar => 1,
+        Dimensions::Vec2 => 2,
+        Dimensions::Vec3 => 3,
+        Dimensions::Vec4 => 4,
+        other => return Err(format!("unexpected accessor type {other:?}")),
+    };
+    if multiplicity != dims {
+        return Err(format!(
+            "expected {dims} components per element, found {:?}",
+            accessor.dimensions()
+        ));
+    }
+    let data_type = accessor.data_type();
+    let component = data_type.size();
+    let element = component * dims;
+    let count = accessor.count();
+    let normalized = accessor.normalized();
+    let decode = |b: &[u8]| -> f64 {
+        let v = match data_type {
+            DataType::I8 => b[0] as i8 as f64,
+            DataType::U8 => b[0] as f64,
+            DataType::I16 => i16::from_le_bytes([b[0], b[1]]) as f64,
+            DataType::U16 => u16::from_le_bytes([b[0], b[1]]) as f64,
+            DataType::U32 => u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as f64,
+            DataType::F32 => f32::from_le_bytes([b[0], b[1], b[2], b[3]]) as f64,
+        };
+        if !normalized {
+            return v;
+        }
+        match data_type {
+            DataType::I8 => (v / 127.0).max(-1.0),
+            DataType::U8 => v / 255.0,
+            DataType::I16 => (v / 32767.0).max(-1.0),
+            DataType::U16 => v / 65535.0,
+            _ => v,
+        }
+    };
+    // The bytes of a buffer view, range-checked.
+    let view_bytes = |view: &gltf::buffer::View| -> Result<&[u8], String> {
+        let data = buffers
+            .get(view.buffer().index())
+            .ok_or("missing buffer data")?;
+        let end = view
+            .offset()
+            .checked_add(view.length())
+            .ok_or("buffer view overflows")?;
+        data.get(view.offset()..end)
+            .ok_or_else(|| format!("buffer view {} runs past its buffer", view.index()))
+    };
+    let mut out = vec![0.0f64; count.checked_mul(dims).ok_or("accessor count overflows")?];
+    if let Some(view) = accessor.view() {
+        let bytes = view_bytes(&view)?;
+        let stride = view.stride().unwrap_or(element).max(element);
+        for (i, e) in strided(bytes, accessor.offset(), stride, count, element)?
+            .into_iter()
+            .enumerate()
+        {
+            for k in 0..dims {
+                out[i * dims + k] = decode(&e[k * component..]);
+            }
+        }
+    }
+    if let Some(sparse) = accessor.sparse() {
+        use gltf::accessor::sparse::IndexType;
+        let n = sparse.count();
+        let idx = sparse.indices();
+        let index_size = match idx.index_type() {
+            IndexType::U8 => 1,
+            IndexType::U16 => 2,
+            IndexType::U32 => 4,
+        };
+        let index_bytes = view_bytes(&idx.view())?;
+        let indices = strided(index_bytes, idx.offset(), index_size, n, index_size)?;
+        let values = sparse.values();
+        let value_bytes = view_bytes(&values.view())?;
+        let values = strided(value_bytes, values.offset(), element, n, element)?;
+        for (ib, vb) in indices.into_iter().zip(values) {
+            let i = match index_size {
+                1 => ib[0] as usize,
+                2 => u16::from_le_bytes([ib[0], ib[1]]) as usize,
+                _ => u32::from_le_bytes([ib[0], ib[1], ib[2], ib[3]]) as usize,
+            };
+            if i >= count {
+                return Err(format!(
+                    "sparse index {i} is past the accessor's {count} elements"
+                ));
+            }
+            for k in 0..dims {
+                out[i * dims + k] = decode(&vb[k * component..]);
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// `n` elements of `size` bytes at `offset` with `stride` in `bytes`, range-checked.
+fn strided(
+    bytes: &[u8],
+    offset: usize,
+    stride: usize,
+    n: usize,
+    size: usize,
+) -> Result<Vec<&[u8]>, String> {
+    if n == 0 {
+        return Ok(Vec::new());
+    }
+    let end = (n - 1)
+        .checked_mul(stride)
+        .and_then(|s| s.checked_add(offset))
+        .and_then(|s| s.checked_add(size))
+        .ok_or("accessor range overflows")?;
+    if end > bytes.len() {
+        return Err(format!(
+            "{n} elements need {end} bytes, the buffer view has {}",
+            bytes.len()
+        ));
+    }
+    Ok((0..n)
+        .map(|i| &bytes[offset + i * stride..offset + i * stride + size])
+        .collect())
+}
+
+// ---------------------------------------------------------------- writing
+
 /// Write `positions` with `mesh`'s triangles; the format follows the extension
-/// (.obj, .ply, .glb, .stl). Written to a temporary file and renamed.
+/// (.obj, .ply, .glb, .stl, .off). Written to a temporary file and renamed.
+///
+/// `positions`: `#V`, one per vertex of `mesh` (e.g. a deformed frame);
+/// `mesh.triangles`: `#F`. OBJ, OFF (shortest round-trip decimal) and PLY
+/// (binary little endian, `double` coordinates) reproduce the f64 positions
+/// bit for bit on reload; STL and GLB store f32. STL, which has no shared
+/// vertices, writes each triangle's corners and a unit face normal.
+///
+/// # Errors
+/// [`MeshError::UnsupportedWriteFormat`] for another extension,
+/// [`MeshError::Io`] if the file cannot be written.
+///
+/// # Panics
+/// If `positions.len() != mesh.positions.len()`.
+#[track_caller]
 pub fn write_mesh(
-    _path: &Path,
-    _mesh: &TriMesh,
-    _positions: &[nalgebra::Point3<f64>],
+    path: &Path,
+    mesh: &TriMesh,
+    positions: &[nalgebra::Point3<f64>],
 ) -> Result<(), MeshError> {
-    unimplemented!()
+    assert_eq!(
+        positions.len(),
+        mesh.positions.len(),
+        "write_mesh: {} positions for a mesh of {} vertices",
+        positions.len(),
+        mesh.positions.len()
+    );
+    let unsupported = || MeshError::UnsupportedWriteFormat {
+        path: path.to_path_buf(),
+    };
+    let format = format_of(path).ok_or_else(unsupported)?;
+    let triangles = &mesh.triangles;
+    let result = match format {
+        Format::Obj => crate::output::atomic::write_atomic_with(path, |w| {
+            writeln!(w, "# written by tubemorph")?;
+            for p in positions {
+                writeln!(w, "v {} {} {}", p.x, p.y, p.z)?;
+            }
+            for t in triangles {
+                writeln!(w, "f {} {} {}", t[0] + 1, t[1] + 1, t[2] + 1)?;
+            }
+            Ok(())
+        }),
+        Format::Off => crate::output::atomic::write_atomic_with(path, |w| {
+            writeln!(w, "OFF\n{} {} 0", positions.len(), triangles.len())?;
+            for p in positions {
+                writeln!(w, "{} {} {}", p.x, p.y, p.z)?;
+            }
+            for t in triangles {
+                writeln!(w, "3 {} {} {}", t[0], t[1], t[2])?;
+            }
+            Ok(())
+        }),
+        Format::Ply => crate::output::atomic::write_atomic_with(path, |w| {
+            write!(
+                w,
+                "ply\nformat binary_little_endian 1.0\ncomment written by tubemorph\n\
+                 element vertex {}\nproperty double x\nproperty double y\nproperty double z\n\
+                 element face {}\nproperty list uchar uint vertex_indices\nend_header\n",
+                positions.len(),
+                triangles.len()
+            )?;
+            for p in positions {
+                for c in [p.x, p.y, p.z] {
+                    w.write_all(&c.to_le_bytes())?;
+                }
+            }
+            for t in triangles {
+                w.write_all(&[3u8])?;
+                for i in t {
+                    w.write_all(&i.to_le_bytes())?;
+                }
+            }
+            Ok(())
+        }),
+        Format::Stl => crate::output::atomic::write_atomic_with(path, |w| {
+            let stl = triangles.iter().map(|t| {
+                let [a, b, c] = t.map(|i| positions[i as usize]);
+                let n = (b - a).cross(&(c - a));
+                let n = n.try_normalize(0.0).unwrap_or_else(Vector3::zeros);
+                let vertex =
+                    |p: Point3<f64>| stl_io::Vertex::new([p.x as f32, p.y as f32, p.z as f32]);
+                stl_io::Triangle {
+                    normal: stl_io::Normal::new([n.x as f32, n.y as f32, n.z as f32]),
+                    vertices: [vertex(a), vertex(b), vertex(c)],
+                }
+            });
+            stl_io::write_stl(w, stl)
+        }),
+        Format::Glb => crate::output::atomic::write_atomic(
+            path,
+            &crate::output::gltf::mesh_glb_bytes(positions, triangles),
+        ),
+        Format::Gltf => return Err(unsupported()),
+    };
+    result.map_err(|source| MeshError::Io {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn write(dir: &Path, name: &str, bytes: &[u8]) -> PathBuf {
+        let p = dir.join(name);
+        std::fs::write(&p, bytes).unwrap();
+        p
+    }
+
+    #[test]
+    fn obj_polygons_negative_indices_and_slashes() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = write(
+            dir.path(),
+            "q.OBJ",
+            b"mtllib x.mtl\no thing\nv 0 0 0\nv 1 0 0\nvt 0 0\nvn 0 0 1\nv 1 1 0\nv 0 1 0 # c\n\
+              usemtl m\ns 1\nf 1/1/1 2/1/1 3//1 4/1\nf -4 -2 -1\n",
+        );
+        let m = load_mesh(&p).unwrap();
+        assert_eq!(m.mesh.positions.len(), 4);
+        assert_eq!(m.mesh.triangles, vec![[0, 1, 2], [0, 2, 3], [0, 2, 3]]);
+        assert!(m.welded_from.is_none());
+    }
+
+    #[test]
+    fn obj_errors_name_line() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = write(dir.path(), "a.obj", b"v 0 0 0\nv 1 x 0\n");
+        let e = load_mesh(&p).unwrap_err().to_string();
+        assert!(e.contains("a.obj") && e.contains("line 2"), "{e}");
+        let p = write(
+            dir.path(),
+            "b.obj",
+            b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 -4\n",
+        );
+        let e = load_mesh(&p).unwrap_err().to_string();
+        assert!(e.contains("line 4"), "{e}");
+        let p = write(dir.path(), "c.obj", b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 0\n");
+        assert!(load_mesh(&p).unwrap_err().to_string().contains("index 0"));
+        let p = write(dir.path(), "d.obj", b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2\n");
+        assert!(matches!(load_mesh(&p), Err(MeshError::Parse { .. })));
+        let p = write(
+            dir.path(),
+            "e.obj",
+            b"v 0 0 0\nv inf 0 0\nv 0 1 0\nf 1 2 3\n",
+        );
+        assert!(matches!(
+            load_mesh(&p),
+            Err(MeshError::NonFinite { vertex: 1, .. })
+        ));
+    }
+
+    #[test]
+    fn off_variants() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = write(
+            dir.path(),
+            "a.off",
+            b"# comment\nCOFF\n4 1 0\n0 0 0 255 0 0 255\n1 0 0 255 0 0 255\n1 1 0 1 2 3 4\n\
+              0 1 0 1 2 3 4\n4 0 1 2 3 9 9 9\n",
+        );
+        let m = load_mesh(&p).unwrap();
+        assert_eq!(m.mesh.triangles, vec![[0, 1, 2], [0, 2, 3]]);
+        let p = write(
+            dir.path(),
+            "b.off",
+            b"OFF 3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 3\n",
+        );
+        assert!(matches!(
+            load_mesh(&p),
+            Err(MeshError::BadIndex {
+                face: 0,
+                index: 3,
+                vertices: 3,
+                ..
+            })
+        ));
+    }
+
+    #[test]
+    fn ply_ascii_with_extra_properties() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = write(
+            dir.path(),
+            "a.ply",
+            b"ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\n\
+              property float z\nproperty uchar red\nelement face 1\nproperty list uchar int \
+              vertex_index\nproperty float quality\nend_header\n0 0 0 1\n1 0 0 1\n1 1 0 1\n\
+              0 1 0 1\n4 0 1 2 3 0.5\n",
+        );
+        let m = load_mesh(&p).unwrap();
+        assert_eq!(m.mesh.triangles, vec![[0, 1, 2], [0, 2, 3]]);
+        assert_eq!(m.mesh.positions[2], Point3::new(1.0, 1.0, 0.0));
+    }
+
+    #[test]
+    fn stl_ascii_welds() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = write(
+            dir.path(),
+            "a.stl",
+            b"solid t\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\nvertex 0 1 0\n\
+              endloop\nendfacet\nfacet normal 0 0 1\nouter loop\nvertex 1 0 0\nvertex 1 1 0\n\
+              vertex -0 1 0\nendloop\nendfacet\nendsolid t\n",
+        );
+        let m = load_mesh(&p).unwrap();
+        assert_eq!(m.mesh.positions.len(), 4);
+        assert_eq!(m.mesh.triangles, vec![[0, 1, 2], [1, 3, 2]]);
+        assert_eq!(m.welded_from.as_deref(), Some(&[0, 1, 2, 1, 3, 2][..]));
+        assert!(m.notes[0].contains("6 STL corners into 4 vertices"));
+    }
+
+    #[test]
+    fn unknown_extension() {
+        let e = load_mesh(Path::new("mesh.xyz")).unwrap_err();
+        assert!(matches!(e, MeshError::UnsupportedFormat { .. }));
+        let m = TriMesh::default();
+        let e = write_mesh(Path::new("mesh.gltf"), &m, &[]).unwrap_err();
+        assert!(e.to_string().contains("mesh.gltf"));
+    }
 }

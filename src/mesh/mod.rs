@@ -9,6 +9,8 @@
 pub mod intersect;
 pub mod io;
 pub mod operators;
+pub mod procedural;
+pub mod spatial;
 pub mod topology;
 
 use nalgebra::{Point3, Vector3};
@@ -57,6 +59,9 @@ pub enum MeshError {
     /// The file holds no triangles.
     #[error("{path}: the mesh has no triangles")]
     Empty { path: PathBuf },
+    /// The file extension names no format tubemorph writes.
+    #[error("{path}: cannot write this mesh format (expected .obj, .ply, .stl, .off or .glb)")]
+    UnsupportedWriteFormat { path: PathBuf },
 }
 
 impl TriMesh {
@@ -68,9 +73,11 @@ impl TriMesh {
     /// Axis-aligned bounding box `(min, max)`; `None` for an empty mesh.
     pub fn bounding_box(&self) -> Option<(Point3<f64>, Point3<f64>)> {
         let first = *self.positions.first()?;
-        Some(self.positions.iter().fold((first, first), |(lo, hi), p| {
-            (lo.inf(p), hi.sup(p))
-        }))
+        Some(
+            self.positions
+                .iter()
+                .fold((first, first), |(lo, hi), p| (lo.inf(p), hi.sup(p))),
+        )
     }
 
     /// Length of the bounding box diagonal (0 for an empty mesh).

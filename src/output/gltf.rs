@@ -1,7 +1,893 @@
-//! glTF writers. PLACEHOLDER — implemented by the output work.
-use nalgebra::Point3;
+//! Stage 5a: glTF 2.0 binary (GLB) writers and a small reader for checks.
+//!
+//! Takes positions (f64, one per vertex, `#V`) and triangles (`u32` vertex
+//! indices, `#F`) and gives GLB files, written as f32:
+//!
+//! - [`mesh_glb_bytes`]: one triangle mesh with recomputed smooth normals.
+//! - [`skeleton_glb_bytes`]: the mesh plus debug polylines (the centerline as
+//!   a `LINE_STRIP`, each cross section as a `LINE_LOOP`), one node each.
+//! - [`MorphSequenceWriter`]: a whole animation in one file: the rest mesh as
+//!   the base, one morph target per frame, and a `STEP` weights animation
+//!   that shows frame `k` (only target `k` at weight 1) at time `k / fps`.
+//!   Blender imports the targets as shape keys named from
+//!   `mesh.extras.targetNames`, and glTF time `t` as frame `t · fps`.
+//! - [`read_glb_positions`] and [`read_glb_morph_frames`]: read positions back
+//!   (f32 precision) for checks and tests.
+//!
+//! Every file follows what the Khronos validator (`tools/validate_gltf.sh`)
+//! asks for: `min`/`max` on every `POSITION` accessor (morph targets and the
+//! animation time accessor too), 4-byte aligned offsets, `ELEMENT_ARRAY_BUFFER`
+//! views for indices, `ARRAY_BUFFER` views for vertex data, no target on
+//! animation views, and unit normals (a vertex whose area-weighted normal is
+//! zero gets +Z).
+//!
+//! Positions must be finite: glTF bounds cannot hold NaN or infinity (the
+//! mesh loader refuses such input, and the deformation never makes it).
 
-/// A GLB holding one triangle mesh (positions as f32, recomputed normals, u32 indices).
-pub fn mesh_glb_bytes(_positions: &[Point3<f64>], _triangles: &[[u32; 3]]) -> Vec<u8> {
-    unimplemented!()
+use gltf_json as json;
+use json::validation::{Checked, USize64};
+use json::Index;
+use nalgebra::{Point3, Vector3};
+use std::collections::BTreeMap;
+use std::path::Path;
+
+const GENERATOR: &str = concat!("tubemorph ", env!("CARGO_PKG_VERSION"));
+
+/// A polyline drawn into a debug GLB (centerline, cross-section loop).
+#[derive(Clone, Debug, PartialEq)]
+pub struct DebugPolyline {
+    /// Points in order, at least two to be drawn.
+    pub points: Vec<Point3<f64>>,
+    /// `true` draws a `LINE_LOOP` (last point joined to the first), `false` a `LINE_STRIP`.
+    pub closed: bool,
+    /// Linear RGB colour in [0, 1], used as base colour and emission.
+    pub color: [f32; 3],
+    /// Node and mesh name.
+    pub name: String,
+}
+
+/// A GLB holding one triangle mesh: positions as f32, recomputed smooth
+/// (area-weighted) normals, u32 indices and one default material.
+///
+/// `positions`: `#V`; `triangles`: `#F` vertex indices into `positions`.
+/// An empty `positions` gives a valid GLB with an empty scene; no triangles
+/// but some positions gives a `POINTS` primitive.
+///
+/// # Panics
+/// If a triangle refers to a vertex outside `positions` (a caller bug).
+///
+/// ```
+/// use nalgebra::Point3;
+/// let p = [Point3::origin(), Point3::new(1.0, 0.0, 0.0), Point3::new(0.0, 1.0, 0.0)];
+/// let glb = tubemorph::output::gltf::mesh_glb_bytes(&p, &[[0, 1, 2]]);
+/// assert_eq!(&glb[..4], b"glTF");
+/// ```
+#[track_caller]
+pub fn mesh_glb_bytes(positions: &[Point3<f64>], triangles: &[[u32; 3]]) -> Vec<u8> {
+    check_indices(positions.len(), triangles);
+    let mut b = Builder::new(Vec::new());
+    let mut nodes = Vec::new();
+    if let Some(mesh) = b.triangle_mesh("mesh", positions, triangles, None) {
+        nodes.push(b.node("mesh", mesh));
+    }
+    b.finish(nodes)
+}
+
+/// A debug GLB: the triangle mesh (as in [`mesh_glb_bytes`]) plus each
+/// polyline as its own mesh and node, with its own coloured material.
+///
+/// Nodes come in this order: the mesh (named `mesh`), then the polylines in
+/// the order given, named after [`DebugPolyline::name`]. Open polylines are
+/// `LINE_STRIP` primitives, closed ones `LINE_LOOP`. A polyline with fewer
+/// than two points still gets its named node, but without a mesh.
+///
+/// The line materials are plain metallic-roughness materials with the colour
+/// as base colour and as emission (so they read as flat colour in most
+/// viewers); `KHR_materials_unlit` would need gltf-json's feature of that name.
+///
+/// # Panics
+/// If a triangle refers to a vertex outside `positions` (a caller bug).
+#[track_caller]
+pub fn skeleton_glb_bytes(
+    positions: &[Point3<f64>],
+    triangles: &[[u32; 3]],
+    polylines: &[DebugPolyline],
+) -> Vec<u8> {
+    check_indices(positions.len(), triangles);
+    let mut b = Builder::new(Vec::new());
+    let mut nodes = Vec::new();
+    if let Some(mesh) = b.triangle_mesh("mesh", positions, triangles, None) {
+        nodes.push(b.node("mesh", mesh));
+    }
+    for line in polylines {
+        if line.points.len() < 2 {
+            nodes.push(b.root.push(json::Node {
+                name: Some(line.name.clone()),
+                ..Default::default()
+            }));
+            continue;
+        }
+        let data: Vec<[f32; 3]> = line.points.iter().map(to_f32).collect();
+        let offset = b.append_vec3(&data);
+        let pos = b.vec3_accessor(offset, &data, true, Some(json::buffer::Target::ArrayBuffer));
+        let [r, g, bl] = line.color.map(|c| c.clamp(0.0, 1.0));
+        let material = b.root.push(json::Material {
+            name: Some(line.name.clone()),
+            pbr_metallic_roughness: json::material::PbrMetallicRoughness {
+                base_color_factor: json::material::PbrBaseColorFactor([r, g, bl, 1.0]),
+                metallic_factor: json::material::StrengthFactor(0.0),
+                roughness_factor: json::material::StrengthFactor(1.0),
+                ..Default::default()
+            },
+            emissive_factor: json::material::EmissiveFactor([r, g, bl]),
+            ..Default::default()
+        });
+        let mode = if line.closed {
+            json::mesh::Mode::LineLoop
+        } else {
+            json::mesh::Mode::LineStrip
+        };
+        let mesh = b.root.push(json::Mesh {
+            extensions: None,
+            extras: None,
+            name: Some(line.name.clone()),
+            primitives: vec![json::mesh::Primitive {
+                attributes: BTreeMap::from([(
+                    Checked::Valid(json::mesh::Semantic::Positions),
+                    pos,
+                )]),
+                extensions: None,
+                extras: None,
+                indices: None,
+                material: Some(material),
+                mode: Checked::Valid(mode),
+                targets: None,
+            }],
+            weights: None,
+        });
+        nodes.push(b.node(&line.name, mesh));
+    }
+    b.finish(nodes)
+}
+
+/// Streams an animation into one GLB of morph targets: the rest mesh is the
+/// base, every frame is one target (POSITION deltas, and NORMAL deltas unless
+/// turned off with [`MorphSequenceWriter::with_normals`]), and a `STEP`
+/// weights animation shows frame `k` alone at time `k / fps`.
+///
+/// Frames are kept in memory as f32 deltas, already laid out as the file's
+/// binary chunk: 12 bytes per vertex per frame for positions, 12 more for
+/// normals (20k vertices × 100 frames ≈ 49 MB with normals). That is
+/// inherent to a single-file morph sequence. The weights animation holds
+/// `frames²` floats (1000 frames: 4 MB). A GLB cannot exceed 4 GiB.
+///
+/// ```no_run
+/// use nalgebra::Point3;
+/// use tubemorph::output::gltf::MorphSequenceWriter;
+/// let rest = vec![Point3::origin(), Point3::new(1.0, 0.0, 0.0), Point3::new(0.0, 1.0, 0.0)];
+/// let mut w = MorphSequenceWriter::new(&rest, &[[0, 1, 2]], 24.0);
+/// for k in 0..10 {
+///     let frame: Vec<_> = rest.iter().map(|p| p + nalgebra::Vector3::z() * k as f64).collect();
+///     w.add_frame(&format!("frame_{k:04}"), &frame);
+/// }
+/// w.finish(std::path::Path::new("out/scene.glb"))?;
+/// # Ok::<(), std::io::Error>(())
+/// ```
+pub struct MorphSequenceWriter {
+    rest: Vec<Point3<f64>>,
+    rest_normals: Vec<Vector3<f64>>,
+    triangles: Vec<[u32; 3]>,
+    fps: f64,
+    normals: bool,
+    /// Frame deltas as little-endian f32, the start of the binary chunk.
+    bin: Vec<u8>,
+    frames: Vec<FrameTarget>,
+}
+
+/// Where one frame's deltas sit in `bin`, and their bounds.
+struct FrameTarget {
+    name: String,
+    positions: (usize, [f32; 3], [f32; 3]),
+    normals: Option<(usize, [f32; 3], [f32; 3])>,
+}
+
+impl MorphSequenceWriter {
+    /// A writer for frames of the mesh `rest` (`#V`) with `triangles` (`#F`),
+    /// played at `fps` frames per second.
+    ///
+    /// # Panics
+    /// If `fps` is not finite and positive, or a triangle refers to a vertex
+    /// outside `rest` (caller bugs: the scene validates its frame rate).
+    #[track_caller]
+    pub fn new(rest: &[Point3<f64>], triangles: &[[u32; 3]], fps: f64) -> Self {
+        assert!(
+            fps.is_finite() && fps > 0.0,
+            "frame rate must be positive, got {fps}"
+        );
+        check_indices(rest.len(), triangles);
+        MorphSequenceWriter {
+            rest: rest.to_vec(),
+            rest_normals: unit_normals(rest, triangles),
+            triangles: triangles.to_vec(),
+            fps,
+            normals: true,
+            bin: Vec::new(),
+            frames: Vec::new(),
+        }
+    }
+
+    /// Whether to store NORMAL deltas beside the POSITION deltas (default
+    /// `true`: viewers that morph normals then shade each frame correctly;
+    /// Blender ignores them and recomputes). `false` halves the file.
+    ///
+    /// # Panics
+    /// If frames were already added.
+    #[track_caller]
+    pub fn with_normals(mut self, normals: bool) -> Self {
+        assert!(
+            self.frames.is_empty(),
+            "with_normals must be set before adding frames"
+        );
+        self.normals = normals;
+        self
+    }
+
+    /// Number of frames added so far.
+    pub fn frame_count(&self) -> usize {
+        self.frames.len()
+    }
+
+    /// Append the next frame (frames play in the order added). `name`
+    /// becomes the morph target's (shape key's) name; `positions` has one
+    /// entry per rest vertex, in the rest order.
+    ///
+    /// # Panics
+    /// If `positions.len()` differs from the rest vertex count (a caller bug).
+    #[track_caller]
+    pub fn add_frame(&mut self, name: &str, positions: &[Point3<f64>]) {
+        assert_eq!(
+            positions.len(),
+            self.rest.len(),
+            "frame {name:?} has {} positions, the rest mesh {}",
+            positions.len(),
+            self.rest.len()
+        );
+        let deltas = positions
+            .iter()
+            .zip(&self.rest)
+            .map(|(p, r)| vec_f32(&(p - r)));
+        let pos = append_vec3_iter(&mut self.bin, deltas);
+        let normals = self.normals.then(|| {
+            let n = unit_normals(positions, &self.triangles);
+            let deltas = n
+                .iter()
+                .zip(&self.rest_normals)
+                .map(|(n, r)| vec_f32(&(n - r)));
+            append_vec3_iter(&mut self.bin, deltas)
+        });
+        self.frames.push(FrameTarget {
+            name: name.to_owned(),
+            positions: pos,
+            normals,
+        });
+    }
+
+    /// Write the GLB to `path` atomically (temporary file + rename).
+    ///
+    /// # Errors
+    /// The I/O error, for the caller to wrap with the path.
+    pub fn finish(self, path: &Path) -> std::io::Result<()> {
+        let name = path.file_stem().map_or_else(
+            || "sequence".to_owned(),
+            |s| s.to_string_lossy().into_owned(),
+        );
+        let MorphSequenceWriter {
+            rest,
+            triangles,
+            fps,
+            bin,
+            frames,
+            ..
+        } = self;
+        let mut b = Builder::new(bin);
+        let mut targets = Vec::with_capacity(frames.len());
+        let vertex_count = rest.len();
+        for f in &frames {
+            let (offset, min, max) = f.positions;
+            let positions = Some(b.vec3_accessor_raw(offset, vertex_count, min, max, true));
+            let normals = f.normals.map(|(offset, min, max)| {
+                b.vec3_accessor_raw(offset, vertex_count, min, max, false)
+            });
+            targets.push(json::mesh::MorphTarget {
+                positions,
+                normals,
+                tangents: None,
+            });
+        }
+        let names: Vec<&str> = frames.iter().map(|f| f.name.as_str()).collect();
+        let Some(mesh) = b.triangle_mesh(&name, &rest, &triangles, Some((targets, &names))) else {
+            return crate::output::atomic::write_atomic(path, &b.finish(Vec::new()));
+        };
+        let node = b.node(&name, mesh);
+        if !frames.is_empty() {
+            let n = frames.len();
+            let times: Vec<f32> = (0..n).map(|k| (k as f64 / fps) as f32).collect();
+            let offset = b.append_f32(&times);
+            let input = b.scalar_accessor(offset, n, Some((times[0], times[n - 1])));
+            let offset = b.bin.len();
+            b.bin.reserve(n * n * 4);
+            for k in 0..n {
+                for t in 0..n {
+                    let w: f32 = if t == k { 1.0 } else { 0.0 };
+                    b.bin.extend_from_slice(&w.to_le_bytes());
+                }
+            }
+            let output = b.scalar_accessor(offset, n * n, None);
+            let mut samplers = Vec::new();
+            let sampler = Index::push(
+                &mut samplers,
+                json::animation::Sampler {
+                    extensions: None,
+                    extras: None,
+                    input,
+                    interpolation: Checked::Valid(json::animation::Interpolation::Step),
+                    output,
+                },
+            );
+            b.root.push(json::Animation {
+                extensions: None,
+                extras: None,
+                channels: vec![json::animation::Channel {
+                    sampler,
+                    target: json::animation::Target {
+                        extensions: None,
+                        extras: None,
+                        node,
+                        path: Checked::Valid(json::animation::Property::MorphTargetWeights),
+                    },
+                    extensions: None,
+                    extras: None,
+                }],
+                name: Some(name.clone()),
+                samplers,
+            });
+        }
+        let (json_bytes, bin) = b.into_parts(vec![node]);
+        crate::output::atomic::write_atomic_with(path, |w| {
+            let glb = gltf::binary::Glb {
+                header: gltf::binary::Header {
+                    magic: *b"glTF",
+                    version: 2,
+                    length: 0, // to_writer computes the real length
+                },
+                json: json_bytes.into(),
+                bin: Some(bin.as_slice().into()),
+            };
+            glb.to_writer(w).map_err(std::io::Error::other)
+        })
+    }
+}
+
+/// Positions of the first primitive of the first mesh in a glTF/GLB file,
+/// as f64 (the file holds f32). For a morph sequence these are the rest
+/// positions; see [`read_glb_morph_frames`] for the frames.
+///
+/// # Errors
+/// A message naming `path` if the file cannot be read or holds no positions.
+pub fn read_glb_positions(path: &Path) -> Result<Vec<Point3<f64>>, String> {
+    let (doc, buffers, _) = gltf::import(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let prim = first_primitive(&doc, path)?;
+    let reader = prim.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
+    let positions = reader
+        .read_positions()
+        .ok_or_else(|| format!("{}: the first primitive has no POSITION", path.display()))?;
+    Ok(positions.map(point_f64).collect())
+}
+
+/// The frames of a morph sequence written by [`MorphSequenceWriter`]: for each
+/// morph target of the first primitive of the first mesh, base + delta, as
+/// f64 (computed in f32, as a viewer would), with the target names from
+/// `mesh.extras.targetNames` (empty strings where missing).
+///
+/// # Errors
+/// A message naming `path` if the file cannot be read or is not shaped so.
+pub fn read_glb_morph_frames(path: &Path) -> Result<Vec<MorphFrame>, String> {
+    let (doc, buffers, _) = gltf::import(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let prim = first_primitive(&doc, path)?;
+    let names: Vec<String> = doc
+        .meshes()
+        .next()
+        .and_then(|m| m.extras().as_ref().map(|e| e.get().to_owned()))
+        .and_then(|s| serde_json::from_str::<serde_json::Value>(&s).ok())
+        .and_then(|v| {
+            v.get("targetNames")?.as_array().map(|a| {
+                a.iter()
+                    .map(|n| n.as_str().unwrap_or("").to_owned())
+                    .collect()
+            })
+        })
+        .unwrap_or_default();
+    let reader = prim.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
+    let base: Vec<[f32; 3]> = reader
+        .read_positions()
+        .ok_or_else(|| format!("{}: the first primitive has no POSITION", path.display()))?
+        .collect();
+    let mut frames = Vec::new();
+    for (k, (pos, _, _)) in reader.read_morph_targets().enumerate() {
+        let deltas =
+            pos.ok_or_else(|| format!("{}: morph target {k} has no POSITION", path.display()))?;
+        let p: Vec<Point3<f64>> = base
+            .iter()
+            .zip(deltas)
+            .map(|(b, d)| point_f64([b[0] + d[0], b[1] + d[1], b[2] + d[2]]))
+            .collect();
+        if p.len() != base.len() {
+            return Err(format!(
+                "{}: morph target {k} has {} positions, the base {}",
+                path.display(),
+                p.len(),
+                base.len()
+            ));
+        }
+        frames.push(MorphFrame {
+            name: names.get(k).cloned().unwrap_or_default(),
+            positions: p,
+        });
+    }
+    Ok(frames)
+}
+
+/// One frame read back from a morph sequence by [`read_glb_morph_frames`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct MorphFrame {
+    /// The morph target's name (`mesh.extras.targetNames`), or empty.
+    pub name: String,
+    /// Base + delta, `#V`.
+    pub positions: Vec<Point3<f64>>,
+}
+
+fn first_primitive<'a>(
+    doc: &'a gltf::Document,
+    path: &Path,
+) -> Result<gltf::Primitive<'a>, String> {
+    doc.meshes()
+        .next()
+        .and_then(|m| m.primitives().next())
+        .ok_or_else(|| format!("{}: the file holds no mesh primitive", path.display()))
+}
+
+#[track_caller]
+fn check_indices(vertex_count: usize, triangles: &[[u32; 3]]) {
+    if let Some((f, &t)) = triangles
+        .iter()
+        .enumerate()
+        .find(|(_, t)| t.iter().any(|&i| i as usize >= vertex_count))
+    {
+        panic!("triangle {f} {t:?} refers to a vertex outside the {vertex_count} positions");
+    }
+}
+
+fn to_f32(p: &Point3<f64>) -> [f32; 3] {
+    [p.x as f32, p.y as f32, p.z as f32]
+}
+
+fn vec_f32(v: &Vector3<f64>) -> [f32; 3] {
+    [v.x as f32, v.y as f32, v.z as f32]
+}
+
+fn point_f64(p: [f32; 3]) -> Point3<f64> {
+    Point3::new(p[0] as f64, p[1] as f64, p[2] as f64)
+}
+
+/// Area-weighted vertex normals with zero ones replaced by +Z, so every
+/// written normal is unit length.
+fn unit_normals(positions: &[Point3<f64>], triangles: &[[u32; 3]]) -> Vec<Vector3<f64>> {
+    let mut n = crate::mesh::vertex_normals(positions, triangles);
+    for v in &mut n {
+        // vertex_normals leaves zero vectors for isolated vertices and for
+        // normals that cancel; NaN from non-finite input fails the test too.
+        let unit = (v.norm_squared() - 1.0).abs() < 1e-6;
+        if !unit {
+            *v = Vector3::z();
+        }
+    }
+    n
+}
+
+/// Component-wise bounds of f32 triples (`([0; 3], [0; 3])` for none).
+fn bounds(data: impl IntoIterator<Item = [f32; 3]>) -> ([f32; 3], [f32; 3]) {
+    let mut it = data.into_iter();
+    let Some(first) = it.next() else {
+        return ([0.0; 3], [0.0; 3]);
+    };
+    it.fold((first, first), |(lo, hi), v| {
+        (
+            [lo[0].min(v[0]), lo[1].min(v[1]), lo[2].min(v[2])],
+            [hi[0].max(v[0]), hi[1].max(v[1]), hi[2].max(v[2])],
+        )
+    })
+}
+
+/// Append f32 triples to `bin` (4-byte aligned) and return (offset, min, max).
+fn append_vec3_iter(
+    bin: &mut Vec<u8>,
+    data: impl Iterator<Item = [f32; 3]>,
+) -> (usize, [f32; 3], [f32; 3]) {
+    pad4(bin);
+    let offset = bin.len();
+    let mut lo = [f32::INFINITY; 3];
+    let mut hi = [f32::NEG_INFINITY; 3];
+    for v in data {
+        for c in 0..3 {
+            lo[c] = lo[c].min(v[c]);
+            hi[c] = hi[c].max(v[c]);
+            bin.extend_from_slice(&v[c].to_le_bytes());
+        }
+    }
+    if offset == bin.len() {
+        (offset, [0.0; 3], [0.0; 3])
+    } else {
+        (offset, lo, hi)
+    }
+}
+
+fn pad4(bin: &mut Vec<u8>) {
+    while !bin.len().is_multiple_of(4) {
+        bin.push(0);
+    }
+}
+
+fn json_f32s(v: &[f32]) -> serde_json::Value {
+    serde_json::Value::from(
+        v.iter()
+            .map(|&x| serde_json::Value::from(x))
+            .collect::<Vec<_>>(),
+    )
+}
+
+/// A glTF document under construction with its binary chunk.
+struct Builder {
+    root: json::Root,
+    bin: Vec<u8>,
+    material: Option<Index<json::Material>>,
+}
+
+impl Builder {
+    /// Start with `bin` as the beginning of the binary chunk (the morph
+    /// writer's frame deltas); accessors into it are added later.
+    fn new(bin: Vec<u8>) -> Self {
+        let root = json::Root {
+            asset: json::Asset {
+                generator: Some(GENERATOR.to_owned()),
+                ..Default::default()
+            },
+            ..Default::default()
+        };
+        Builder {
+            root,
+            bin,
+            material: None,
+        }
+    }
+
+    fn append_vec3(&mut self, data: &[[f32; 3]]) -> usize {
+        append_vec3_iter(&mut self.bin, data.iter().copied()).0
+    }
+
+    fn append_f32(&mut self, data: &[f32]) -> usize {
+        pad4(&mut self.bin);
+        let offset = self.bin.len();
+        for x in data {
+            self.bin.extend_from_slice(&x.to_le_bytes());
+        }
+        offset
+    }
+
+    fn view(
+        &mut self,
+        offset: usize,
+        length: usize,
+        target: Option<json::buffer::Target>,
+    ) -> Index<json::buffer::View> {
+        debug_assert_eq!(offset % 4, 0);
+        self.root.push(json::buffer::View {
+            buffer: Index::new(0),
+            byte_length: USize64::from(length),
+            byte_offset: Some(USize64::from(offset)),
+            byte_stride: None,
+            name: None,
+            target: target.map(Checked::Valid),
+            extensions: None,
+            extras: None,
+        })
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn accessor(
+        &mut self,
+        view: Index<json::buffer::View>,
+        count: usize,
+        component: json::accessor::ComponentType,
+        type_: json::accessor::Type,
+        min: Option<serde_json::Value>,
+        max: Option<serde_json::Value>,
+    ) -> Index<json::Accessor> {
+        self.root.push(json::Accessor {
+            buffer_view: Some(view),
+            byte_offset: None,
+            count: USize64::from(count),
+            component_type: Checked::Valid(json::accessor::GenericComponentType(component)),
+            extensions: None,
+            extras: None,
+            type_: Checked::Valid(type_),
+            min,
+            max,
+            name: None,
+            normalized: false,
+            sparse: None,
+        })
+    }
+
+    /// A VEC3 f32 accessor over `data`, already appended at `offset`.
+    fn vec3_accessor(
+        &mut self,
+        offset: usize,
+        data: &[[f32; 3]],
+        with_bounds: bool,
+        target: Option<json::buffer::Target>,
+    ) -> Index<json::Accessor> {
+        let (lo, hi) = bounds(data.iter().copied());
+        let view = self.view(offset, data.len() * 12, target);
+        let (min, max) = if with_bounds {
+            (Some(json_f32s(&lo)), Some(json_f32s(&hi)))
+        } else {
+            (None, None)
+        };
+        use json::accessor::{ComponentType, Type};
+        self.accessor(view, data.len(), ComponentType::F32, Type::Vec3, min, max)
+    }
+
+    /// A VEC3 f32 morph-target accessor over `count` triples already
+    /// appended at `offset`, with the bounds computed while appending.
+    fn vec3_accessor_raw(
+        &mut self,
+        offset: usize,
+        count: usize,
+        min: [f32; 3],
+        max: [f32; 3],
+        with_bounds: bool,
+    ) -> Index<json::Accessor> {
+        let view = self.view(offset, count * 12, Some(json::buffer::Target::ArrayBuffer));
+        let (min, max) = if with_bounds {
+            (Some(json_f32s(&min)), Some(json_f32s(&max)))
+        } else {
+            (None, None)
+        };
+        use json::accessor::{ComponentType, Type};
+        self.accessor(view, count, ComponentType::F32, Type::Vec3, min, max)
+    }
+
+    /// A SCALAR f32 animation accessor (no buffer-view target).
+    fn scalar_accessor(
+        &mut self,
+        offset: usize,
+        count: usize,
+        bounds: Option<(f32, f32)>,
+    ) -> Index<json::Accessor> {
+        let view = self.view(offset, count * 4, None);
+        let (min, max) = match bounds {
+            Some((lo, hi)) => (Some(json_f32s(&[lo])), Some(json_f32s(&[hi]))),
+            None => (None, None),
+        };
+        use json::accessor::{ComponentType, Type};
+        self.accessor(view, count, ComponentType::F32, Type::Scalar, min, max)
+    }
+
+    fn default_material(&mut self) -> Index<json::Material> {
+        if let Some(m) = self.material {
+            return m;
+        }
+        let m = self.root.push(json::Material {
+            name: Some("tube".to_owned()),
+            pbr_metallic_roughness: json::material::PbrMetallicRoughness {
+                base_color_factor: json::material::PbrBaseColorFactor([0.8, 0.8, 0.8, 1.0]),
+                metallic_factor: json::material::StrengthFactor(0.0),
+                roughness_factor: json::material::StrengthFactor(0.6),
+                ..Default::default()
+            },
+            ..Default::default()
+        });
+        self.material = Some(m);
+        m
+    }
+
+    /// The triangle mesh (positions, normals, indices, default material),
+    /// with optional morph targets and their names. `None` for no positions.
+    fn triangle_mesh(
+        &mut self,
+        name: &str,
+        positions: &[Point3<f64>],
+        triangles: &[[u32; 3]],
+        morph: Option<(Vec<json::mesh::MorphTarget>, &[&str])>,
+    ) -> Option<Index<json::Mesh>> {
+        use json::buffer::Target;
+        use json::mesh::Semantic;
+        if positions.is_empty() {
+            return None;
+        }
+        let p: Vec<[f32; 3]> = positions.iter().map(to_f32).collect();
+        let offset = self.append_vec3(&p);
+        let pos = self.vec3_accessor(offset, &p, true, Some(Target::ArrayBuffer));
+        drop(p);
+        let mut attributes = BTreeMap::from([(Checked::Valid(Semantic::Positions), pos)]);
+        let mut indices = None;
+        let mode = if triangles.is_empty() {
+            json::mesh::Mode::Points
+        } else {
+            let n: Vec<[f32; 3]> = unit_normals(positions, triangles)
+                .iter()
+                .map(vec_f32)
+                .collect();
+            let offset = self.append_vec3(&n);
+            let nrm = self.vec3_accessor(offset, &n, false, Some(Target::ArrayBuffer));
+            attributes.insert(Checked::Valid(Semantic::Normals), nrm);
+            pad4(&mut self.bin);
+            let offset = self.bin.len();
+            for i in triangles.iter().flatten() {
+                self.bin.extend_from_slice(&i.to_le_bytes());
+            }
+            let view = self.view(
+                offset,
+                triangles.len() * 12,
+                Some(Target::ElementArrayBuffer),
+            );
+            let max = triangles.iter().flatten().copied().max().unwrap_or(0);
+            let min = triangles.iter().flatten().copied().min().unwrap_or(0);
+            use json::accessor::{ComponentType, Type};
+            indices = Some(self.accessor(
+                view,
+                triangles.len() * 3,
+                ComponentType::U32,
+                Type::Scalar,
+                Some(serde_json::json!([min])),
+                Some(serde_json::json!([max])),
+            ));
+            json::mesh::Mode::Triangles
+        };
+        let material = Some(self.default_material());
+        let (targets, extras, weights) = match morph {
+            Some((targets, names)) if !targets.is_empty() => {
+                let extras = serde_json::value::to_raw_value(&serde_json::json!({
+                    "targetNames": names,
+                }))
+                .ok();
+                let weights = vec![0.0; targets.len()];
+                (Some(targets), extras, Some(weights))
+            }
+            _ => (None, None, None),
+        };
+        Some(self.root.push(json::Mesh {
+            extensions: None,
+            extras,
+            name: Some(name.to_owned()),
+            primitives: vec![json::mesh::Primitive {
+                attributes,
+                extensions: None,
+                extras: None,
+                indices,
+                material,
+                mode: Checked::Valid(mode),
+                targets,
+            }],
+            weights,
+        }))
+    }
+
+    fn node(&mut self, name: &str, mesh: Index<json::Mesh>) -> Index<json::Node> {
+        self.root.push(json::Node {
+            mesh: Some(mesh),
+            name: Some(name.to_owned()),
+            ..Default::default()
+        })
+    }
+
+    /// The JSON chunk and the binary chunk, with a scene of `nodes`.
+    fn into_parts(mut self, nodes: Vec<Index<json::Node>>) -> (Vec<u8>, Vec<u8>) {
+        pad4(&mut self.bin);
+        if !self.bin.is_empty() {
+            self.root.push(json::Buffer {
+                byte_length: USize64::from(self.bin.len()),
+                name: None,
+                uri: None,
+                extensions: None,
+                extras: None,
+            });
+        }
+        // An empty scene cannot be written (`scene.nodes` must not be
+        // empty), so a document without nodes has no scene at all.
+        if !nodes.is_empty() {
+            let scene = self.root.push(json::Scene {
+                extensions: None,
+                extras: None,
+                name: None,
+                nodes,
+            });
+            self.root.scene = Some(scene);
+        }
+        let json_bytes = self
+            .root
+            .to_vec()
+            .expect("serializing a glTF document built in memory cannot fail");
+        (json_bytes, self.bin)
+    }
+
+    fn finish(self, nodes: Vec<Index<json::Node>>) -> Vec<u8> {
+        let (json_bytes, bin) = self.into_parts(nodes);
+        let glb = gltf::binary::Glb {
+            header: gltf::binary::Header {
+                magic: *b"glTF",
+                version: 2,
+                length: 0, // to_vec computes the real length
+            },
+            json: json_bytes.into(),
+            bin: (!bin.is_empty()).then(|| bin.into()),
+        };
+        glb.to_vec().expect("writing a GLB into memory cannot fail")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn quad() -> (Vec<Point3<f64>>, Vec<[u32; 3]>) {
+        let p = vec![
+            Point3::new(0.0, 0.0, 0.0),
+            Point3::new(1.0, 0.0, 0.0),
+            Point3::new(1.0, 1.0, 0.0),
+            Point3::new(0.0, 1.0, 0.0),
+            Point3::new(5.0, 5.0, 5.0), // isolated: normal falls back to +Z
+        ];
+        (p, vec![[0, 1, 2], [0, 2, 3]])
+    }
+
+    #[test]
+    fn mesh_glb_parses_with_bounds_and_unit_normals() {
+        let (p, t) = quad();
+        let bytes = mesh_glb_bytes(&p, &t);
+        let g = gltf::Gltf::from_slice(&bytes).unwrap();
+        let acc: Vec<_> = g.accessors().collect();
+        let prim = g.meshes().next().unwrap().primitives().next().unwrap();
+        let pos = prim.get(&gltf::Semantic::Positions).unwrap();
+        assert!(pos.min().is_some() && pos.max().is_some());
+        assert_eq!(pos.max().unwrap(), serde_json::json!([5.0, 5.0, 5.0]));
+        assert_eq!(prim.indices().unwrap().count(), 6);
+        for a in acc {
+            let v = a.view().unwrap();
+            assert_eq!(v.offset() % 4, 0);
+        }
+        let blob = g.blob.as_ref().unwrap();
+        let reader = prim.reader(|_| Some(&blob[..]));
+        for n in reader.read_normals().unwrap() {
+            let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+            assert!((len - 1.0).abs() < 1e-6);
+        }
+    }
+
+    #[test]
+    fn empty_inputs_still_make_valid_files() {
+        let bytes = mesh_glb_bytes(&[], &[]);
+        let g = gltf::Gltf::from_slice(&bytes).unwrap();
+        assert_eq!(g.meshes().count(), 0);
+        let bytes = mesh_glb_bytes(&[Point3::origin()], &[]);
+        let g = gltf::Gltf::from_slice(&bytes).unwrap();
+        let prim = g.meshes().next().unwrap().primitives().next().unwrap();
+        assert_eq!(prim.mode(), gltf::mesh::Mode::Points);
+    }
+
+    #[test]
+    #[should_panic(expected = "outside")]
+    fn bad_index_is_a_caller_bug() {
+        mesh_glb_bytes(&[Point3::origin()], &[[0, 1, 2]]);
+    }
 }

@@ -1,1 +1,353 @@
-//! PLACEHOLDER — EXR and PNG image output (renderer work).
+//! Image files from rendered frames: EXR for compositing, PNG previews, a
+//! contact sheet of a whole sequence, and an animated GIF.
+//!
+//! - EXR ([`write_exr`]): channels `R`, `G`, `B`, `A` (half float, linear,
+//!   premultiplied), `Z` (float, camera-space distance, +∞ for background) and
+//!   `N.X`, `N.Y`, `N.Z` (float, world-space normal), ZIP-compressed scan lines.
+//! - PNG ([`write_png`]): 8-bit sRGB with straight alpha after a tone map
+//!   that leaves values below 0.8 unchanged and rolls off highlights
+//!   smoothly towards 1 ([`tone_map`]).
+//!
+//! Every file is written completely or not at all (a temporary file beside
+//! it, then renamed). Frames of a sequence are named
+//! [`frame_file_name`]`("scene", 1, "exr")` = `scene.0001.exr`.
+
+use crate::output::atomic::{write_atomic, write_atomic_with};
+use crate::render::colormap::linear_to_srgb;
+use crate::render::{Image, RenderError};
+use image::{ImageEncoder, RgbaImage};
+use std::path::{Path, PathBuf};
+
+/// `<scene>.<frame, 4 digits>.<ext>`, frames counted from 1.
+pub fn frame_file_name(scene: &str, frame: usize, ext: &str) -> String {
+    format!("{scene}.{frame:04}.{ext}")
+}
+
+fn output_error(path: &Path, detail: impl std::fmt::Display) -> RenderError {
+    RenderError::Output {
+        path: path.to_path_buf(),
+        detail: detail.to_string(),
+    }
+}
+
+/// Encode `image` as an EXR file in memory (see the module docs for channels).
+///
+/// # Errors
+/// [`RenderError::Output`] if the exr crate refuses the image (names `path`).
+pub fn encode_exr(image: &Image, path: &Path) -> Result<Vec<u8>, RenderError> {
+    use exr::prelude::*;
+    let size = (image.width as usize, image.height as usize);
+    let half = |k: usize| -> FlatSamples {
+        FlatSamples::F16(image.rgba.iter().map(|p| f16::from_f32(p[k])).collect())
+    };
+    let normal =
+        |k: usize| -> FlatSamples { FlatSamples::F32(image.normal.iter().map(|n| n[k]).collect()) };
+    let channels = SmallVec::from_vec(vec![
+        AnyChannel::new("R", half(0)),
+        AnyChannel::new("G", half(1)),
+        AnyChannel::new("B", half(2)),
+        AnyChannel::new("A", half(3)),
+        AnyChannel::new("Z", FlatSamples::F32(image.depth.clone())),
+        AnyChannel::new("N.X", normal(0)),
+        AnyChannel::new("N.Y", normal(1)),
+        AnyChannel::new("N.Z", normal(2)),
+    ]);
+    let mut attributes = LayerAttributes::default();
+    attributes.software_name = Some(Text::from("tubemorph"));
+    let layer = Layer::new(
+        size,
+        attributes,
+        Encoding::SMALL_LOSSLESS,
+        AnyChannels::sort(channels),
+    );
+    let mut bytes = std::io::Cursor::new(Vec::new());
+    exr::image::Image::from_layer(layer)
+        .write()
+        .to_buffered(&mut bytes)
+        .map_err(|e| output_error(path, format!("encoding EXR: {e}")))?;
+    Ok(bytes.into_inner())
+}
+
+/// Write `image` to `path` as EXR.
+///
+/// # Errors
+/// [`RenderError::Output`] naming `path` on any encoding or I/O failure.
+pub fn write_exr(path: &Path, image: &Image) -> Result<(), RenderError> {
+    let bytes = encode_exr(image, path)?;
+    write_atomic(path, &bytes).map_err(|e| output_error(path, e))
+}
+
+/// The highlight roll-off used for previews: identity below the knee 0.8,
+/// then `k + (1 − k)(1 − e^{−(x − k)/(1 − k)})`, continuous in value and
+/// slope, approaching 1.
+pub fn tone_map(x: f32) -> f32 {
+    const K: f32 = 0.8;
+    if x.is_nan() || x <= 0.0 {
+        0.0
+    } else if x <= K {
+        x
+    } else {
+        K + (1.0 - K) * (1.0 - (-(x - K) / (1.0 - K)).exp())
+    }
+}
+
+/// The preview of `image`: tone-mapped, sRGB-encoded, straight alpha, 8 bits.
+pub fn to_rgba8(image: &Image) -> RgbaImage {
+    let mut out = RgbaImage::new(image.width, image.height);
+    for (dst, p) in out.pixels_mut().zip(&image.rgba) {
+        let a = p[3].clamp(0.0, 1.0);
+        let q = |v: f32| -> u8 {
+            let straight = if a > 0.0 { v / a } else { 0.0 };
+            (linear_to_srgb(tone_map(straight)) * 255.0 + 0.5).clamp(0.0, 255.0) as u8
+        };
+        dst.0 = [q(p[0]), q(p[1]), q(p[2]), (a * 255.0 + 0.5) as u8];
+    }
+    out
+}
+
+fn write_rgba8_png(path: &Path, img: &RgbaImage) -> Result<(), RenderError> {
+    write_atomic_with(path, |w| {
+        image::codecs::png::PngEncoder::new(w)
+            .write_image(
+                img.as_raw(),
+                img.width(),
+                img.height(),
+                image::ExtendedColorType::Rgba8,
+            )
+            .map_err(std::io::Error::other)
+    })
+    .map_err(|e| output_error(path, e))
+}
+
+/// Write the preview of `image` to `path` as PNG.
+///
+/// # Errors
+/// [`RenderError::Output`] naming `path`.
+pub fn write_png(path: &Path, image: &Image) -> Result<(), RenderError> {
+    write_rgba8_png(path, &to_rgba8(image))
+}
+
+/// Write the preview of `image` as PNG or EXR, chosen by the extension of
+/// `path` (`.png` or `.exr`, any case).
+///
+/// # Errors
+/// [`RenderError::Output`] for another extension or a failed write.
+pub fn write_image(path: &Path, image: &Image) -> Result<(), RenderError> {
+    match path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase)
+        .as_deref()
+    {
+        Some("png") => write_png(path, image),
+        Some("exr") => write_exr(path, image),
+        _ => Err(output_error(
+            path,
+            "unsupported image format (expected .png or .exr)",
+        )),
+    }
+}
+
+/// A 3 × 5 pixel font for frame numbers on contact sheets.
+const DIGITS: [[u8; 5]; 10] = [
+    [0b111, 0b101, 0b101, 0b101, 0b111],
+    [0b010, 0b110, 0b010, 0b010, 0b111],
+    [0b111, 0b001, 0b111, 0b100, 0b111],
+    [0b111, 0b001, 0b111, 0b001, 0b111],
+    [0b101, 0b101, 0b111, 0b001, 0b001],
+    [0b111, 0b100, 0b111, 0b001, 0b111],
+    [0b111, 0b100, 0b111, 0b101, 0b111],
+    [0b111, 0b001, 0b010, 0b010, 0b010],
+    [0b111, 0b101, 0b111, 0b101, 0b111],
+    [0b111, 0b101, 0b111, 0b001, 0b111],
+];
+
+/// Draw `number` at `(x, y)` in white on a dark box, `scale` pixels per font pixel.
+fn draw_number(img: &mut RgbaImage, number: usize, x: u32, y: u32, scale: u32) {
+    let text = number.to_string();
+    let (cw, ch) = (4 * scale, 5 * scale);
+    let box_w = cw * text.len() as u32 + scale;
+    let box_h = ch + 2 * scale;
+    for yy in y..(y + box_h).min(img.height()) {
+        for xx in x..(x + box_w).min(img.width()) {
+            img.put_pixel(xx, yy, image::Rgba([0, 0, 0, 200]));
+        }
+    }
+    for (k, c) in text.bytes().enumerate() {
+        let glyph = DIGITS[(c - b'0') as usize];
+        for (row, bits) in glyph.iter().enumerate() {
+            for col in 0..3u32 {
+                if bits & (0b100 >> col) == 0 {
+                    continue;
+                }
+                for dy in 0..scale {
+                    for dx in 0..scale {
+                        let px = x + scale + k as u32 * cw + col * scale + dx;
+                        let py = y + scale + row as u32 * scale + dy;
+                        if px < img.width() && py < img.height() {
+                            img.put_pixel(px, py, image::Rgba([255, 255, 255, 255]));
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Lay `frames` out in a grid of `columns`, each scaled to `thumb_width`
+/// pixels wide (aspect kept; all frames take the first frame's cell size),
+/// with 4 pixels between cells and the 1-based frame number in the corner.
+pub fn contact_sheet(frames: &[RgbaImage], columns: u32, thumb_width: u32) -> RgbaImage {
+    let Some(first) = frames.first() else {
+        return RgbaImage::new(1, 1);
+    };
+    let columns = columns.clamp(1, frames.len() as u32);
+    let rows = (frames.len() as u32).div_ceil(columns);
+    let tw = thumb_width.clamp(8, first.width().max(8));
+    let th = ((u64::from(first.height()) * u64::from(tw)) / u64::from(first.width().max(1))).max(1)
+        as u32;
+    let gap = 4;
+    let mut sheet = RgbaImage::from_pixel(
+        columns * (tw + gap) + gap,
+        rows * (th + gap) + gap,
+        image::Rgba([24, 24, 26, 255]),
+    );
+    let scale = (tw / 100).max(1);
+    for (i, frame) in frames.iter().enumerate() {
+        let thumb = image::imageops::resize(frame, tw, th, image::imageops::FilterType::Triangle);
+        let x = gap + (i as u32 % columns) * (tw + gap);
+        let y = gap + (i as u32 / columns) * (th + gap);
+        image::imageops::overlay(&mut sheet, &thumb, i64::from(x), i64::from(y));
+        draw_number(&mut sheet, i + 1, x + 2, y + 2, scale);
+    }
+    sheet
+}
+
+fn read_png(path: &Path) -> Result<RgbaImage, RenderError> {
+    Ok(image::open(path)
+        .map_err(|e| output_error(path, format!("reading frame: {e}")))?
+        .to_rgba8())
+}
+
+/// Write a contact sheet of the PNG files `frames` (in order) with `columns`
+/// columns and 320-pixel thumbnails.
+///
+/// # Errors
+/// [`RenderError::Output`] naming the frame that cannot be read or the sheet
+/// that cannot be written; also for an empty list.
+pub fn write_contact_sheet(
+    path: &Path,
+    frames: &[PathBuf],
+    columns: u32,
+) -> Result<(), RenderError> {
+    if frames.is_empty() {
+        return Err(output_error(path, "contact sheet of no frames"));
+    }
+    let imgs = frames
+        .iter()
+        .map(|p| read_png(p))
+        .collect::<Result<Vec<_>, _>>()?;
+    write_rgba8_png(path, &contact_sheet(&imgs, columns, 320))
+}
+
+/// Write a contact sheet of rendered `frames` with `columns` columns and
+/// 320-pixel thumbnails.
+///
+/// # Errors
+/// [`RenderError::Output`] naming `path`; also for an empty list.
+pub fn write_contact_sheet_images(
+    path: &Path,
+    frames: &[Image],
+    columns: u32,
+) -> Result<(), RenderError> {
+    if frames.is_empty() {
+        return Err(output_error(path, "contact sheet of no frames"));
+    }
+    let imgs: Vec<RgbaImage> = frames.iter().map(to_rgba8).collect();
+    write_rgba8_png(path, &contact_sheet(&imgs, columns, 320))
+}
+
+/// Write an animated, looping GIF of `frames` (PNG files, in order) at `fps`
+/// frames per second, scaled to at most `max_width` pixels wide. Colours are
+/// quantized per frame (NeuQuant), alpha is flattened onto the frame's own
+/// background.
+///
+/// # Errors
+/// [`RenderError::Output`] naming the unreadable frame or `path`.
+pub fn write_gif(
+    path: &Path,
+    frames: &[PathBuf],
+    fps: f64,
+    max_width: u32,
+) -> Result<(), RenderError> {
+    let imgs = frames
+        .iter()
+        .map(|p| read_png(p))
+        .collect::<Result<Vec<_>, _>>()?;
+    write_gif_rgba8(path, &imgs, fps, max_width)
+}
+
+/// [`write_gif`] for frames already in memory (preview pixels, see [`to_rgba8`]).
+///
+/// # Errors
+/// [`RenderError::Output`] naming `path`.
+pub fn write_gif_rgba8(
+    path: &Path,
+    frames: &[RgbaImage],
+    fps: f64,
+    max_width: u32,
+) -> Result<(), RenderError> {
+    if frames.is_empty() {
+        return Err(output_error(path, "animation of no frames"));
+    }
+    let fps = if fps.is_finite() && fps > 0.0 {
+        fps
+    } else {
+        24.0
+    };
+    let delay_ms = (1000.0 / fps).round().max(10.0) as u32;
+    let first = &frames[0];
+    let w = first.width().min(max_width.max(16));
+    let h = ((u64::from(first.height()) * u64::from(w)) / u64::from(first.width().max(1))).max(1)
+        as u32;
+    let gif_frames: Vec<image::Frame> = frames
+        .iter()
+        .map(|f| {
+            let mut small = if f.width() == w && f.height() == h {
+                f.clone()
+            } else {
+                image::imageops::resize(f, w, h, image::imageops::FilterType::Triangle)
+            };
+            for p in small.pixels_mut() {
+                p.0[3] = 255;
+            }
+            image::Frame::from_parts(small, 0, 0, image::Delay::from_numer_denom_ms(delay_ms, 1))
+        })
+        .collect();
+    write_atomic_with(path, |w| {
+        let mut enc = image::codecs::gif::GifEncoder::new_with_speed(w, 10);
+        enc.set_repeat(image::codecs::gif::Repeat::Infinite)
+            .map_err(std::io::Error::other)?;
+        enc.encode_frames(gif_frames).map_err(std::io::Error::other)
+    })
+    .map_err(|e| output_error(path, e))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tone_map_is_continuous_and_bounded() {
+        assert_eq!(tone_map(0.5), 0.5);
+        assert!((tone_map(0.8 + 1e-4) - (0.8 + 1e-4)).abs() < 1e-6);
+        assert!(tone_map(100.0) <= 1.0);
+        assert!(tone_map(2.0) > tone_map(1.5));
+    }
+
+    #[test]
+    fn frame_names() {
+        assert_eq!(frame_file_name("bend", 1, "exr"), "bend.0001.exr");
+        assert_eq!(frame_file_name("bend", 12345, "png"), "bend.12345.png");
+    }
+}

@@ -1,16 +1,39 @@
-//! Stage 2: the skeleton — centerline, cross sections, RCC smoothing
-//! (paper §4) and rotation minimizing frames (§5.1).
-//! PLACEHOLDER API — being implemented.
+//! Stage 2: the skeleton of a tube — a uniformly sampled centerline, one
+//! planar cross section per centerline point, and rotation minimizing
+//! frames (paper §4 and §5.1).
+//!
+//! [`extract_skeleton`] takes a [`TriMesh`] and gives a [`Skeleton`]:
+//! initial centerline ([`centerline`]), uniform resampling, cross sections
+//! ([`sections`]), Algorithm 1 against the relative curvature condition
+//! ([`rcc`], [`smoothing`]) and double-reflection frames.
+//!
+//! ```
+//! use tubemorph::mesh::procedural;
+//! use tubemorph::skeleton::{extract_skeleton, SkeletonSettings};
+//! let tube = procedural::straight_tube(1.0, 20.0, 32, 120, false);
+//! let skeleton = extract_skeleton(&tube, &SkeletonSettings { sections: Some(50), ..Default::default() }).unwrap();
+//! assert_eq!(skeleton.sections.len(), 50);
+//! ```
 
-use crate::curve::frames::Frame;
+pub mod centerline;
+pub mod rcc;
+pub mod sections;
+pub mod smoothing;
+
+use crate::curve::frames::{any_perpendicular, rotation_minimizing_frames, Frame};
+use crate::curve::polyline;
+use crate::mesh::{topology, TriMesh};
 use nalgebra::{Point3, Vector3};
+use std::time::Instant;
 
 /// Errors while extracting a skeleton.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum SkeletonError {
+    /// The surface does not look like a tube; the message says why.
     #[error("not a tube: {0}")]
     NotATube(String),
+    /// A user setting is unusable (e.g. fewer than 3 sections, ends off the mesh).
     #[error("{0}")]
     Input(String),
 }
@@ -26,8 +49,21 @@ pub struct CrossSection {
     pub loop_points: Vec<Point3<f64>>,
     /// True when Algorithm 1 replaced the orthogonal plane by an interpolated one.
     pub interpolated: bool,
-    /// Worst relative curvature max κ·r·cos θ over the loop (RCC holds when < 1).
+    /// Relative curvature `max κ·r·cos θ` over the loop on the modified centerline (RCC holds when < 1).
     pub rcc: f64,
+}
+
+/// Settings of the extraction. `Default` is the automatic behaviour.
+#[derive(Clone, Debug, Default)]
+pub struct SkeletonSettings {
+    /// Number of centerline points / sections; default from length and mean radius, clamped to 200..=1000.
+    pub sections: Option<usize>,
+    /// The two end points (snapped to the tube), instead of the automatic extremities.
+    pub ends: Option<[Point3<f64>; 2]>,
+    /// A whole initial centerline, instead of extracting one.
+    pub centerline: Option<Vec<Point3<f64>>>,
+    /// Maximum smoothing iterations of Algorithm 1 (default 20).
+    pub max_iterations: Option<usize>,
 }
 
 /// Counts and timings of the extraction, for reports.
@@ -37,22 +73,406 @@ pub struct SkeletonStats {
     pub violating_sections_after: usize,
     pub smoothing_iterations: usize,
     pub interpolated_sections: usize,
+    /// Neighbouring sections whose loops intersect inside the tube (checked geometrically).
     pub intersecting_neighbour_pairs: usize,
+    /// Sections whose plane cut no loop around the centerline.
+    pub empty_sections: usize,
+    /// Vertices in the tube (largest component) and in other components.
+    pub tube_vertices: usize,
+    pub other_component_vertices: usize,
+    /// Typical (median) inscribed radius.
+    pub typical_radius: f64,
+    pub open_ends: usize,
+    /// Milliseconds per stage, in order.
     pub timings_ms: Vec<(String, f64)>,
 }
 
 /// The skeleton of a tube: a uniformly sampled centerline with one cross section and one RMF per point.
 #[derive(Clone, Debug)]
 pub struct Skeleton {
-    /// The modified centerline, uniformly spaced, `N` points.
+    /// The modified centerline, uniformly spaced, `#N`.
     pub centerline: Vec<Point3<f64>>,
-    /// Unit tangents of `centerline`, `N`.
+    /// The initial centerline before Algorithm 1, resampled to `#N`.
+    pub initial_centerline: Vec<Point3<f64>>,
+    /// Unit tangents of `centerline`, `#N`.
     pub tangents: Vec<Vector3<f64>>,
-    /// Rotation minimizing frames on `centerline`, `N`.
+    /// Curvature κ of `centerline` at each point, `#N`.
+    pub curvature: Vec<f64>,
+    /// Unit Frenet normals (zero where κ = 0), `#N`.
+    pub normals: Vec<Vector3<f64>>,
+    /// Rotation minimizing frames on `centerline`, `#N`.
     pub frames: Vec<Frame>,
-    /// Cross sections, `N`, in centerline order.
+    /// Cross sections, `#N`, in centerline order.
     pub sections: Vec<CrossSection>,
     /// Arc length between neighbouring centerline points.
     pub spacing: f64,
+    /// Which vertices belong to the tube (the largest connected component), `#V`.
+    pub in_tube: Vec<bool>,
     pub stats: SkeletonStats,
+}
+
+impl Skeleton {
+    /// Total centerline length.
+    pub fn length(&self) -> f64 {
+        self.spacing * (self.centerline.len() - 1) as f64
+    }
+}
+
+fn ms(t: Instant) -> f64 {
+    t.elapsed().as_secs_f64() * 1e3
+}
+
+/// Extract the skeleton of the tube in `mesh` (its largest connected component).
+///
+/// # Errors
+/// [`SkeletonError::NotATube`] when no centerline joins two ends through the
+/// inside; [`SkeletonError::Input`] for unusable settings.
+pub fn extract_skeleton(
+    mesh: &TriMesh,
+    settings: &SkeletonSettings,
+) -> Result<Skeleton, SkeletonError> {
+    let t_all = Instant::now();
+    let mut stats = SkeletonStats::default();
+    if let Some(n) = settings.sections {
+        if n < 3 {
+            return Err(SkeletonError::Input(format!(
+                "--sections must be at least 3, got {n}"
+            )));
+        }
+    }
+    // The tube: the largest component.
+    let t = Instant::now();
+    let components = topology::connected_components(mesh);
+    let in_tube: Vec<bool> = components.label.iter().map(|&l| l == 0).collect();
+    let members: Vec<usize> = (0..mesh.positions.len()).filter(|&v| in_tube[v]).collect();
+    // Work in coordinates centred on the bounding box: scanner meshes sit far
+    // from the origin, and grid-based steps must not depend on where.
+    let origin = mesh
+        .bounding_box()
+        .map_or(Vector3::zeros(), |(lo, hi)| (lo.coords + hi.coords) * 0.5);
+    let tube = TriMesh {
+        positions: mesh.positions.iter().map(|p| p - origin).collect(),
+        triangles: mesh
+            .triangles
+            .iter()
+            .filter(|t| in_tube[t[0] as usize])
+            .copied()
+            .collect(),
+    };
+    stats.tube_vertices = members.len();
+    stats.other_component_vertices = mesh.positions.len() - members.len();
+    if tube.triangles.len() < 8 {
+        return Err(SkeletonError::NotATube(format!(
+            "the largest component has only {} triangles",
+            tube.triangles.len()
+        )));
+    }
+    let adjacency = topology::vertex_adjacency(&tube);
+    let loops = topology::boundary_loops(&tube);
+    stats.timings_ms.push(("topology".into(), ms(t)));
+
+    // Initial centerline.
+    let t = Instant::now();
+    let given_centerline: Option<Vec<Point3<f64>>> = settings
+        .centerline
+        .as_ref()
+        .map(|c| c.iter().map(|p| p - origin).collect());
+    let given_ends: Option<[Point3<f64>; 2]> = settings.ends.map(|[a, b]| [a - origin, b - origin]);
+    let initial = match (&given_centerline, &given_ends) {
+        (Some(points), _) => {
+            if points.len() < 2 || polyline::length(points) <= 0.0 {
+                return Err(SkeletonError::Input(
+                    "the centerline file needs at least two distinct points".into(),
+                ));
+            }
+            let typical = estimate_radius(&tube, points);
+            centerline::InitialCenterline {
+                points: points.clone(),
+                radii: vec![typical; points.len()],
+                ends: [
+                    centerline::TubeEnd {
+                        point: points[0],
+                        open: false,
+                    },
+                    centerline::TubeEnd {
+                        point: *points.last().unwrap(),
+                        open: false,
+                    },
+                ],
+                typical_radius: typical,
+            }
+        }
+        (None, ends) => {
+            let ends = match ends {
+                Some([a, b]) => [
+                    snap_end(&tube, &members, &loops, a)?,
+                    snap_end(&tube, &members, &loops, b)?,
+                ],
+                None => centerline::find_ends(&tube.positions, &adjacency, &members, &loops)?,
+            };
+            let normals = tube.vertex_normals();
+            centerline::initial_centerline(
+                &tube.positions,
+                &tube.triangles,
+                &normals,
+                &adjacency,
+                &members,
+                ends,
+            )?
+        }
+    };
+    stats.open_ends = initial.ends.iter().filter(|e| e.open).count();
+    stats.typical_radius = initial.typical_radius;
+    stats.timings_ms.push(("initial_centerline".into(), ms(t)));
+
+    // Smooth the medial path lightly and resample uniformly.
+    let t = Instant::now();
+    let r = initial.typical_radius;
+    let length0 = polyline::length(&initial.points);
+    if length0 <= 0.0 {
+        return Err(SkeletonError::NotATube(
+            "the centerline has zero length".into(),
+        ));
+    }
+    let fine_n = ((length0 / (0.5 * r)).ceil() as usize).clamp(16, 20_000);
+    let mut fine = polyline::resample_uniform(&initial.points, fine_n);
+    if settings.centerline.is_none() {
+        let mask = vec![true; fine.len()];
+        for _ in 0..3 {
+            fine = smooth_points(&fine, &mask, 1.5);
+        }
+    }
+    let length = polyline::length(&fine);
+    let n = settings
+        .sections
+        .unwrap_or_else(|| ((2.0 * length / r).round() as usize).clamp(200, 1000));
+    let mut ctl = polyline::resample_uniform(&fine, n);
+    let arc_fine = polyline::arc_lengths(&initial.points);
+    let reach: Vec<f64> = (0..n)
+        .map(|i| {
+            let s = length0 * i as f64 / (n - 1) as f64;
+            let j = arc_fine
+                .partition_point(|&a| a < s)
+                .min(initial.radii.len() - 1);
+            4.0 * initial.radii[j].max(r)
+        })
+        .collect();
+    let cutter = sections::SectionCutter::new(&tube.positions, tube.triangles.clone());
+    let ctx = smoothing::CutContext {
+        cutter: &cutter,
+        reach,
+    };
+    // Re-centre on the section centroids twice (the medial path is noisy on real scans).
+    if settings.centerline.is_none() {
+        for _ in 0..2 {
+            let mut secs = Vec::new();
+            smoothing::cut_sections(&ctl, &ctx, &mut secs, None);
+            let moved: Vec<Point3<f64>> = (0..n)
+                .map(|i| {
+                    let s = &secs[i];
+                    if i == 0 || i + 1 == n || s.loop_points.len() < 3 {
+                        return ctl[i];
+                    }
+                    let c = sections::loop_centroid(&s.loop_points, &s.normal);
+                    if (c - ctl[i]).norm() < ctx.reach[i] * 0.5 {
+                        c
+                    } else {
+                        ctl[i]
+                    }
+                })
+                .collect();
+            let mask = vec![true; n];
+            let sigma = (0.25 * r / (length / (n - 1) as f64)).max(0.5);
+            let smoothed = smooth_points(&moved, &mask, sigma);
+            let capped = [!initial.ends[0].open, !initial.ends[1].open];
+            ctl = polyline::resample_uniform(&reach_caps(&smoothed, capped, &tube, r), n);
+        }
+    }
+    let initial_centerline = ctl.clone();
+    stats.timings_ms.push(("resample_recentre".into(), ms(t)));
+
+    // Algorithm 1.
+    let t = Instant::now();
+    let (ctl, sections, m) =
+        smoothing::modify_centerline(ctl, &ctx, r, settings.max_iterations.unwrap_or(20));
+    stats.violating_sections_before = m.violating_before;
+    stats.violating_sections_after = m.violating_after;
+    stats.smoothing_iterations = m.iterations;
+    stats.interpolated_sections = m.interpolated;
+    stats.intersecting_neighbour_pairs = m.intersecting_pairs;
+    stats.empty_sections = sections.iter().filter(|s| s.loop_points.len() < 3).count();
+    stats.timings_ms.push(("sections_and_rcc".into(), ms(t)));
+
+    // Frames.
+    let t = Instant::now();
+    let tangents = polyline::tangents(&ctl);
+    let (curvature, normals) = polyline::curvature(&ctl);
+    let frames = rotation_minimizing_frames(&ctl, &tangents, any_perpendicular(&tangents[0]));
+    stats.timings_ms.push(("frames".into(), ms(t)));
+    stats.timings_ms.push(("total".into(), ms(t_all)));
+    let spacing = polyline::length(&ctl) / (n - 1) as f64;
+    let ctl: Vec<Point3<f64>> = ctl.iter().map(|p| p + origin).collect();
+    let initial_centerline = initial_centerline.iter().map(|p| p + origin).collect();
+    let mut sections = sections;
+    for s in &mut sections {
+        s.center += origin;
+        for p in &mut s.loop_points {
+            *p += origin;
+        }
+    }
+    Ok(Skeleton {
+        centerline: ctl,
+        initial_centerline,
+        tangents,
+        curvature,
+        normals,
+        frames,
+        sections,
+        spacing,
+        in_tube,
+        stats,
+    })
+}
+
+/// At each capped end, replace the last radius of the centerline (where the
+/// medial path veers toward the cap's rim) by its straight continuation to
+/// the cap surface, found by casting a ray along the end direction.
+fn reach_caps(
+    points: &[Point3<f64>],
+    capped: [bool; 2],
+    tube: &TriMesh,
+    r: f64,
+) -> Vec<Point3<f64>> {
+    let mut pts = points.to_vec();
+    for side in 0..2 {
+        if !capped[side] {
+            continue;
+        }
+        if side == 1 {
+            pts.reverse();
+        }
+        let arc = polyline::arc_lengths(&pts);
+        let total = *arc.last().unwrap_or(&0.0);
+        if total > 4.0 * r {
+            let cut = arc.partition_point(|&a| a < r);
+            let anchor = pts[cut];
+            // End direction: the tangent at the anchor of a quadratic least-squares fit of the
+            // centerline between 1 and 3 radii from the end, pointing toward the end.
+            let far = arc
+                .partition_point(|&a| a < 3.0 * r)
+                .max(cut + 3)
+                .min(pts.len() - 1);
+            let s0 = arc[cut];
+            let mut ata = nalgebra::Matrix3::<f64>::zeros();
+            let mut atb = nalgebra::Matrix3::<f64>::zeros();
+            for k in cut..=far {
+                let ds = (arc[k] - s0) / r;
+                let row = Vector3::new(1.0, ds, ds * ds);
+                ata += row * row.transpose();
+                atb += row * pts[k].coords.transpose();
+            }
+            let coeffs = ata.try_inverse().map(|inv| inv * atb);
+            let dir: Vector3<f64> = match coeffs {
+                Some(c) => -Vector3::new(c[(1, 0)], c[(1, 1)], c[(1, 2)]),
+                None => anchor - pts[far],
+            };
+            if dir.norm() > 0.0 {
+                let dir = dir.normalize();
+                if let Some(hit) =
+                    centerline::ray_hit(&tube.positions, &tube.triangles, &anchor, &dir, 4.0 * r)
+                {
+                    let mut fresh = vec![hit];
+                    fresh.extend_from_slice(&pts[cut..]);
+                    pts = fresh;
+                }
+            }
+        }
+        if side == 1 {
+            pts.reverse();
+        }
+    }
+    pts
+}
+
+/// Gaussian smoothing of a polyline at masked points; endpoints fixed.
+fn smooth_points(points: &[Point3<f64>], mask: &[bool], sigma: f64) -> Vec<Point3<f64>> {
+    let coords: Vec<Vector3<f64>> = points.iter().map(|p| p.coords).collect();
+    let half = (3.0 * sigma).ceil() as usize;
+    let w: Vec<f64> = (0..=half)
+        .map(|d| (-(d as f64).powi(2) / (2.0 * sigma * sigma)).exp())
+        .collect();
+    let n = points.len();
+    (0..n)
+        .map(|i| {
+            if !mask[i] || i == 0 || i + 1 == n {
+                return points[i];
+            }
+            // Symmetric window that fits inside the curve, so the ends are not pulled inward.
+            let h = half.min(i).min(n - 1 - i);
+            let mut acc = coords[i] * w[0];
+            let mut total = w[0];
+            for d in 1..=h {
+                acc += (coords[i - d] + coords[i + d]) * w[d];
+                total += 2.0 * w[d];
+            }
+            Point3::from(acc / total)
+        })
+        .collect()
+}
+
+/// Median distance from the given centerline to the tube's vertices (nearest centerline point): a radius estimate.
+fn estimate_radius(tube: &TriMesh, centerline: &[Point3<f64>]) -> f64 {
+    let dense = polyline::resample_uniform(centerline, 512);
+    let index = crate::mesh::spatial::PointIndex::new(&dense);
+    let mut d: Vec<f64> = tube
+        .triangles
+        .iter()
+        .step_by(7)
+        .filter_map(|t| index.nearest(&tube.positions[t[0] as usize]).map(|x| x.1))
+        .collect();
+    d.sort_by(f64::total_cmp);
+    d.get(d.len() / 2).copied().unwrap_or(1.0).max(1e-12)
+}
+
+/// A user-given end: on an open boundary loop (its centroid within the loop's size) or at the nearest vertex.
+fn snap_end(
+    tube: &TriMesh,
+    members: &[usize],
+    loops: &[Vec<u32>],
+    p: &Point3<f64>,
+) -> Result<centerline::TubeEnd, SkeletonError> {
+    if !(p.x.is_finite() && p.y.is_finite() && p.z.is_finite()) {
+        return Err(SkeletonError::Input(
+            "--ends has a non-finite coordinate".into(),
+        ));
+    }
+    for l in loops {
+        let c = l.iter().fold(Vector3::zeros(), |a, &v| {
+            a + tube.positions[v as usize].coords
+        }) / l.len() as f64;
+        let c = Point3::from(c);
+        let size = l
+            .iter()
+            .map(|&v| (tube.positions[v as usize] - c).norm())
+            .fold(0.0, f64::max);
+        if (p - c).norm() < size && l.len() >= 3 {
+            return Ok(centerline::TubeEnd {
+                point: c,
+                open: true,
+            });
+        }
+    }
+    let nearest = members
+        .iter()
+        .copied()
+        .min_by(|&a, &b| {
+            (tube.positions[a] - p)
+                .norm()
+                .total_cmp(&(tube.positions[b] - p).norm())
+        })
+        .ok_or_else(|| SkeletonError::Input("the tube has no vertices".into()))?;
+    Ok(centerline::TubeEnd {
+        point: tube.positions[nearest],
+        open: false,
+    })
 }

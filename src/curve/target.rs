@@ -1,0 +1,438 @@
+//! Target curves: the parametric shapes a tube's centerline is bent onto.
+//!
+//! A [`Target`] is written as a RON value (`Line()`, `Arc(radius: 4.0)`,
+//! `Helix(radius: 2.0, pitch: 3.0)`, `Sine(amplitude: 1.0, wavelength: 6.0)`,
+//! `Spline(points: [(0,0,0), (1,2,0), …])`, `Polyline(file: "c.txt")`,
+//! `Source`). Each curve is defined in a canonical space — it starts at the
+//! origin heading along +x and first bends toward +y (a helix winds about an
+//! axis parallel to +z's image, a sine oscillates in the xy plane) — and is
+//! sampled uniformly in arc length to the requested length. [`place`] then
+//! moves it rigidly so that its start point and start frame coincide with the
+//! source's first cross section.
+
+use super::polyline;
+use nalgebra::{Matrix3, Point3, Vector3};
+use std::f64::consts::TAU;
+use std::path::{Path, PathBuf};
+
+/// A target curve, as written on the command line or in a scene.
+#[derive(Clone, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields)]
+pub enum Target {
+    /// A straight line.
+    Line(),
+    /// A circular arc of the given radius (wraps past a full circle if the tube is longer).
+    Arc { radius: f64 },
+    /// A right-handed helix (left-handed for negative pitch); `pitch` is the rise per turn.
+    Helix { radius: f64, pitch: f64 },
+    /// A planar sine y = amplitude · sin(2π x / wavelength).
+    Sine { amplitude: f64, wavelength: f64 },
+    /// A centripetal Catmull–Rom spline through the points, scaled to the target length.
+    Spline { points: Vec<(f64, f64, f64)> },
+    /// A polyline read from a text file (one `x y z` per line, `#` comments), scaled to the target length.
+    Polyline { file: PathBuf },
+    /// The source's own (modified) centerline: with no twist, the identity.
+    Source,
+}
+
+/// Canonical samples of a target: `#N` points starting at the origin, and
+/// the canonical reference normal at the start (the direction the curve
+/// first bends toward, or any perpendicular for a straight start).
+#[derive(Clone, Debug)]
+pub struct CanonicalCurve {
+    pub points: Vec<Point3<f64>>,
+    pub start_normal: Vector3<f64>,
+}
+
+impl Target {
+    /// Parse a RON value such as `Helix(radius: 2.0, pitch: 3.0)`; the bare names `Line` and `Source()` are accepted too.
+    ///
+    /// # Errors
+    /// A message repeating the input and what RON found wrong.
+    pub fn parse(text: &str) -> Result<Target, String> {
+        let trimmed = text.trim();
+        let normalized = match trimmed {
+            "Line" => "Line()",
+            "Source()" => "Source",
+            other => other,
+        };
+        let target: Target = ron::from_str(normalized).map_err(|e| {
+            format!(
+                "error parsing target '{text}': {} at column {} (expected e.g. Line(), Arc(radius: 4.0), Helix(radius: 2.0, pitch: 3.0), Sine(amplitude: 1.0, wavelength: 6.0), Spline(points: [(0,0,0), (1,1,0), (2,0,0)]), Polyline(file: \"curve.txt\"), Source)",
+                e.code, e.span.start.col
+            )
+        })?;
+        target.validate()?;
+        Ok(target)
+    }
+
+    /// Check the parameters: finite, radii and wavelengths positive, enough spline points.
+    ///
+    /// # Errors
+    /// A message naming the parameter.
+    pub fn validate(&self) -> Result<(), String> {
+        let finite = |name: &str, v: f64| {
+            if v.is_finite() {
+                Ok(())
+            } else {
+                Err(format!("target parameter {name} must be finite, got {v}"))
+            }
+        };
+        let positive = |name: &str, v: f64| {
+            finite(name, v)?;
+            if v > 0.0 {
+                Ok(())
+            } else {
+                Err(format!("target parameter {name} must be > 0, got {v}"))
+            }
+        };
+        match self {
+            Target::Line() | Target::Source | Target::Polyline { .. } => Ok(()),
+            Target::Arc { radius } => positive("radius", *radius),
+            Target::Helix { radius, pitch } => {
+                positive("radius", *radius)?;
+                finite("pitch", *pitch)
+            }
+            Target::Sine {
+                amplitude,
+                wavelength,
+            } => {
+                finite("amplitude", *amplitude)?;
+                positive("wavelength", *wavelength)
+            }
+            Target::Spline { points } => {
+                if points.len() < 2 {
+                    return Err(format!(
+                        "Spline needs at least 2 points, got {}",
+                        points.len()
+                    ));
+                }
+                for (i, p) in points.iter().enumerate() {
+                    if !(p.0.is_finite() && p.1.is_finite() && p.2.is_finite()) {
+                        return Err(format!("Spline point {i} is not finite"));
+                    }
+                }
+                Ok(())
+            }
+        }
+    }
+
+    /// Resolve a `Polyline(file)` relative to `base_dir` and read it into a `Spline`-like point list.
+    /// Other targets are returned unchanged.
+    ///
+    /// # Errors
+    /// The file could not be read or has a malformed line (named with its line number).
+    pub fn load_files(&self, base_dir: &Path) -> Result<ResolvedTarget, String> {
+        match self {
+            Target::Polyline { file } => {
+                let path = if file.is_absolute() {
+                    file.clone()
+                } else {
+                    base_dir.join(file)
+                };
+                let points = read_polyline_file(&path)?;
+                if points.len() < 2 {
+                    return Err(format!(
+                        "{}: a polyline needs at least 2 points, found {}",
+                        path.display(),
+                        points.len()
+                    ));
+                }
+                Ok(ResolvedTarget::Points {
+                    points,
+                    smooth: false,
+                })
+            }
+            Target::Spline { points } => Ok(ResolvedTarget::Points {
+                points: points.iter().map(|p| Point3::new(p.0, p.1, p.2)).collect(),
+                smooth: true,
+            }),
+            Target::Source => Ok(ResolvedTarget::Source),
+            other => Ok(ResolvedTarget::Analytic(other.clone())),
+        }
+    }
+}
+
+/// A target with its files read: ready to sample.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ResolvedTarget {
+    /// Line, Arc, Helix or Sine.
+    Analytic(Target),
+    /// Spline (`smooth`) or Polyline through points in canonical space.
+    Points {
+        points: Vec<Point3<f64>>,
+        smooth: bool,
+    },
+    /// The source centerline.
+    Source,
+}
+
+impl ResolvedTarget {
+    /// Canonical samples: `n ≥ 2` points uniformly spaced in arc length over `length`.
+    /// Not defined for `Source` (returns `None`): the caller uses the source centerline.
+    pub fn canonical(&self, length: f64, n: usize) -> Option<CanonicalCurve> {
+        let s_at = |i: usize| length * i as f64 / (n - 1) as f64;
+        match self {
+            ResolvedTarget::Source => None,
+            ResolvedTarget::Analytic(Target::Line()) => Some(CanonicalCurve {
+                points: (0..n).map(|i| Point3::new(s_at(i), 0.0, 0.0)).collect(),
+                start_normal: Vector3::y(),
+            }),
+            ResolvedTarget::Analytic(Target::Arc { radius }) => {
+                let r = *radius;
+                Some(CanonicalCurve {
+                    points: (0..n)
+                        .map(|i| {
+                            let a = s_at(i) / r;
+                            Point3::new(r * a.sin(), r * (1.0 - a.cos()), 0.0)
+                        })
+                        .collect(),
+                    start_normal: Vector3::y(),
+                })
+            }
+            ResolvedTarget::Analytic(Target::Helix { radius, pitch }) => {
+                // Raw helix (R cos a, R sin a, c a) has start tangent (0, R, c)/w and
+                // start normal (−1, 0, 0); rotate it so those become +x and +y.
+                let (r, c) = (*radius, *pitch / TAU);
+                let w = (r * r + c * c).sqrt();
+                let t0 = Vector3::new(0.0, r, c) / w;
+                let n0 = Vector3::new(-1.0, 0.0, 0.0);
+                let b0 = t0.cross(&n0);
+                let canonical_from_raw =
+                    Matrix3::from_rows(&[t0.transpose(), n0.transpose(), b0.transpose()]);
+                Some(CanonicalCurve {
+                    points: (0..n)
+                        .map(|i| {
+                            let a = s_at(i) / w;
+                            let raw = Vector3::new(r * a.cos() - r, r * a.sin(), c * a);
+                            Point3::from(canonical_from_raw * raw)
+                        })
+                        .collect(),
+                    start_normal: Vector3::y(),
+                })
+            }
+            ResolvedTarget::Analytic(Target::Sine {
+                amplitude,
+                wavelength,
+            }) => {
+                let (a, l) = (*amplitude, *wavelength);
+                // Dense sampling in x, then uniform in arc length. Arc length ≥ x,
+                // so x up to `length` always covers it.
+                let dense = (n * 16).max(1024);
+                let pts: Vec<Point3<f64>> = (0..=dense)
+                    .map(|k| {
+                        let x = length * k as f64 / dense as f64;
+                        Point3::new(x, a * (TAU * x / l).sin(), 0.0)
+                    })
+                    .collect();
+                let arc = polyline::arc_lengths(&pts);
+                let points = (0..n)
+                    .map(|i| polyline::point_at(&pts, &arc, s_at(i)))
+                    .collect();
+                let slope = a * TAU / l;
+                let t0 = Vector3::new(1.0, slope, 0.0).normalize();
+                Some(CanonicalCurve {
+                    points,
+                    start_normal: Vector3::z().cross(&t0),
+                })
+            }
+            ResolvedTarget::Points { points, smooth } => {
+                let dense = if *smooth && points.len() >= 3 {
+                    polyline::catmull_rom(points, (4 * n / points.len()).clamp(8, 64))
+                } else {
+                    points.clone()
+                };
+                let raw_len = polyline::length(&dense);
+                if raw_len <= 0.0 {
+                    return None;
+                }
+                let scale = length / raw_len;
+                let origin = dense[0];
+                let scaled: Vec<Point3<f64>> = dense
+                    .iter()
+                    .map(|p| Point3::from((p - origin) * scale))
+                    .collect();
+                let pts = polyline::resample_uniform(&scaled, n);
+                let t = polyline::tangents(&pts);
+                let (k, nrm) = polyline::curvature(&pts);
+                let window = (n / 20).max(2).min(n);
+                let bend: Vector3<f64> = (0..window).map(|i| nrm[i] * k[i]).sum();
+                let bend = bend - t[0] * t[0].dot(&bend);
+                let start_normal = if bend.norm() * length > 1e-6 {
+                    bend.normalize()
+                } else {
+                    super::frames::any_perpendicular(&t[0])
+                };
+                Some(CanonicalCurve {
+                    points: pts,
+                    start_normal,
+                })
+            }
+            ResolvedTarget::Analytic(
+                Target::Spline { .. } | Target::Polyline { .. } | Target::Source,
+            ) => None,
+        }
+    }
+}
+
+/// Move canonical points rigidly so the curve starts at `start` with tangent
+/// `start_tangent` and bends first toward `reference_normal`.
+///
+/// The canonical start tangent is the discrete tangent of `curve.points`, so
+/// the placed curve's first tangent equals `start_tangent` to rounding.
+pub fn place(
+    curve: &CanonicalCurve,
+    start: Point3<f64>,
+    start_tangent: Vector3<f64>,
+    reference_normal: Vector3<f64>,
+) -> Vec<Point3<f64>> {
+    let tc = polyline::tangents(&curve.points)[0];
+    let from =
+        super::frames::Frame::from_tangent_normal(tc, orthogonal_or_any(&tc, curve.start_normal));
+    let to = super::frames::Frame::from_tangent_normal(
+        start_tangent,
+        orthogonal_or_any(&start_tangent, reference_normal),
+    );
+    let to_from_canonical = to.matrix() * from.matrix().transpose();
+    let origin = curve.points[0];
+    curve
+        .points
+        .iter()
+        .map(|p| start + to_from_canonical * (p - origin))
+        .collect()
+}
+
+fn orthogonal_or_any(t: &Vector3<f64>, n: Vector3<f64>) -> Vector3<f64> {
+    let p = n - t * t.dot(&n);
+    if p.norm() > 1e-9 {
+        p.normalize()
+    } else {
+        super::frames::any_perpendicular(t)
+    }
+}
+
+/// Read a polyline text file: one point per line as `x y z` (spaces, tabs or
+/// commas), blank lines and `#` comments ignored.
+///
+/// # Errors
+/// The file cannot be read, or a line does not hold three finite numbers.
+pub fn read_polyline_file(path: &Path) -> Result<Vec<Point3<f64>>, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let mut points = Vec::new();
+    for (lineno, line) in text.lines().enumerate() {
+        let line = line.split('#').next().unwrap_or("").trim();
+        if line.is_empty() {
+            continue;
+        }
+        let nums: Result<Vec<f64>, _> = line
+            .split(|c: char| c.is_whitespace() || c == ',')
+            .filter(|s| !s.is_empty())
+            .map(str::parse::<f64>)
+            .collect();
+        match nums {
+            Ok(v) if v.len() == 3 && v.iter().all(|x| x.is_finite()) => {
+                points.push(Point3::new(v[0], v[1], v[2]))
+            }
+            _ => {
+                return Err(format!(
+                    "{}:{}: expected three numbers 'x y z', got '{line}'",
+                    path.display(),
+                    lineno + 1
+                ))
+            }
+        }
+    }
+    Ok(points)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parses_contract_examples() {
+        assert_eq!(Target::parse("Line()").unwrap(), Target::Line());
+        assert_eq!(Target::parse("Line").unwrap(), Target::Line());
+        assert_eq!(Target::parse("Source").unwrap(), Target::Source);
+        assert_eq!(
+            Target::parse("Arc(radius: 4.0)").unwrap(),
+            Target::Arc { radius: 4.0 }
+        );
+        assert_eq!(
+            Target::parse("Helix(radius: 2.0, pitch: 3.0)").unwrap(),
+            Target::Helix {
+                radius: 2.0,
+                pitch: 3.0
+            }
+        );
+        assert!(Target::parse("Sine(amplitude: 1.0, wavelength: 6.0)").is_ok());
+        assert!(Target::parse("Spline(points: [(0,0,0), (1,1,0), (2,0,0)])").is_ok());
+    }
+
+    #[test]
+    fn rejects_bad_targets_with_the_input_in_the_message() {
+        let e = Target::parse("Helx(radius: 2.0)").unwrap_err();
+        assert!(e.contains("Helx"), "{e}");
+        assert!(Target::parse("Arc(radius: -1.0)")
+            .unwrap_err()
+            .contains("radius"));
+        assert!(Target::parse("Arc(radius: 1.0, bogus: 2)").is_err());
+    }
+
+    #[test]
+    fn canonical_curves_are_arc_length_uniform() {
+        for t in [
+            Target::Line(),
+            Target::Arc { radius: 2.0 },
+            Target::Helix {
+                radius: 1.5,
+                pitch: 2.0,
+            },
+            Target::Sine {
+                amplitude: 1.0,
+                wavelength: 4.0,
+            },
+            Target::Spline {
+                points: vec![(0.0, 0.0, 0.0), (1.0, 2.0, 0.0), (3.0, 1.0, 1.0)],
+            },
+        ] {
+            let c = t
+                .load_files(Path::new("."))
+                .unwrap()
+                .canonical(10.0, 201)
+                .unwrap();
+            assert_eq!(c.points.len(), 201);
+            let total = polyline::length(&c.points);
+            assert!((total - 10.0).abs() < 0.01, "{t:?}: {total}");
+            let h = 10.0 / 200.0;
+            for w in c.points.windows(2) {
+                assert!(((w[1] - w[0]).norm() - h).abs() < 0.02 * h, "{t:?}");
+            }
+            let t0 = polyline::tangents(&c.points)[0];
+            if !matches!(t, Target::Sine { .. } | Target::Spline { .. }) {
+                assert!((t0 - Vector3::x()).norm() < 1e-3, "{t:?} {t0}");
+            }
+        }
+    }
+
+    #[test]
+    fn placed_curve_starts_at_the_source_frame() {
+        let c = Target::Arc { radius: 3.0 }
+            .load_files(Path::new("."))
+            .unwrap()
+            .canonical(5.0, 101)
+            .unwrap();
+        let start = Point3::new(1.0, 2.0, 3.0);
+        let t = Vector3::new(0.0, 0.0, 1.0);
+        let u = Vector3::new(1.0, 0.0, 0.0);
+        let p = place(&c, start, t, u);
+        assert_eq!(p[0], start);
+        let t0 = polyline::tangents(&p)[0];
+        assert!((t0 - t).norm() < 1e-9);
+        // The arc bends toward +u: its centre is at start + 3u.
+        let centre = start + u * 3.0;
+        for q in &p {
+            assert!(((q - centre).norm() - 3.0).abs() < 1e-3);
+        }
+    }
+}

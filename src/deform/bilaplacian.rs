@@ -1,0 +1,217 @@
+//! The per-region bending-energy solve (paper §5.2.2, eqs. 4–6).
+//!
+//! For a region with unknown vertices U and boundary (fixed) vertices F on
+//! the sub-mesh of the triangles touching U, the energy
+//! `E(g) = Σ_k A_k (Δg)_k²` with `Δ = M⁻¹L` gives the bi-Laplacian
+//! `Q = Lᵀ M⁻¹ L`. With `g = x − T(x₀)` for the region's best rigid motion
+//! T, minimising E with `g_F` given is `Q_UU g_U = −Q_UF g_F`. `Q` depends
+//! only on the rest mesh and the fixed set, so `Q_UU` is factorized once
+//! (faer sparse LLᵀ, dense Cholesky for tiny regions) and each frame costs a
+//! sparse product and two triangular solves (Botsch & Sorkine 2008, "On
+//! linear variational surface deformation methods").
+
+use crate::deform::DeformError;
+use crate::mesh::operators::TriangleTerms;
+use faer::linalg::solvers::Solve;
+use faer::sparse::linalg::solvers::{Llt, SymbolicLlt};
+use faer::sparse::{SparseColMat, Triplet};
+use faer::{Mat, Side};
+use nalgebra::{DMatrix, Point3};
+use std::collections::HashMap;
+
+/// Regions with at most this many unknowns use a dense Cholesky.
+const DENSE_LIMIT: usize = 48;
+
+enum Factor {
+    Dense(nalgebra::Cholesky<f64, nalgebra::Dyn>),
+    Sparse(Llt<usize, f64>),
+}
+
+/// The factorized system of one region.
+pub struct RegionSystem {
+    /// Global ids of the unknown vertices, `#U`.
+    pub unknown: Vec<u32>,
+    /// Global ids of the region's fixed vertices, `#F`.
+    pub fixed: Vec<u32>,
+    /// `Q_UF` as rows: for each unknown `u`, `(fixed index, value)`.
+    q_uf: Vec<Vec<(u32, f64)>>,
+    factor: Factor,
+}
+
+impl RegionSystem {
+    /// Assemble and factorize the region's `Q_UU`, `Q_UF`.
+    ///
+    /// `unknown` and `fixed` are global vertex ids; `triangles` the region's
+    /// sub-mesh (every triangle touching an unknown) with their `terms`.
+    ///
+    /// # Errors
+    /// `DeformError::Internal` if the factorization fails (the matrix is SPD whenever F is non-empty).
+    pub fn new(
+        unknown: Vec<u32>,
+        fixed: Vec<u32>,
+        triangles: &[[u32; 3]],
+        terms: &[&TriangleTerms],
+    ) -> Result<RegionSystem, DeformError> {
+        let nu = unknown.len();
+        // Local numbering: unknowns 0..nu, fixed nu..nu+nf.
+        let mut local: HashMap<u32, usize> = HashMap::with_capacity(nu + fixed.len());
+        for (i, &v) in unknown.iter().chain(fixed.iter()).enumerate() {
+            local.insert(v, i);
+        }
+        let nv = local.len();
+        let mut rows: Vec<Vec<(usize, f64)>> = vec![Vec::new(); nv];
+        let mut mass = vec![0.0; nv];
+        for (t, term) in triangles.iter().zip(terms) {
+            let l = t.map(|v| local[&v]);
+            for k in 0..3 {
+                let (i, j) = (l[(k + 1) % 3], l[(k + 2) % 3]);
+                let w = term.half_cot[k];
+                rows[i].push((j, w));
+                rows[j].push((i, w));
+                rows[i].push((i, -w));
+                rows[j].push((j, -w));
+                mass[l[k]] += term.mixed_area[k];
+            }
+        }
+        // Compress each Laplacian row.
+        let rows: Vec<Vec<(usize, f64)>> = rows
+            .into_iter()
+            .map(|mut r| {
+                r.sort_by_key(|e| e.0);
+                let mut out: Vec<(usize, f64)> = Vec::with_capacity(r.len() / 2);
+                for (c, v) in r {
+                    match out.last_mut() {
+                        Some(last) if last.0 == c => last.1 += v,
+                        _ => out.push((c, v)),
+                    }
+                }
+                out
+            })
+            .collect();
+        let mean_mass = mass.iter().sum::<f64>() / nv.max(1) as f64;
+        // Q = Σ_k L_kᵀ L_k / M_k, split into UU (lower triangle) and UF.
+        let mut uu: HashMap<(usize, usize), f64> = HashMap::new();
+        let mut uf: Vec<HashMap<usize, f64>> = vec![HashMap::new(); nu];
+        for (k, row) in rows.iter().enumerate() {
+            let m = mass[k].max(1e-12 * mean_mass).max(1e-300);
+            for &(i, a) in row {
+                if i >= nu {
+                    continue;
+                }
+                for &(j, b) in row {
+                    let v = a * b / m;
+                    if j < nu {
+                        if j <= i {
+                            *uu.entry((i, j)).or_insert(0.0) += v;
+                        }
+                    } else {
+                        *uf[i].entry(j - nu).or_insert(0.0) += v;
+                    }
+                }
+            }
+        }
+        let mut q_uf: Vec<Vec<(u32, f64)>> = uf
+            .into_iter()
+            .map(|m| {
+                let mut r: Vec<(u32, f64)> = m.into_iter().map(|(j, v)| (j as u32, v)).collect();
+                r.sort_by_key(|e| e.0);
+                r
+            })
+            .collect();
+        q_uf.shrink_to_fit();
+        // A tiny ridge keeps round-off from breaking positive definiteness.
+        let diag_mean = (0..nu)
+            .map(|i| uu.get(&(i, i)).copied().unwrap_or(0.0))
+            .sum::<f64>()
+            / nu.max(1) as f64;
+        let ridge = 1e-12 * diag_mean.max(1e-300);
+        let factor = if nu <= DENSE_LIMIT {
+            let mut a = DMatrix::<f64>::zeros(nu, nu);
+            for (&(i, j), &v) in &uu {
+                a[(i, j)] += v;
+                if i != j {
+                    a[(j, i)] += v;
+                }
+            }
+            for i in 0..nu {
+                a[(i, i)] += ridge;
+            }
+            Factor::Dense(nalgebra::Cholesky::new(a).ok_or_else(|| {
+                DeformError::Internal(format!(
+                    "dense Cholesky failed on a region of {nu} vertices"
+                ))
+            })?)
+        } else {
+            let mut trip: Vec<Triplet<usize, usize, f64>> = uu
+                .iter()
+                .map(|(&(i, j), &v)| Triplet {
+                    row: i,
+                    col: j,
+                    val: v,
+                })
+                .collect();
+            trip.extend((0..nu).map(|i| Triplet {
+                row: i,
+                col: i,
+                val: ridge,
+            }));
+            trip.sort_by_key(|t| (t.col, t.row));
+            let a = SparseColMat::<usize, f64>::try_new_from_triplets(nu, nu, &trip)
+                .map_err(|e| DeformError::Internal(format!("assembling a region matrix: {e:?}")))?;
+            let sym = SymbolicLlt::try_new(a.symbolic(), Side::Lower)
+                .map_err(|e| DeformError::Internal(format!("symbolic Cholesky: {e:?}")))?;
+            let llt = Llt::try_new_with_symbolic(sym, a.as_ref(), Side::Lower).map_err(|e| {
+                DeformError::Internal(format!(
+                    "numeric Cholesky on a region of {nu} vertices: {e:?}"
+                ))
+            })?;
+            Factor::Sparse(llt)
+        };
+        Ok(RegionSystem {
+            unknown,
+            fixed,
+            q_uf,
+            factor,
+        })
+    }
+
+    /// Solve for the unknowns' displacement `g_U` given the fixed displacement `g_F` (`#F`).
+    pub fn solve(&self, g_fixed: &[nalgebra::Vector3<f64>]) -> Vec<nalgebra::Vector3<f64>> {
+        let nu = self.unknown.len();
+        let mut rhs = Mat::<f64>::zeros(nu, 3);
+        for (u, row) in self.q_uf.iter().enumerate() {
+            let mut acc = nalgebra::Vector3::zeros();
+            for &(f, v) in row {
+                acc -= g_fixed[f as usize] * v;
+            }
+            rhs[(u, 0)] = acc.x;
+            rhs[(u, 1)] = acc.y;
+            rhs[(u, 2)] = acc.z;
+        }
+        match &self.factor {
+            Factor::Sparse(llt) => {
+                llt.solve_in_place(rhs.as_mut());
+                (0..nu)
+                    .map(|u| nalgebra::Vector3::new(rhs[(u, 0)], rhs[(u, 1)], rhs[(u, 2)]))
+                    .collect()
+            }
+            Factor::Dense(ch) => {
+                let mut b = DMatrix::<f64>::zeros(nu, 3);
+                for u in 0..nu {
+                    for c in 0..3 {
+                        b[(u, c)] = rhs[(u, c)];
+                    }
+                }
+                ch.solve_mut(&mut b);
+                (0..nu)
+                    .map(|u| nalgebra::Vector3::new(b[(u, 0)], b[(u, 1)], b[(u, 2)]))
+                    .collect()
+            }
+        }
+    }
+
+    /// Positions of the fixed vertices from a full position array, `#F`.
+    pub fn fixed_positions(&self, positions: &[Point3<f64>]) -> Vec<Point3<f64>> {
+        self.fixed.iter().map(|&v| positions[v as usize]).collect()
+    }
+}

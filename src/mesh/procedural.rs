@@ -1,0 +1,269 @@
+//! Procedural tubes with a known centerline: swept circles (or any radius
+//! profile r(s, θ)) along a curve, carried by rotation minimizing frames.
+//! Used by tests (ground truth), benchmarks and built-in demo scenes.
+
+use super::TriMesh;
+use crate::curve::{frames, polyline};
+use nalgebra::{Point3, Vector3};
+use std::f64::consts::TAU;
+
+/// A generated tube and the curve it was swept along.
+#[derive(Clone, Debug)]
+pub struct ProceduralTube {
+    pub mesh: TriMesh,
+    /// The true centerline, one point per ring, uniformly spaced.
+    pub axis: Vec<Point3<f64>>,
+    /// Ring frames (RMF) — the analytic cross-section frames.
+    pub frames: Vec<frames::Frame>,
+    /// Vertices per ring.
+    pub around: usize,
+}
+
+/// Sweep a tube along the polyline `axis` (resampled to `rings` uniform
+/// points). `radius(s, θ)` gives the radius at arc length fraction `s ∈ [0,1]`
+/// and angle `θ` (from the RMF's `u` toward `v`). Vertex `k·around + j` is
+/// ring `k`, angle `j`; with `capped`, two cap centres follow (start, end).
+/// Faces are oriented outward.
+pub fn sweep_tube(
+    axis: &[Point3<f64>],
+    radius: &dyn Fn(f64, f64) -> f64,
+    around: usize,
+    rings: usize,
+    capped: bool,
+) -> ProceduralTube {
+    let axis = polyline::resample_uniform(axis, rings);
+    let t = polyline::tangents(&axis);
+    let u0 = frames::any_perpendicular(&t[0]);
+    let fr = frames::rotation_minimizing_frames(&axis, &t, u0);
+    let mut positions = Vec::with_capacity(rings * around + 2);
+    for (k, (c, f)) in axis.iter().zip(&fr).enumerate() {
+        let s = k as f64 / (rings - 1) as f64;
+        for j in 0..around {
+            let th = TAU * j as f64 / around as f64;
+            let r = radius(s, th);
+            positions.push(c + (f.u * th.cos() + f.v * th.sin()) * r);
+        }
+    }
+    let idx = |k: usize, j: usize| (k * around + j % around) as u32;
+    let mut triangles = Vec::with_capacity(2 * rings * around);
+    for k in 0..rings - 1 {
+        for j in 0..around {
+            triangles.push([idx(k, j), idx(k, j + 1), idx(k + 1, j)]);
+            triangles.push([idx(k + 1, j), idx(k, j + 1), idx(k + 1, j + 1)]);
+        }
+    }
+    if capped {
+        let c0 = positions.len() as u32;
+        positions.push(axis[0]);
+        let c1 = positions.len() as u32;
+        positions.push(axis[rings - 1]);
+        for j in 0..around {
+            triangles.push([c0, idx(0, j + 1), idx(0, j)]);
+            triangles.push([c1, idx(rings - 1, j), idx(rings - 1, j + 1)]);
+        }
+    }
+    ProceduralTube {
+        mesh: TriMesh {
+            positions,
+            triangles,
+        },
+        axis,
+        frames: fr,
+        around,
+    }
+}
+
+/// Dense samples of a curve given as a function of `a ∈ [0, 1]`.
+pub fn sample_curve(f: &dyn Fn(f64) -> Point3<f64>, samples: usize) -> Vec<Point3<f64>> {
+    (0..samples)
+        .map(|i| f(i as f64 / (samples - 1) as f64))
+        .collect()
+}
+
+/// A straight circular tube along +x from the origin.
+pub fn straight_tube(
+    radius: f64,
+    length: f64,
+    around: usize,
+    rings: usize,
+    capped: bool,
+) -> TriMesh {
+    let axis = [Point3::origin(), Point3::new(length, 0.0, 0.0)];
+    sweep_tube(&axis, &|_, _| radius, around, rings, capped).mesh
+}
+
+/// A circular tube bent along a circular arc of `bend_radius` through `angle` radians in the xy plane.
+pub fn arc_tube(
+    radius: f64,
+    bend_radius: f64,
+    angle: f64,
+    around: usize,
+    rings: usize,
+    capped: bool,
+) -> ProceduralTube {
+    let axis = sample_curve(
+        &|a| {
+            let phi = a * angle;
+            Point3::new(
+                bend_radius * phi.sin(),
+                bend_radius * (1.0 - phi.cos()),
+                0.0,
+            )
+        },
+        4000,
+    );
+    sweep_tube(&axis, &|_, _| radius, around, rings, capped)
+}
+
+/// A circular tube along a helix of `helix_radius` and `pitch` (rise per turn) for `turns` turns.
+pub fn helix_tube(
+    radius: f64,
+    helix_radius: f64,
+    pitch: f64,
+    turns: f64,
+    around: usize,
+    rings: usize,
+    capped: bool,
+) -> ProceduralTube {
+    let axis = sample_curve(
+        &|a| {
+            let phi = a * turns * TAU;
+            Point3::new(
+                helix_radius * phi.cos(),
+                helix_radius * phi.sin(),
+                pitch * phi / TAU,
+            )
+        },
+        8000,
+    );
+    sweep_tube(&axis, &|_, _| radius, around, rings, capped)
+}
+
+/// An S-bend (two opposite arcs) with Gaussian bumps on the wall.
+pub fn s_bend_bumpy(
+    radius: f64,
+    bend_radius: f64,
+    around: usize,
+    rings: usize,
+    capped: bool,
+) -> ProceduralTube {
+    let angle = std::f64::consts::FRAC_PI_2;
+    let arc1 = sample_curve(
+        &|a| {
+            let phi = a * angle;
+            Point3::new(
+                bend_radius * phi.sin(),
+                bend_radius * (1.0 - phi.cos()),
+                0.0,
+            )
+        },
+        2000,
+    );
+    let end1 = *arc1.last().unwrap();
+    let arc2 = sample_curve(
+        &|a| {
+            let phi = a * angle;
+            end1 + Vector3::new(
+                bend_radius * (1.0 - phi.cos()),
+                bend_radius * phi.sin(),
+                0.0,
+            )
+        },
+        2000,
+    );
+    let mut axis = arc1;
+    axis.extend(arc2.into_iter().skip(1));
+    let bumps = move |s: f64, th: f64| {
+        let mut r = radius;
+        for (s0, th0) in [(0.2, 0.5), (0.45, 2.5), (0.7, 4.0), (0.85, 1.2)] {
+            let ds = (s - s0) / 0.04;
+            let dt =
+                ((th - th0 + std::f64::consts::PI).rem_euclid(TAU) - std::f64::consts::PI) / 0.35;
+            r += 0.15 * radius * (-(ds * ds + dt * dt)).exp();
+        }
+        r
+    };
+    sweep_tube(&axis, &bumps, around, rings, capped)
+}
+
+/// A straight tube with Gaussian bumps, for twist tests.
+pub fn straight_bumpy(
+    radius: f64,
+    length: f64,
+    around: usize,
+    rings: usize,
+    capped: bool,
+) -> ProceduralTube {
+    let axis = [Point3::origin(), Point3::new(length, 0.0, 0.0)];
+    let bumps = move |s: f64, th: f64| {
+        let mut r = radius;
+        for (s0, th0) in [(0.15, 0.0), (0.5, 2.0), (0.95, 0.0)] {
+            let ds = (s - s0) / 0.03;
+            let dt =
+                ((th - th0 + std::f64::consts::PI).rem_euclid(TAU) - std::f64::consts::PI) / 0.3;
+            r += 0.2 * radius * (-(ds * ds + dt * dt)).exp();
+        }
+        r
+    };
+    sweep_tube(&axis, &bumps, around, rings, capped)
+}
+
+/// A mitred elbow: two straight legs of length `leg` meeting at a right
+/// angle, joined on the bisecting plane (like a pipe elbow made of two cut
+/// pipes). The surface is clean, but the medial axis has a sharp corner, so
+/// the orthogonal sections of the initial centerline intersect there.
+/// Returns the true axis as the corner polyline.
+pub fn mitred_elbow(radius: f64, leg: f64, around: usize, rings_per_leg: usize) -> ProceduralTube {
+    let mut positions = Vec::new();
+    let ring = |positions: &mut Vec<Point3<f64>>, f: &dyn Fn(f64, f64) -> Point3<f64>| {
+        for j in 0..around {
+            let th = TAU * j as f64 / around as f64;
+            positions.push(f(th.cos() * radius, th.sin() * radius));
+        }
+    };
+    // Leg 1 along +x from x = −leg to the mitre plane x + y = 0.
+    for k in 0..rings_per_leg {
+        let a = k as f64 / (rings_per_leg - 1) as f64;
+        ring(&mut positions, &|c, s| {
+            Point3::new(-leg * (1.0 - a) - a * c, c, s)
+        });
+    }
+    // Leg 2 along +y from the mitre plane to y = leg (skip the shared ring).
+    for k in 1..rings_per_leg {
+        let b = k as f64 / (rings_per_leg - 1) as f64;
+        ring(&mut positions, &|c, s| {
+            Point3::new(-c, c * (1.0 - b) + b * leg, s)
+        });
+    }
+    let rings = 2 * rings_per_leg - 1;
+    let idx = |k: usize, j: usize| (k * around + j % around) as u32;
+    let mut triangles = Vec::new();
+    for k in 0..rings - 1 {
+        for j in 0..around {
+            triangles.push([idx(k, j), idx(k, j + 1), idx(k + 1, j)]);
+            triangles.push([idx(k + 1, j), idx(k, j + 1), idx(k + 1, j + 1)]);
+        }
+    }
+    let c0 = positions.len() as u32;
+    positions.push(Point3::new(-leg, 0.0, 0.0));
+    let c1 = positions.len() as u32;
+    positions.push(Point3::new(0.0, leg, 0.0));
+    for j in 0..around {
+        triangles.push([c0, idx(0, j + 1), idx(0, j)]);
+        triangles.push([c1, idx(rings - 1, j), idx(rings - 1, j + 1)]);
+    }
+    let axis = vec![
+        Point3::new(-leg, 0.0, 0.0),
+        Point3::origin(),
+        Point3::new(0.0, leg, 0.0),
+    ];
+    ProceduralTube {
+        mesh: TriMesh {
+            positions,
+            triangles,
+        },
+        frames: Vec::new(),
+        axis,
+        around,
+    }
+}

@@ -1,0 +1,844 @@
+//! The rasterizer: vertices to camera space, triangles clipped (near plane and
+//! a guard band) and snapped to a fixed-point grid of 1/256 pixel, binned
+//! into 32 × 32 pixel tiles, and rasterized tile by tile in parallel with a
+//! per-sample z-buffer.
+//!
+//! Coverage is exact and watertight: integer edge functions with a strict
+//! tie-break rule (an edge owns the samples exactly on it when it runs
+//! downwards, or leftwards when horizontal), so a sample on an edge shared by
+//! two triangles belongs to exactly one of them.
+//!
+//! Shading is done once per distinct triangle per pixel (as in MSAA), at the
+//! centroid of that triangle's samples in the pixel, which always lies inside
+//! the triangle. The shading point is found by intersecting the ray through
+//! it with the original (unclipped) triangle, which gives the exact position,
+//! camera-space distance and perspective-correct barycentrics.
+//!
+//! Every stage either maps independent items in order or sums in a fixed
+//! order, so the result does not depend on the number of threads.
+
+use super::colormap::srgb_to_linear;
+use super::overlay::{self, OverlayStyle, Segment};
+use super::shade::{dot, normalize, Shader};
+use super::Filter;
+use nalgebra::Point3;
+use rayon::prelude::*;
+
+/// Tile edge in pixels.
+pub(crate) const TILE: i32 = 32;
+/// Sub-pixel precision of snapped vertices: 1/256 pixel.
+const SUB: i64 = 256;
+/// Guard band beyond the image on each side, in pixels; triangles reaching
+/// further are clipped.
+const GUARD: f64 = 4096.0;
+/// Id of "no triangle" in the id buffer.
+const NONE: u32 = u32::MAX;
+
+/// Camera space → raster space.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Proj {
+    pub(crate) perspective: bool,
+    pub(crate) cx: f64,
+    pub(crate) cy: f64,
+    /// Focal length in pixels (perspective) or pixels per world unit (orthographic).
+    pub(crate) f: f64,
+}
+
+impl Proj {
+    /// Homogeneous raster coordinates `[X, Y, w, depth]`: raster `(X/w, Y/w)`,
+    /// `depth = −z`, `w = depth` (perspective) or 1 (orthographic).
+    #[inline]
+    fn clip(&self, p: &[f64; 3]) -> [f64; 4] {
+        let d = -p[2];
+        if self.perspective {
+            [
+                self.cx * d + self.f * p[0],
+                self.cy * d - self.f * p[1],
+                d,
+                d,
+            ]
+        } else {
+            [self.cx + self.f * p[0], self.cy - self.f * p[1], 1.0, d]
+        }
+    }
+
+    /// Raster position of a camera-space point in front of the eye.
+    pub(crate) fn to_raster(&self, p: &nalgebra::Vector3<f64>) -> [f64; 2] {
+        let c = self.clip(&[p.x, p.y, p.z]);
+        [c[0] / c[2], c[1] / c[2]]
+    }
+
+    /// Depth-test key, linear in raster space and larger when nearer.
+    #[inline]
+    fn key(&self, depth: f64) -> f64 {
+        if self.perspective {
+            1.0 / depth
+        } else {
+            -depth
+        }
+    }
+}
+
+/// Per-vertex albedo.
+pub(crate) enum Albedo {
+    Constant([f32; 3]),
+    PerVertex(Vec<[f32; 3]>),
+    /// Unlit world normals, encoded as a normal map (`½ n + ½`, sRGB).
+    Normals,
+}
+
+/// What shading needs, per vertex and per frame.
+pub(crate) struct ShadeData<'a> {
+    pub(crate) triangles: &'a [[u32; 3]],
+    pub(crate) cam_pos: Vec<[f32; 3]>,
+    pub(crate) cam_nrm: Vec<[f32; 3]>,
+    pub(crate) albedo: Albedo,
+    pub(crate) shader: Shader,
+    /// Columns: camera x, y, z axes in world space.
+    pub(crate) world_from_camera: [[f32; 3]; 3],
+    pub(crate) proj: Proj,
+}
+
+/// A shaded surface point.
+#[derive(Clone, Copy)]
+struct Shaded {
+    rgb: [f32; 3],
+    normal: [f32; 3],
+    depth: f32,
+}
+
+#[inline]
+fn sub(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+#[inline]
+fn cross(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+impl ShadeData<'_> {
+    /// Shade triangle `id` where the ray through raster point `(sx, sy)` meets it.
+    fn shade(&self, id: u32, sx: f32, sy: f32) -> Shaded {
+        let [i0, i1, i2] = self.triangles[id as usize].map(|i| i as usize);
+        let (p0, p1, p2) = (self.cam_pos[i0], self.cam_pos[i1], self.cam_pos[i2]);
+        let pr = &self.proj;
+        let u = (sx - pr.cx as f32) / pr.f as f32;
+        let v = -(sy - pr.cy as f32) / pr.f as f32;
+        let (origin, dir) = if pr.perspective {
+            ([0.0, 0.0, 0.0], [u, v, -1.0])
+        } else {
+            ([u, v, 0.0], [0.0, 0.0, -1.0])
+        };
+        let e1 = sub(p1, p0);
+        let e2 = sub(p2, p0);
+        let mut ng = cross(e1, e2);
+        let denom = dot(ng, dir);
+        let t = dot(ng, sub(p0, origin)) / denom;
+        let p = if t.is_finite() {
+            [0, 1, 2].map(|c| origin[c] + t * dir[c])
+        } else {
+            [0, 1, 2].map(|c| (p0[c] + p1[c] + p2[c]) / 3.0)
+        };
+        // Barycentrics of p.
+        let q = sub(p, p0);
+        let (d00, d01, d11) = (dot(e1, e1), dot(e1, e2), dot(e2, e2));
+        let (d20, d21) = (dot(q, e1), dot(q, e2));
+        let den = d00 * d11 - d01 * d01;
+        let (mut b1, mut b2) = if den > 0.0 {
+            ((d11 * d20 - d01 * d21) / den, (d00 * d21 - d01 * d20) / den)
+        } else {
+            (1.0 / 3.0, 1.0 / 3.0)
+        };
+        let mut b0 = 1.0 - b1 - b2;
+        b0 = b0.max(0.0);
+        b1 = b1.max(0.0);
+        b2 = b2.max(0.0);
+        let s = b0 + b1 + b2;
+        let (b0, b1, b2) = if s > 0.0 {
+            (b0 / s, b1 / s, b2 / s)
+        } else {
+            (1.0 / 3.0, 1.0 / 3.0, 1.0 / 3.0)
+        };
+        let depth = if pr.perspective {
+            dot(p, p).sqrt()
+        } else {
+            -p[2]
+        };
+        let (n0, n1, n2) = (self.cam_nrm[i0], self.cam_nrm[i1], self.cam_nrm[i2]);
+        let mut n = normalize([0, 1, 2].map(|c| b0 * n0[c] + b1 * n1[c] + b2 * n2[c]));
+        ng = normalize(ng);
+        if dot(n, n) == 0.0 {
+            n = ng;
+        }
+        // Two-sided: a back face is shaded with its normal turned to the viewer.
+        if denom > 0.0 {
+            n = n.map(|x| -x);
+        }
+        let view = normalize(dir.map(|x| -x));
+        let w = &self.world_from_camera;
+        let nw = [0, 1, 2].map(|r| w[0][r] * n[0] + w[1][r] * n[1] + w[2][r] * n[2]);
+        let rgb = match &self.albedo {
+            Albedo::Constant(c) => self.shader.radiance(*c, n, view),
+            Albedo::PerVertex(cols) => {
+                let (c0, c1, c2) = (cols[i0], cols[i1], cols[i2]);
+                let c = [0, 1, 2].map(|k| b0 * c0[k] + b1 * c1[k] + b2 * c2[k]);
+                self.shader.radiance(c, n, view)
+            }
+            Albedo::Normals => nw.map(|x| srgb_to_linear((0.5 * x + 0.5).clamp(0.0, 1.0))),
+        };
+        Shaded {
+            rgb,
+            normal: nw,
+            depth,
+        }
+    }
+}
+
+impl ShadeData<'_> {
+    /// Distance to the plane of triangle `id` along the ray through raster
+    /// point `(sx, sy)` (the pixel centre), kept within the distances of the
+    /// triangle's corners and of `at_centroid` (so that a grazing plane
+    /// cannot extrapolate far). Exact for planar surfaces.
+    fn depth_at(&self, id: u32, sx: f32, sy: f32, at_centroid: f32) -> f32 {
+        let [i0, i1, i2] = self.triangles[id as usize].map(|i| i as usize);
+        let (p0, p1, p2) = (self.cam_pos[i0], self.cam_pos[i1], self.cam_pos[i2]);
+        let pr = &self.proj;
+        let u = (sx - pr.cx as f32) / pr.f as f32;
+        let v = -(sy - pr.cy as f32) / pr.f as f32;
+        let (origin, dir) = if pr.perspective {
+            ([0.0, 0.0, 0.0], [u, v, -1.0])
+        } else {
+            ([u, v, 0.0], [0.0, 0.0, -1.0])
+        };
+        let ng = cross(sub(p1, p0), sub(p2, p0));
+        let t = dot(ng, sub(p0, origin)) / dot(ng, dir);
+        if !t.is_finite() {
+            return at_centroid;
+        }
+        let p = [0, 1, 2].map(|c| origin[c] + t * dir[c]);
+        let dist = |q: [f32; 3]| {
+            if pr.perspective {
+                dot(q, q).sqrt()
+            } else {
+                -q[2]
+            }
+        };
+        let d = [dist(p0), dist(p1), dist(p2)];
+        // The nearest point of a large triangle can be inside it, nearer than
+        // every corner: leave a generous margin below.
+        let lo = 0.5 * d[0].min(d[1]).min(d[2]).min(at_centroid);
+        let hi = d[0].max(d[1]).max(d[2]).max(2.0 * at_centroid);
+        dist(p).clamp(lo, hi)
+    }
+}
+
+/// A triangle (or a piece of one, after clipping) ready for rasterization.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Tri {
+    /// Edge functions `A·X + B·Y + C` over fixed-point sample positions,
+    /// with the tie-break folded into C: a sample is inside when all three are ≥ 0.
+    edge: [[i64; 3]; 3],
+    /// Depth key plane: `k0 + ka (x − x0) + kb (y − y0)` in raster pixels.
+    x0: f64,
+    y0: f64,
+    k0: f64,
+    ka: f64,
+    kb: f64,
+    /// Inclusive pixel bounding box.
+    pub(crate) bbox: [i32; 4],
+    /// The original triangle.
+    id: u32,
+}
+
+/// Build the raster triangle for three raster-space vertices `(x, y, key)`.
+fn setup_tri(v: [[f64; 3]; 3], id: u32, limit: [i32; 4]) -> Option<Tri> {
+    let fx = v.map(|p| (p[0] * SUB as f64).round() as i64);
+    let fy = v.map(|p| (p[1] * SUB as f64).round() as i64);
+    let area = (fx[1] - fx[0]) * (fy[2] - fy[0]) - (fx[2] - fx[0]) * (fy[1] - fy[0]);
+    if area == 0 {
+        return None;
+    }
+    let order = if area > 0 { [0, 1, 2] } else { [0, 2, 1] };
+    let xs = order.map(|k| fx[k]);
+    let ys = order.map(|k| fy[k]);
+    let ks = order.map(|k| v[k][2]);
+    let mut edge = [[0i64; 3]; 3];
+    for (e, (a, b)) in [(0usize, 1usize), (1, 2), (2, 0)].into_iter().enumerate() {
+        let (dx, dy) = (xs[b] - xs[a], ys[b] - ys[a]);
+        let owned = dy > 0 || (dy == 0 && dx < 0);
+        edge[e] = [
+            ys[a] - ys[b],
+            xs[b] - xs[a],
+            xs[a] * ys[b] - ys[a] * xs[b] + i64::from(owned) - 1,
+        ];
+    }
+    let min_x = xs.iter().min().copied()?;
+    let max_x = xs.iter().max().copied()?;
+    let min_y = ys.iter().min().copied()?;
+    let max_y = ys.iter().max().copied()?;
+    let bbox = [
+        (min_x.div_euclid(SUB) as i32).max(limit[0]),
+        (min_y.div_euclid(SUB) as i32).max(limit[1]),
+        (max_x.div_euclid(SUB) as i32).min(limit[2]),
+        (max_y.div_euclid(SUB) as i32).min(limit[3]),
+    ];
+    if bbox[0] > bbox[2] || bbox[1] > bbox[3] {
+        return None;
+    }
+    let s = 1.0 / SUB as f64;
+    let (x0, y0) = (xs[0] as f64 * s, ys[0] as f64 * s);
+    let (x1, y1) = (xs[1] as f64 * s - x0, ys[1] as f64 * s - y0);
+    let (x2, y2) = (xs[2] as f64 * s - x0, ys[2] as f64 * s - y0);
+    let (k1, k2) = (ks[1] - ks[0], ks[2] - ks[0]);
+    let d = x1 * y2 - x2 * y1;
+    Some(Tri {
+        edge,
+        x0,
+        y0,
+        k0: ks[0],
+        ka: (k1 * y2 - k2 * y1) / d,
+        kb: (x1 * k2 - x2 * k1) / d,
+        bbox,
+        id,
+    })
+}
+
+/// Sutherland–Hodgman clipping of a convex polygon in homogeneous raster
+/// coordinates against `plane(v) ≥ 0`.
+fn clip_polygon(poly: &[[f64; 4]], plane: impl Fn(&[f64; 4]) -> f64) -> Vec<[f64; 4]> {
+    let mut out = Vec::with_capacity(poly.len() + 2);
+    for i in 0..poly.len() {
+        let a = poly[i];
+        let b = poly[(i + 1) % poly.len()];
+        let (da, db) = (plane(&a), plane(&b));
+        if da >= 0.0 {
+            out.push(a);
+        }
+        if (da >= 0.0) != (db >= 0.0) {
+            let t = da / (da - db);
+            out.push([0, 1, 2, 3].map(|c| a[c] + t * (b[c] - a[c])));
+        }
+    }
+    out
+}
+
+/// Everything fixed for one image: size, samples, filter, projection.
+pub(crate) struct Target {
+    pub(crate) width: i32,
+    pub(crate) height: i32,
+    pub(crate) filter: Filter,
+    /// Sample offsets inside the pixel in 1/256 pixel.
+    pub(crate) offsets: Vec<(i64, i64)>,
+    pub(crate) near: f64,
+    pub(crate) two_sided: bool,
+    /// Background, premultiplied.
+    pub(crate) background: [f32; 4],
+}
+
+impl Target {
+    /// Pixels beyond the tile that a pixel's filter reads.
+    fn apron(&self) -> i32 {
+        match self.filter {
+            Filter::Box => 0,
+            Filter::Tent => 1,
+        }
+    }
+}
+
+/// Sample positions in [0, 1)² for `n` samples per pixel, snapped to 1/256:
+/// the centre for 1, a rotated grid for 4, an n-rooks stratified grid for
+/// k² samples, and the R2 low-discrepancy sequence otherwise.
+pub(crate) fn sample_offsets(n: u32) -> Vec<(i64, i64)> {
+    let pts: Vec<(f64, f64)> = match n {
+        1 => vec![(0.5, 0.5)],
+        4 => vec![
+            (0.375, 0.125),
+            (0.875, 0.375),
+            (0.125, 0.625),
+            (0.625, 0.875),
+        ],
+        _ => {
+            let k = (f64::from(n).sqrt().round()) as u32;
+            if k * k == n {
+                let kf = f64::from(k);
+                (0..k)
+                    .flat_map(|j| {
+                        (0..k).map(move |i| {
+                            let (i, j) = (f64::from(i), f64::from(j));
+                            ((i + (j + 0.5) / kf) / kf, (j + (i + 0.5) / kf) / kf)
+                        })
+                    })
+                    .collect()
+            } else {
+                let (a1, a2) = (0.754_877_666_246_692_7, 0.569_840_290_998_053_3);
+                (0..n)
+                    .map(|i| {
+                        let i = f64::from(i);
+                        ((0.5 + a1 * i).fract(), (0.5 + a2 * i).fract())
+                    })
+                    .collect()
+            }
+        }
+    };
+    pts.into_iter()
+        .map(|(x, y)| {
+            let q = |v: f64| ((v * SUB as f64).round() as i64).clamp(0, SUB - 1);
+            (q(x), q(y))
+        })
+        .collect()
+}
+
+/// Clip, project and snap every triangle, in triangle order.
+pub(crate) fn setup_triangles(
+    target: &Target,
+    proj: &Proj,
+    cam_pos: &[[f32; 3]],
+    cam_pos64: &[[f64; 3]],
+    triangles: &[[u32; 3]],
+) -> Vec<Tri> {
+    let (w, h) = (f64::from(target.width), f64::from(target.height));
+    let a = target.apron();
+    let limit = [-a, -a, target.width - 1 + a, target.height - 1 + a];
+    let near = target.near;
+    let planes: [&(dyn Fn(&[f64; 4]) -> f64 + Sync); 5] = [
+        &|v| v[3] - near,
+        &|v| v[0] + GUARD * v[2],
+        &|v| (w + GUARD) * v[2] - v[0],
+        &|v| v[1] + GUARD * v[2],
+        &|v| (h + GUARD) * v[2] - v[1],
+    ];
+    let chunks: Vec<Vec<Tri>> = triangles
+        .par_chunks(4096)
+        .enumerate()
+        .map(|(c, chunk)| {
+            let mut out = Vec::with_capacity(chunk.len());
+            for (k, t) in chunk.iter().enumerate() {
+                let id = (c * 4096 + k) as u32;
+                let [i0, i1, i2] = t.map(|i| i as usize);
+                if !target.two_sided {
+                    let (p0, p1, p2) = (cam_pos[i0], cam_pos[i1], cam_pos[i2]);
+                    let ng = cross(sub(p1, p0), sub(p2, p0));
+                    let front = if proj.perspective {
+                        dot(ng, p0) < 0.0
+                    } else {
+                        ng[2] > 0.0
+                    };
+                    if !front {
+                        continue;
+                    }
+                }
+                let c = [i0, i1, i2].map(|i| proj.clip(&cam_pos64[i]));
+                let mut inside_all = true;
+                let mut outside_one = false;
+                for plane in &planes {
+                    let d = c.map(|v| plane(&v));
+                    if d.iter().all(|&x| x < 0.0) {
+                        outside_one = true;
+                        break;
+                    }
+                    if d.iter().any(|&x| x < 0.0) {
+                        inside_all = false;
+                    }
+                }
+                if outside_one {
+                    continue;
+                }
+                let to_raster = |v: &[f64; 4]| [v[0] / v[2], v[1] / v[2], proj.key(v[3])];
+                if inside_all {
+                    if let Some(tri) = setup_tri(c.map(|v| to_raster(&v)), id, limit) {
+                        out.push(tri);
+                    }
+                    continue;
+                }
+                let mut poly = c.to_vec();
+                for plane in &planes {
+                    poly = clip_polygon(&poly, plane);
+                    if poly.len() < 3 {
+                        break;
+                    }
+                }
+                if poly.len() < 3 {
+                    continue;
+                }
+                let r: Vec<[f64; 3]> = poly.iter().map(to_raster).collect();
+                for k in 1..r.len() - 1 {
+                    if let Some(tri) = setup_tri([r[0], r[k], r[k + 1]], id, limit) {
+                        out.push(tri);
+                    }
+                }
+            }
+            out
+        })
+        .collect();
+    chunks.into_iter().flatten().collect()
+}
+
+/// Tiles of the image and, per tile, the indices of the items touching it.
+pub(crate) struct Bins {
+    pub(crate) tiles_x: i32,
+    pub(crate) tiles_y: i32,
+    pub(crate) items: Vec<Vec<u32>>,
+}
+
+impl Bins {
+    pub(crate) fn new(width: i32, height: i32) -> Bins {
+        let tiles_x = (width + TILE - 1) / TILE;
+        let tiles_y = (height + TILE - 1) / TILE;
+        Bins {
+            tiles_x,
+            tiles_y,
+            items: vec![Vec::new(); (tiles_x * tiles_y) as usize],
+        }
+    }
+
+    /// Add `item` to every tile whose pixels, widened by `apron`, meet `bbox`.
+    pub(crate) fn insert(&mut self, item: u32, bbox: [i32; 4], apron: i32) {
+        let tx0 = (bbox[0] - apron).div_euclid(TILE).max(0);
+        let ty0 = (bbox[1] - apron).div_euclid(TILE).max(0);
+        let tx1 = (bbox[2] + apron).div_euclid(TILE).min(self.tiles_x - 1);
+        let ty1 = (bbox[3] + apron).div_euclid(TILE).min(self.tiles_y - 1);
+        for ty in ty0..=ty1 {
+            for tx in tx0..=tx1 {
+                self.items[(ty * self.tiles_x + tx) as usize].push(item);
+            }
+        }
+    }
+}
+
+/// One finished tile: pixels `[x0, x0 + w) × [y0, y0 + h)`.
+pub(crate) struct TileOut {
+    pub(crate) x0: i32,
+    pub(crate) y0: i32,
+    pub(crate) w: i32,
+    pub(crate) h: i32,
+    pub(crate) rgba: Vec<[f32; 4]>,
+    pub(crate) depth: Vec<f32>,
+    pub(crate) normal: Vec<[f32; 3]>,
+}
+
+/// Per-thread scratch buffers, fully reset for every tile.
+#[derive(Default)]
+struct Scratch {
+    keys: Vec<f32>,
+    ids: Vec<u32>,
+    colors: Vec<[f32; 4]>,
+}
+
+/// Render every tile in parallel, in tile order.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn render_tiles(
+    target: &Target,
+    tris: &[Tri],
+    tri_bins: &Bins,
+    shade: &ShadeData<'_>,
+    segments: &[Segment],
+    seg_bins: &Bins,
+    style: &OverlayStyle,
+) -> Vec<TileOut> {
+    let count = (tri_bins.tiles_x * tri_bins.tiles_y) as usize;
+    (0..count)
+        .into_par_iter()
+        .map_init(Scratch::default, |scratch, t| {
+            let tx = t as i32 % tri_bins.tiles_x;
+            let ty = t as i32 / tri_bins.tiles_x;
+            let mut out = render_tile(target, tris, &tri_bins.items[t], shade, tx, ty, scratch);
+            for &s in &seg_bins.items[t] {
+                overlay::draw_segment(
+                    &segments[s as usize],
+                    out.x0,
+                    out.y0,
+                    out.w,
+                    out.h,
+                    &mut out.rgba,
+                    &out.depth,
+                    style,
+                    shade.proj.perspective,
+                );
+            }
+            out
+        })
+        .collect()
+}
+
+/// A group of samples in one pixel that see the same triangle.
+#[derive(Clone, Copy, Default)]
+struct Group {
+    id: u32,
+    count: u32,
+    sx: i64,
+    sy: i64,
+}
+
+fn render_tile(
+    target: &Target,
+    tris: &[Tri],
+    bin: &[u32],
+    shade: &ShadeData<'_>,
+    tx: i32,
+    ty: i32,
+    scratch: &mut Scratch,
+) -> TileOut {
+    let x0 = tx * TILE;
+    let y0 = ty * TILE;
+    let w = TILE.min(target.width - x0);
+    let h = TILE.min(target.height - y0);
+    let a = target.apron();
+    let (rx0, ry0, rw, rh) = (x0 - a, y0 - a, w + 2 * a, h + 2 * a);
+    let n = target.offsets.len();
+    let bg = target.background;
+    let npix = (w * h) as usize;
+    let mut out = TileOut {
+        x0,
+        y0,
+        w,
+        h,
+        rgba: vec![bg; npix],
+        depth: vec![f32::INFINITY; npix],
+        normal: vec![[0.0; 3]; npix],
+    };
+    if bin.is_empty() {
+        return out;
+    }
+    let len = (rw * rh) as usize * n;
+    scratch.keys.clear();
+    scratch.keys.resize(len, f32::NEG_INFINITY);
+    scratch.ids.clear();
+    scratch.ids.resize(len, NONE);
+    let keys = &mut scratch.keys;
+    let ids = &mut scratch.ids;
+
+    // Rasterize.
+    let offs = &target.offsets;
+    let offs_f: Vec<(f64, f64)> = offs
+        .iter()
+        .map(|&(x, y)| (x as f64 / SUB as f64, y as f64 / SUB as f64))
+        .collect();
+    let mut so = vec![[0i64; 3]; n];
+    for &ti in bin {
+        let tri = &tris[ti as usize];
+        let px0 = tri.bbox[0].max(rx0);
+        let py0 = tri.bbox[1].max(ry0);
+        let px1 = tri.bbox[2].min(rx0 + rw - 1);
+        let py1 = tri.bbox[3].min(ry0 + rh - 1);
+        if px0 > px1 || py0 > py1 {
+            continue;
+        }
+        let e = &tri.edge;
+        for (s, &(ox, oy)) in offs.iter().enumerate() {
+            so[s] = [0, 1, 2].map(|k| e[k][0] * ox + e[k][1] * oy);
+        }
+        let step = [e[0][0] * SUB, e[1][0] * SUB, e[2][0] * SUB];
+        for py in py0..=py1 {
+            let y = i64::from(py) * SUB;
+            let x = i64::from(px0) * SUB;
+            let mut row = [0, 1, 2].map(|k| e[k][0] * x + e[k][1] * y + e[k][2]);
+            let fy = f64::from(py) - tri.y0;
+            let mut base = (((py - ry0) * rw + (px0 - rx0)) as usize) * n;
+            for px in px0..=px1 {
+                let fx = f64::from(px) - tri.x0;
+                for s in 0..n {
+                    let o = so[s];
+                    let e0 = row[0] + o[0];
+                    let e1 = row[1] + o[1];
+                    let e2 = row[2] + o[2];
+                    if (e0 | e1 | e2) >= 0 {
+                        let (ofx, ofy) = offs_f[s];
+                        let k = (tri.k0 + tri.ka * (fx + ofx) + tri.kb * (fy + ofy)) as f32;
+                        let slot = base + s;
+                        if k > keys[slot] {
+                            keys[slot] = k;
+                            ids[slot] = tri.id;
+                        }
+                    }
+                }
+                row[0] += step[0];
+                row[1] += step[1];
+                row[2] += step[2];
+                base += n;
+            }
+        }
+    }
+
+    // Resolve: shade each distinct triangle of a pixel once.
+    let mut groups = vec![Group::default(); n];
+    let tent = matches!(target.filter, Filter::Tent);
+    if tent {
+        scratch.colors.clear();
+        scratch.colors.resize(len, bg);
+    }
+    let inv_n = 1.0 / n as f32;
+    for ly in 0..rh {
+        for lx in 0..rw {
+            let interior = lx >= a && ly >= a && lx < a + w && ly < a + h;
+            if !tent && !interior {
+                continue;
+            }
+            let base = ((ly * rw + lx) as usize) * n;
+            let pix_ids = &ids[base..base + n];
+            let mut ng = 0;
+            let mut background = 0u32;
+            for (s, &id) in pix_ids.iter().enumerate() {
+                if id == NONE {
+                    background += 1;
+                    continue;
+                }
+                let g = match groups[..ng].iter().position(|g| g.id == id) {
+                    Some(g) => g,
+                    None => {
+                        groups[ng] = Group {
+                            id,
+                            count: 0,
+                            sx: 0,
+                            sy: 0,
+                        };
+                        ng += 1;
+                        ng - 1
+                    }
+                };
+                groups[g].count += 1;
+                groups[g].sx += offs[s].0;
+                groups[g].sy += offs[s].1;
+            }
+            if ng == 0 {
+                continue;
+            }
+            let (px, py) = (rx0 + lx, ry0 + ly);
+            let mut acc = [0.0f32; 4];
+            let mut best: Option<(u32, u32, Shaded)> = None;
+            for g in &groups[..ng] {
+                let c = g.count as f32;
+                let cx = px as f32 + (g.sx as f32 / c) / SUB as f32;
+                let cy = py as f32 + (g.sy as f32 / c) / SUB as f32;
+                let sh = shade.shade(g.id, cx, cy);
+                if tent {
+                    let col = [sh.rgb[0], sh.rgb[1], sh.rgb[2], 1.0];
+                    for (s, &id) in pix_ids.iter().enumerate() {
+                        if id == g.id {
+                            scratch.colors[base + s] = col;
+                        }
+                    }
+                } else {
+                    for k in 0..3 {
+                        acc[k] += sh.rgb[k] * c;
+                    }
+                    acc[3] += c;
+                }
+                if best.is_none_or(|(bc, _, _)| g.count > bc) {
+                    best = Some((g.count, g.id, sh));
+                }
+            }
+            if interior {
+                let i = ((ly - a) * w + (lx - a)) as usize;
+                if !tent {
+                    let b = background as f32;
+                    out.rgba[i] = [0, 1, 2, 3].map(|k| (acc[k] + bg[k] * b) * inv_n);
+                }
+                if let Some((_, id, sh)) = best {
+                    out.depth[i] = if n == 1 {
+                        sh.depth
+                    } else {
+                        shade.depth_at(id, px as f32 + 0.5, py as f32 + 0.5, sh.depth)
+                    };
+                    out.normal[i] = sh.normal;
+                }
+            }
+        }
+    }
+
+    if tent {
+        // Tent filter of radius one pixel over the 3 × 3 neighbourhood.
+        let mut weights = Vec::with_capacity(9 * n);
+        let mut total = 0.0f32;
+        for dy in -1..=1i32 {
+            for dx in -1..=1i32 {
+                for &(ox, oy) in offs.iter() {
+                    let x = dx as f32 + ox as f32 / SUB as f32 - 0.5;
+                    let y = dy as f32 + oy as f32 / SUB as f32 - 0.5;
+                    let wgt = (1.0 - x.abs()).max(0.0) * (1.0 - y.abs()).max(0.0);
+                    weights.push(wgt);
+                    total += wgt;
+                }
+            }
+        }
+        let inv_total = 1.0 / total;
+        for ly in 0..h {
+            for lx in 0..w {
+                let mut acc = [0.0f32; 4];
+                let mut wi = 0;
+                for dy in 0..3 {
+                    for dx in 0..3 {
+                        let base = (((ly + dy) * rw + lx + dx) as usize) * n;
+                        for s in 0..n {
+                            let wgt = weights[wi];
+                            wi += 1;
+                            let c = scratch.colors[base + s];
+                            for k in 0..4 {
+                                acc[k] += wgt * c[k];
+                            }
+                        }
+                    }
+                }
+                out.rgba[(ly * w + lx) as usize] = acc.map(|x| x * inv_total);
+            }
+        }
+    }
+    out
+}
+
+/// Camera-space positions in f64 and f32.
+pub(crate) fn to_camera(
+    positions: &[Point3<f64>],
+    camera_from_world: &nalgebra::Matrix3<f64>,
+    eye: &Point3<f64>,
+) -> (Vec<[f64; 3]>, Vec<[f32; 3]>) {
+    let p64: Vec<[f64; 3]> = positions
+        .par_iter()
+        .map(|p| {
+            let q = camera_from_world * (p - eye);
+            [q.x, q.y, q.z]
+        })
+        .collect();
+    let p32 = p64.iter().map(|p| p.map(|x| x as f32)).collect();
+    (p64, p32)
+}
+
+/// Area-weighted unit vertex normals in camera space, from camera-space positions.
+pub(crate) fn vertex_normals(cam_pos: &[[f64; 3]], triangles: &[[u32; 3]]) -> Vec<[f32; 3]> {
+    let face: Vec<[f64; 3]> = triangles
+        .par_iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|i| cam_pos[i as usize]);
+            let u = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
+            let v = [c[0] - a[0], c[1] - a[1], c[2] - a[2]];
+            [
+                u[1] * v[2] - u[2] * v[1],
+                u[2] * v[0] - u[0] * v[2],
+                u[0] * v[1] - u[1] * v[0],
+            ]
+        })
+        .collect();
+    let mut acc = vec![[0.0f64; 3]; cam_pos.len()];
+    for (t, n) in triangles.iter().zip(&face) {
+        for &i in t {
+            let a = &mut acc[i as usize];
+            a[0] += n[0];
+            a[1] += n[1];
+            a[2] += n[2];
+        }
+    }
+    acc.par_iter()
+        .map(|n| {
+            let l = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+            if l > 0.0 {
+                n.map(|x| (x / l) as f32)
+            } else {
+                [0.0; 3]
+            }
+        })
+        .collect()
+}

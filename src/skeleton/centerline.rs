@@ -1,0 +1,569 @@
+//! The initial centerline (paper §4.2), after VMTK's idea: the path between
+//! the tube's two extremities that stays as deep inside as possible.
+//!
+//! 1. Extremities: a double sweep of geodesic (edge-graph) distance; an
+//!    extremity on a large boundary loop is an open end, represented by the
+//!    loop's centroid.
+//! 2. A coarse axis from geodesic level sets orients each vertex normal
+//!    inward, whatever the file's winding.
+//! 3. Medial points with inscribed-ball radius `R` by the shrinking-ball
+//!    method (Ma, Bae, Choi 2012) on a k-d tree of the vertices.
+//! 4. A minimal path through the medial balls with cost `length / R²`
+//!    (Dijkstra), whose edges stay inside the union of two balls.
+
+use crate::mesh::spatial::PointIndex;
+use crate::mesh::topology::Adjacency;
+use crate::skeleton::SkeletonError;
+use nalgebra::{Point3, Vector3};
+use rayon::prelude::*;
+use std::cmp::Ordering;
+use std::collections::BinaryHeap;
+
+/// An end of the tube.
+#[derive(Clone, Copy, Debug)]
+pub struct TubeEnd {
+    /// The end point: an open end's loop centroid, or the extremity vertex of a capped end.
+    pub point: Point3<f64>,
+    /// Whether the end is an open boundary loop.
+    pub open: bool,
+}
+
+/// The initial centerline: a polyline from end to end with the inscribed radius along it.
+#[derive(Clone, Debug)]
+pub struct InitialCenterline {
+    pub points: Vec<Point3<f64>>,
+    /// Inscribed-ball radius at each point (ends copy their neighbour).
+    pub radii: Vec<f64>,
+    pub ends: [TubeEnd; 2],
+    /// Median inscribed radius over the medial points on the path.
+    pub typical_radius: f64,
+}
+
+#[derive(Copy, Clone, PartialEq)]
+struct State {
+    cost: f64,
+    node: usize,
+}
+impl Eq for State {}
+impl Ord for State {
+    fn cmp(&self, other: &Self) -> Ordering {
+        other
+            .cost
+            .total_cmp(&self.cost)
+            .then_with(|| other.node.cmp(&self.node))
+    }
+}
+impl PartialOrd for State {
+    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+/// Dijkstra on a graph given by a neighbour function; returns (distance, predecessor).
+fn dijkstra(
+    n: usize,
+    sources: &[usize],
+    mut neighbours: impl FnMut(usize, &mut Vec<(usize, f64)>),
+) -> (Vec<f64>, Vec<usize>) {
+    let mut dist = vec![f64::INFINITY; n];
+    let mut pred = vec![usize::MAX; n];
+    let mut heap = BinaryHeap::new();
+    for &s in sources {
+        dist[s] = 0.0;
+        heap.push(State { cost: 0.0, node: s });
+    }
+    let mut buf = Vec::new();
+    while let Some(State { cost, node }) = heap.pop() {
+        if cost > dist[node] {
+            continue;
+        }
+        buf.clear();
+        neighbours(node, &mut buf);
+        for &(m, w) in &buf {
+            let c = cost + w;
+            if c < dist[m] {
+                dist[m] = c;
+                pred[m] = node;
+                heap.push(State { cost: c, node: m });
+            }
+        }
+    }
+    (dist, pred)
+}
+
+/// Geodesic (edge-length) distances on the mesh from `sources`.
+pub fn geodesic_distances(
+    positions: &[Point3<f64>],
+    adj: &Adjacency,
+    sources: &[usize],
+) -> Vec<f64> {
+    dijkstra(positions.len(), sources, |v, out| {
+        for &w in &adj.neighbors[adj.offsets[v]..adj.offsets[v + 1]] {
+            out.push((w as usize, (positions[w as usize] - positions[v]).norm()));
+        }
+    })
+    .0
+}
+
+fn farthest(dist: &[f64], members: &[usize]) -> Option<usize> {
+    members
+        .iter()
+        .copied()
+        .filter(|&v| dist[v].is_finite())
+        .max_by(|&a, &b| dist[a].total_cmp(&dist[b]).then(b.cmp(&a)))
+}
+
+/// Find the two ends of the tube whose vertices are `members`.
+///
+/// `loops` are the tube's boundary loops; a loop counts as an open end when
+/// its perimeter is at least a quarter of the largest loop's and the
+/// geodesic extremity lies on or next to it.
+pub fn find_ends(
+    positions: &[Point3<f64>],
+    adj: &Adjacency,
+    members: &[usize],
+    loops: &[Vec<u32>],
+) -> Result<[TubeEnd; 2], SkeletonError> {
+    let perimeter = |l: &Vec<u32>| -> f64 {
+        (0..l.len())
+            .map(|i| (positions[l[(i + 1) % l.len()] as usize] - positions[l[i] as usize]).norm())
+            .sum()
+    };
+    let mut big: Vec<(f64, &Vec<u32>)> = loops.iter().map(|l| (perimeter(l), l)).collect();
+    big.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let largest = big.first().map_or(0.0, |b| b.0);
+    let big: Vec<&Vec<u32>> = big
+        .iter()
+        .filter(|(p, _)| *p >= 0.25 * largest && *p > 0.0)
+        .map(|(_, l)| *l)
+        .collect();
+    let centroid = |l: &Vec<u32>| -> Point3<f64> {
+        let s = l
+            .iter()
+            .fold(Vector3::zeros(), |a, &v| a + positions[v as usize].coords);
+        Point3::from(s / l.len() as f64)
+    };
+    let open_end = |l: &Vec<u32>| TubeEnd {
+        point: centroid(l),
+        open: true,
+    };
+    if big.len() >= 2 {
+        // Two open ends: the two largest loops, the one with the smaller vertex index first
+        // (the order is then independent of coordinates).
+        let (a, b) = (big[0], big[1]);
+        let min = |l: &Vec<u32>| l.iter().copied().min().unwrap_or(u32::MAX);
+        return Ok(if min(a) <= min(b) {
+            [open_end(a), open_end(b)]
+        } else {
+            [open_end(b), open_end(a)]
+        });
+    }
+    let start = members
+        .first()
+        .copied()
+        .ok_or_else(|| SkeletonError::NotATube("the mesh has no vertices".into()))?;
+    if big.len() == 1 {
+        let sources: Vec<usize> = big[0].iter().map(|&v| v as usize).collect();
+        let d = geodesic_distances(positions, adj, &sources);
+        let far = farthest(&d, members).ok_or_else(|| {
+            SkeletonError::NotATube("the open end reaches no other vertex".into())
+        })?;
+        return Ok([
+            open_end(big[0]),
+            TubeEnd {
+                point: positions[far],
+                open: false,
+            },
+        ]);
+    }
+    let d0 = geodesic_distances(positions, adj, &[start]);
+    let a = farthest(&d0, members).unwrap_or(start);
+    let da = geodesic_distances(positions, adj, &[a]);
+    let b = farthest(&da, members).unwrap_or(a);
+    if a == b {
+        return Err(SkeletonError::NotATube(
+            "the surface has no two distinct extremities".into(),
+        ));
+    }
+    let (a, b) = (a.min(b), a.max(b));
+    Ok([
+        TubeEnd {
+            point: positions[a],
+            open: false,
+        },
+        TubeEnd {
+            point: positions[b],
+            open: false,
+        },
+    ])
+}
+
+/// Coarse axis: centroids of vertex bins along geodesic distance from the vertex nearest `end`.
+fn coarse_axis(
+    positions: &[Point3<f64>],
+    adj: &Adjacency,
+    members: &[usize],
+    end: &Point3<f64>,
+    bins: usize,
+) -> Vec<Point3<f64>> {
+    let source = members
+        .iter()
+        .copied()
+        .min_by(|&a, &b| {
+            (positions[a] - end)
+                .norm()
+                .total_cmp(&(positions[b] - end).norm())
+        })
+        .unwrap_or(0);
+    let d = geodesic_distances(positions, adj, &[source]);
+    let dmax = members
+        .iter()
+        .map(|&v| d[v])
+        .filter(|x| x.is_finite())
+        .fold(0.0, f64::max);
+    let mut sum = vec![Vector3::zeros(); bins];
+    let mut count = vec![0usize; bins];
+    for &v in members {
+        if !d[v].is_finite() || dmax <= 0.0 {
+            continue;
+        }
+        let b = ((d[v] / dmax) * bins as f64).min(bins as f64 - 1.0) as usize;
+        sum[b] += positions[v].coords;
+        count[b] += 1;
+    }
+    (0..bins)
+        .filter(|&b| count[b] > 0)
+        .map(|b| Point3::from(sum[b] / count[b] as f64))
+        .collect()
+}
+
+/// Inward unit normals: the area-weighted normal, signed to point toward the nearest coarse axis point.
+fn inward_normals(
+    positions: &[Point3<f64>],
+    normals: &[Vector3<f64>],
+    members: &[usize],
+    axis: &[Point3<f64>],
+) -> Vec<Vector3<f64>> {
+    let axis_index = PointIndex::new(axis);
+    members
+        .par_iter()
+        .map(|&v| {
+            let n = normals[v];
+            match axis_index.nearest(&positions[v]) {
+                Some((i, _)) if n.dot(&(axis[i] - positions[v])) < 0.0 => -n,
+                _ => n,
+            }
+        })
+        .collect()
+}
+
+/// Shrinking-ball medial point for surface point `p` with inward normal `n`:
+/// the centre and radius of the largest empty ball touching `p`.
+pub fn shrink_ball(
+    index: &PointIndex,
+    positions: &[Point3<f64>],
+    self_index: usize,
+    p: &Point3<f64>,
+    n: &Vector3<f64>,
+    r0: f64,
+) -> Option<(Point3<f64>, f64)> {
+    let mut r = r0;
+    let mut accepted: Option<(Point3<f64>, f64)> = None;
+    for _ in 0..40 {
+        let c = p + n * r;
+        let (q_i, dist) = index.nearest(&c)?;
+        if q_i == self_index || dist >= r * (1.0 - 1e-9) {
+            return Some((c, r));
+        }
+        let q = positions[q_i];
+        let d = q - p;
+        let denom = 2.0 * n.dot(&d);
+        if denom <= 0.0 {
+            return accepted;
+        }
+        let r_new = d.norm_squared() / denom;
+        if !(r_new < r) || !r_new.is_finite() {
+            return Some((c, r));
+        }
+        // Denoising: a contact point right beside p (separation angle < ~20°) means noise, not the far wall.
+        let c_new = p + n * r_new;
+        let cos_sep = (p - c_new).normalize().dot(&(q - c_new).normalize());
+        if cos_sep > 0.94 {
+            return accepted;
+        }
+        r = r_new;
+        accepted = Some((c_new, r_new));
+    }
+    accepted
+}
+
+/// Merge medial balls whose centres share a grid cell of a third of the
+/// median radius (many surface points give the same ball), so neighbours in
+/// the graph lie along the tube rather than on top of each other.
+fn cluster_balls(balls: &[(Point3<f64>, f64)]) -> (Vec<Point3<f64>>, Vec<f64>) {
+    let mut r: Vec<f64> = balls.iter().map(|b| b.1).collect();
+    r.sort_by(f64::total_cmp);
+    let cell = (r[r.len() / 2] / 3.0).max(1e-300);
+    let mut cells: std::collections::HashMap<(i64, i64, i64), (Vector3<f64>, f64, usize)> =
+        std::collections::HashMap::new();
+    let mut order = Vec::new();
+    for (c, radius) in balls {
+        let key = (
+            (c.x / cell).floor() as i64,
+            (c.y / cell).floor() as i64,
+            (c.z / cell).floor() as i64,
+        );
+        let e = cells.entry(key).or_insert_with(|| {
+            order.push(key);
+            (Vector3::zeros(), 0.0, 0)
+        });
+        e.0 += c.coords;
+        e.1 += radius;
+        e.2 += 1;
+    }
+    order
+        .iter()
+        .map(|k| {
+            let (sum, rs, n) = cells[k];
+            (Point3::from(sum / n as f64), rs / n as f64)
+        })
+        .unzip()
+}
+
+/// Extract the initial centerline of the tube whose vertices are `members`
+/// (the largest component), between `ends`.
+pub fn initial_centerline(
+    positions: &[Point3<f64>],
+    triangles: &[[u32; 3]],
+    normals: &[Vector3<f64>],
+    adj: &Adjacency,
+    members: &[usize],
+    ends: [TubeEnd; 2],
+) -> Result<InitialCenterline, SkeletonError> {
+    let axis = coarse_axis(positions, adj, members, &ends[0].point, 64);
+    let inward = inward_normals(positions, normals, members, &axis);
+    let axis_index = PointIndex::new(&axis);
+    // Sample at most 30k surface points for medial balls (deterministic stride).
+    let stride = members.len().div_ceil(30_000).max(1);
+    let samples: Vec<usize> = (0..members.len()).step_by(stride).collect();
+    let member_positions: Vec<Point3<f64>> = members.iter().map(|&v| positions[v]).collect();
+    let index = PointIndex::new(&member_positions);
+    let diag = {
+        let (lo, hi) = member_positions
+            .iter()
+            .fold((member_positions[0], member_positions[0]), |(lo, hi), p| {
+                (lo.inf(p), hi.sup(p))
+            });
+        (hi - lo).norm()
+    };
+    let balls: Vec<(Point3<f64>, f64)> = samples
+        .par_iter()
+        .filter_map(|&k| {
+            let p = member_positions[k];
+            let n = inward[k];
+            if n.norm() < 0.5 {
+                return None;
+            }
+            let r0 = axis_index
+                .nearest(&p)
+                .map_or(diag, |(_, d)| (4.0 * d).max(1e-9 * diag))
+                .min(diag);
+            shrink_ball(&index, &member_positions, k, &p, &n, r0)
+        })
+        .filter(|(_, r)| *r > 1e-9 * diag && r.is_finite())
+        .collect();
+    if balls.len() < 4 {
+        return Err(SkeletonError::NotATube(format!(
+            "only {} inscribed balls found; the surface does not enclose a tube",
+            balls.len()
+        )));
+    }
+    let (centres, radii) = cluster_balls(&balls);
+    let ball_index = PointIndex::new(&centres);
+    let k = 16;
+    let m = centres.len();
+    // Graph nodes: medial balls 0..m, then the two end points m, m+1.
+    let neighbours: Vec<Vec<(usize, f64)>> = (0..m)
+        .into_par_iter()
+        .map(|i| {
+            ball_index
+                .nearest_n(&centres[i], k)
+                .into_iter()
+                .filter(|&(j, d)| j != i && d <= radii[i].max(radii[j]))
+                .map(|(j, d)| {
+                    let rr = 0.5 * (radii[i] + radii[j]);
+                    (j, d / (rr * rr))
+                })
+                .collect()
+        })
+        .collect();
+    let end_links: Vec<Vec<(usize, f64)>> = ends
+        .iter()
+        .map(|e| {
+            ball_index
+                .nearest_n(&e.point, k)
+                .into_iter()
+                .map(|(j, d)| (j, d / (radii[j] * radii[j])))
+                .collect()
+        })
+        .collect();
+    let (dist, pred) = dijkstra(m + 2, &[m], |v, out| {
+        if v < m {
+            out.extend_from_slice(&neighbours[v]);
+            for (e, links) in end_links.iter().enumerate() {
+                if let Some(&(_, w)) = links.iter().find(|(j, _)| *j == v) {
+                    out.push((m + e, w));
+                }
+            }
+        } else {
+            out.extend_from_slice(&end_links[v - m]);
+        }
+    });
+    if std::env::var_os("TUBEMORPH_DEBUG").is_some() {
+        let reached = dist.iter().filter(|d| d.is_finite()).count();
+        let mut rs = radii.clone();
+        rs.sort_by(f64::total_cmp);
+        eprintln!(
+            "medial: {} balls, {} clusters, reached {reached}, radius quartiles {:.3} {:.3} {:.3}, end links {:?}",
+            balls.len(),
+            m,
+            rs[m / 4],
+            rs[m / 2],
+            rs[3 * m / 4],
+            end_links.iter().map(|l| l.len()).collect::<Vec<_>>()
+        );
+    }
+    if !dist[m + 1].is_finite() {
+        return Err(SkeletonError::NotATube(
+            "no path through the inside of the surface joins its two ends".into(),
+        ));
+    }
+    let mut path = vec![m + 1];
+    while let Some(&last) = path.last() {
+        if last == m {
+            break;
+        }
+        path.push(pred[last]);
+    }
+    path.reverse();
+    let inner: Vec<f64> = path.iter().filter(|&&v| v < m).map(|&v| radii[v]).collect();
+    let mut sorted = inner.clone();
+    sorted.sort_by(f64::total_cmp);
+    let typical = sorted.get(sorted.len() / 2).copied().unwrap_or(diag * 0.05);
+    // Capped ends: drop the surface extremity and the shallow balls next to
+    // it, then extend the path along its end direction to the cap surface.
+    let mut path = path;
+    let mut ends = ends;
+    for side in 0..2 {
+        if ends[side].open {
+            continue;
+        }
+        if side == 1 {
+            path.reverse();
+        }
+        path.remove(0);
+        while path.len() > 3 && path[0] < m && radii[path[0]] < 0.5 * typical {
+            path.remove(0);
+        }
+        let first = if path[0] < m {
+            centres[path[0]]
+        } else {
+            ends[path[0] - m].point
+        };
+        // Direction: from the path point about one radius in, to the first point.
+        let mut back = first;
+        for &v in path.iter().skip(1) {
+            let q = if v < m { centres[v] } else { ends[v - m].point };
+            back = q;
+            if (q - first).norm() >= typical {
+                break;
+            }
+        }
+        let dir = first - back;
+        let hit = if dir.norm() > 0.0 {
+            ray_hit(
+                positions,
+                triangles,
+                &first,
+                &dir.normalize(),
+                6.0 * typical,
+            )
+        } else {
+            None
+        };
+        ends[side].point = hit.unwrap_or(ends[side].point);
+        path.insert(0, m + side);
+        if side == 1 {
+            path.reverse();
+        }
+    }
+    let points: Vec<Point3<f64>> = path
+        .iter()
+        .map(|&v| {
+            if v >= m {
+                ends[v - m].point
+            } else {
+                centres[v]
+            }
+        })
+        .collect();
+    let mut path_radii: Vec<f64> = path
+        .iter()
+        .map(|&v| if v >= m { f64::NAN } else { radii[v] })
+        .collect();
+    let len = path_radii.len();
+    if len >= 2 {
+        path_radii[0] = path_radii[1];
+        path_radii[len - 1] = path_radii[len - 2];
+    }
+    for r in &mut path_radii {
+        if !r.is_finite() {
+            *r = typical;
+        }
+    }
+    Ok(InitialCenterline {
+        points,
+        radii: path_radii,
+        ends,
+        typical_radius: typical,
+    })
+}
+
+/// The nearest intersection of the ray `origin + t·dir` (0 < t ≤ `max_t`) with the triangles (Möller–Trumbore).
+pub fn ray_hit(
+    positions: &[Point3<f64>],
+    triangles: &[[u32; 3]],
+    origin: &Point3<f64>,
+    dir: &Vector3<f64>,
+    max_t: f64,
+) -> Option<Point3<f64>> {
+    let mut best = max_t;
+    let mut found = false;
+    for t in triangles {
+        let [a, b, c] = t.map(|i| positions[i as usize]);
+        let e1 = b - a;
+        let e2 = c - a;
+        let p = dir.cross(&e2);
+        let det = e1.dot(&p);
+        if det.abs() < 1e-300 {
+            continue;
+        }
+        let inv = 1.0 / det;
+        let s = origin - a;
+        let u = s.dot(&p) * inv;
+        if !(0.0..=1.0).contains(&u) {
+            continue;
+        }
+        let q = s.cross(&e1);
+        let v = dir.dot(&q) * inv;
+        if v < 0.0 || u + v > 1.0 {
+            continue;
+        }
+        let dist = e2.dot(&q) * inv;
+        if dist > 0.0 && dist < best {
+            best = dist;
+            found = true;
+        }
+    }
+    found.then(|| origin + dir * best)
+}

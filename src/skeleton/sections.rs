@@ -1,0 +1,302 @@
+//! Cross sections (paper §4.1): cut the tube with a plane, assemble the cut
+//! segments into closed loops, and keep the loop closest to the centerline
+//! point. Cuts use a k-d tree over triangle centroids so each costs only the
+//! triangles near the point.
+
+use crate::mesh::spatial::PointIndex;
+use nalgebra::{Point3, Vector3};
+use std::collections::HashMap;
+
+/// Cuts one tube (a subset of a mesh's triangles) with planes.
+pub struct SectionCutter<'a> {
+    positions: &'a [Point3<f64>],
+    triangles: Vec<[u32; 3]>,
+    centroids: PointIndex,
+    /// Largest distance from a triangle's centroid to its corners.
+    max_reach: f64,
+}
+
+/// One closed loop of a plane cut.
+#[derive(Clone, Debug)]
+pub struct CutLoop {
+    pub points: Vec<Point3<f64>>,
+    /// Whether the loop, seen in its plane, winds around the cut's centre point.
+    pub contains_center: bool,
+    /// Smallest distance from the centre point to the loop's points.
+    pub distance: f64,
+    /// Area enclosed in the plane.
+    pub area: f64,
+}
+
+impl<'a> SectionCutter<'a> {
+    /// Index the triangles `triangles` of `positions` for cutting.
+    pub fn new(positions: &'a [Point3<f64>], triangles: Vec<[u32; 3]>) -> SectionCutter<'a> {
+        let mut max_reach: f64 = 0.0;
+        let centroids: Vec<Point3<f64>> = triangles
+            .iter()
+            .map(|t| {
+                let p = t.map(|i| positions[i as usize]);
+                let c = Point3::from((p[0].coords + p[1].coords + p[2].coords) / 3.0);
+                for q in &p {
+                    max_reach = max_reach.max((q - c).norm());
+                }
+                c
+            })
+            .collect();
+        SectionCutter {
+            positions,
+            centroids: PointIndex::new(&centroids),
+            triangles,
+            max_reach,
+        }
+    }
+
+    /// All closed loops where the plane through `center` with unit `normal`
+    /// cuts the triangles within `radius` of `center` (`None`: every triangle).
+    pub fn loops(
+        &self,
+        center: &Point3<f64>,
+        normal: &Vector3<f64>,
+        radius: Option<f64>,
+    ) -> Vec<CutLoop> {
+        self.loops_and_open_chains(center, normal, radius).0
+    }
+
+    /// As [`Self::loops`], and whether some cut segments did not close into loops.
+    fn loops_and_open_chains(
+        &self,
+        center: &Point3<f64>,
+        normal: &Vector3<f64>,
+        radius: Option<f64>,
+    ) -> (Vec<CutLoop>, bool) {
+        let candidates: Vec<usize> = match radius {
+            Some(r) => {
+                let mut c = self.centroids.within(center, r + self.max_reach);
+                c.sort_unstable();
+                c
+            }
+            None => (0..self.triangles.len()).collect(),
+        };
+        // Signed distance per vertex, with 0 counted as positive (symbolic perturbation).
+        let side = |v: u32| -> f64 { (self.positions[v as usize] - center).dot(normal) };
+        let mut points: HashMap<(u32, u32), usize> = HashMap::new();
+        let mut point_pos: Vec<Point3<f64>> = Vec::new();
+        let mut segments: Vec<[usize; 2]> = Vec::new();
+        for &f in &candidates {
+            let t = self.triangles[f];
+            let d = t.map(side);
+            let pos = d.map(|x| x >= 0.0);
+            if pos[0] == pos[1] && pos[1] == pos[2] {
+                continue;
+            }
+            let mut ends = [0usize; 2];
+            let mut n = 0;
+            for k in 0..3 {
+                let (a, b) = (k, (k + 1) % 3);
+                if pos[a] != pos[b] {
+                    let key = (t[a].min(t[b]), t[a].max(t[b]));
+                    let id = *points.entry(key).or_insert_with(|| {
+                        let (i, j) = (t[a] as usize, t[b] as usize);
+                        let (di, dj) = (d[a], d[b]);
+                        let w = di / (di - dj);
+                        point_pos
+                            .push(self.positions[i] + (self.positions[j] - self.positions[i]) * w);
+                        point_pos.len() - 1
+                    });
+                    if n < 2 {
+                        ends[n] = id;
+                    }
+                    n += 1;
+                }
+            }
+            if n == 2 && ends[0] != ends[1] {
+                segments.push(ends);
+            }
+        }
+        let (loops, open) = assemble_loops(&point_pos, &segments);
+        (
+            loops
+                .into_iter()
+                .map(|pts| describe_loop(pts, center, normal))
+                .collect(),
+            open,
+        )
+    }
+
+    /// The cross section at `center`: the closed loop that winds around it
+    /// (the smallest such), else the nearest loop. `reach` bounds the search;
+    /// when the chosen loop comes near that bound the cut is redone over all triangles.
+    pub fn section(
+        &self,
+        center: &Point3<f64>,
+        normal: &Vector3<f64>,
+        reach: f64,
+    ) -> Option<Vec<Point3<f64>>> {
+        let pick = |loops: Vec<CutLoop>| -> Option<CutLoop> {
+            let mut containing: Vec<CutLoop> = loops
+                .iter()
+                .filter(|l| l.contains_center)
+                .cloned()
+                .collect();
+            if !containing.is_empty() {
+                containing.sort_by(|a, b| a.area.total_cmp(&b.area));
+                return containing.into_iter().next();
+            }
+            loops
+                .into_iter()
+                .min_by(|a, b| a.distance.total_cmp(&b.distance))
+        };
+        let (loops, open_chains) = self.loops_and_open_chains(center, normal, Some(reach));
+        let near_bound = |l: &CutLoop| l.points.iter().any(|p| (p - center).norm() >= reach * 0.9);
+        match pick(loops) {
+            Some(l) if !near_bound(&l) && (l.contains_center || !open_chains) => Some(l.points),
+            // The cut reached the search bound, or left open chains: redo it over every triangle.
+            Some(_) => pick(self.loops(center, normal, None)).map(|l| l.points),
+            None if open_chains => pick(self.loops(center, normal, None)).map(|l| l.points),
+            None => None,
+        }
+    }
+}
+
+/// Chain segments (pairs of point ids) into closed loops; open chains are
+/// dropped, and the flag says whether there were any.
+fn assemble_loops(
+    points: &[Point3<f64>],
+    segments: &[[usize; 2]],
+) -> (Vec<Vec<Point3<f64>>>, bool) {
+    let mut open = false;
+    let mut incident: Vec<Vec<usize>> = vec![Vec::new(); points.len()];
+    for (s, seg) in segments.iter().enumerate() {
+        incident[seg[0]].push(s);
+        incident[seg[1]].push(s);
+    }
+    let mut used = vec![false; segments.len()];
+    let mut loops = Vec::new();
+    for start in 0..segments.len() {
+        if used[start] {
+            continue;
+        }
+        used[start] = true;
+        let first = segments[start][0];
+        let mut chain = vec![first];
+        let mut current = segments[start][1];
+        let mut closed = false;
+        loop {
+            if current == first {
+                closed = true;
+                break;
+            }
+            chain.push(current);
+            let next = incident[current].iter().copied().find(|&s| !used[s]);
+            match next {
+                Some(s) => {
+                    used[s] = true;
+                    let seg = segments[s];
+                    current = if seg[0] == current { seg[1] } else { seg[0] };
+                }
+                None => break,
+            }
+        }
+        if closed && chain.len() >= 3 {
+            loops.push(chain.into_iter().map(|i| points[i]).collect());
+        } else if !closed {
+            open = true;
+        }
+    }
+    (loops, open)
+}
+
+fn describe_loop(points: Vec<Point3<f64>>, center: &Point3<f64>, normal: &Vector3<f64>) -> CutLoop {
+    let u = crate::curve::frames::any_perpendicular(normal);
+    let v = normal.cross(&u);
+    let uv: Vec<(f64, f64)> = points
+        .iter()
+        .map(|p| {
+            let d = p - center;
+            (d.dot(&u), d.dot(&v))
+        })
+        .collect();
+    let n = uv.len();
+    let mut area2 = 0.0;
+    let mut winding = 0i32;
+    for i in 0..n {
+        let (x0, y0) = uv[i];
+        let (x1, y1) = uv[(i + 1) % n];
+        area2 += x0 * y1 - x1 * y0;
+        // Crossing-number test of the origin against edge (i, i+1).
+        if (y0 > 0.0) != (y1 > 0.0) {
+            let x = x0 + (x1 - x0) * (0.0 - y0) / (y1 - y0);
+            if x > 0.0 {
+                winding += 1;
+            }
+        }
+    }
+    let distance = points
+        .iter()
+        .map(|p| (p - center).norm())
+        .fold(f64::INFINITY, f64::min);
+    CutLoop {
+        points,
+        contains_center: winding % 2 == 1,
+        distance,
+        area: 0.5 * area2.abs(),
+    }
+}
+
+/// Area centroid of a planar closed loop (falls back to the vertex mean for a degenerate loop).
+pub fn loop_centroid(points: &[Point3<f64>], normal: &Vector3<f64>) -> Point3<f64> {
+    let n = points.len();
+    let mean = points.iter().fold(Vector3::zeros(), |a, p| a + p.coords) / n.max(1) as f64;
+    let origin = Point3::from(mean);
+    let mut area = 0.0;
+    let mut acc = Vector3::zeros();
+    for i in 0..n {
+        let a = points[i] - origin;
+        let b = points[(i + 1) % n] - origin;
+        let w = a.cross(&b).dot(normal);
+        area += w;
+        acc += (a + b) * w;
+    }
+    if area.abs() < 1e-300 {
+        origin
+    } else {
+        origin + acc / (3.0 * area)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::procedural;
+
+    #[test]
+    fn cylinder_section_is_a_circle_around_the_axis() {
+        let mesh = procedural::straight_tube(1.0, 10.0, 48, 60, true);
+        let cutter = SectionCutter::new(&mesh.positions, mesh.triangles.clone());
+        let c = Point3::new(3.3, 0.0, 0.0);
+        let loop_pts = cutter.section(&c, &Vector3::x(), 3.0).expect("a section");
+        assert!(loop_pts.len() >= 48);
+        for p in &loop_pts {
+            assert!((p.x - 3.3).abs() < 1e-12);
+            let r = (p.y * p.y + p.z * p.z).sqrt();
+            assert!(r <= 1.0 + 1e-12 && r > 0.99);
+        }
+        let centroid = loop_centroid(&loop_pts, &Vector3::x());
+        assert!((centroid - c).norm() < 1e-9);
+    }
+
+    #[test]
+    fn picks_the_loop_around_the_point_when_the_plane_cuts_twice() {
+        // A U-shaped tube: a plane through one leg also cuts the other leg.
+        let tube = procedural::arc_tube(0.5, 2.0, std::f64::consts::PI, 32, 200, false);
+        let cutter = SectionCutter::new(&tube.mesh.positions, tube.mesh.triangles.clone());
+        let c = tube.axis[10];
+        let t = (tube.axis[11] - tube.axis[9]).normalize();
+        let all = cutter.loops(&c, &t, None);
+        assert!(all.len() >= 1);
+        let chosen = cutter.section(&c, &t, 2.0).unwrap();
+        for p in &chosen {
+            assert!((p - c).norm() < 0.51);
+        }
+    }
+}
