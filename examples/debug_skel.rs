@@ -23,3 +23,5 @@ fn main() {
         println!("init {i} {:.4}", r);
     }
 }
+#[allow(dead_code)]
+fn helix() {}

@@ -83,6 +83,10 @@ pub fn select_fixed(
                 }
             }
             let (d, sec) = best?;
+            if std::env::var("TUBEMORPH_DEBUG_VERTEX").ok().and_then(|x| x.parse::<usize>().ok()) == Some(v) {
+                let s = &skeleton.sections[sec];
+                eprintln!("vertex {v} at {x:?}: section {sec} centre {:?} distance {d} plane offset {} candidates {:?}", s.center, (x - s.center).dot(&s.normal), index.nearest_n(&x, 6).iter().map(|&(q, dd)| (owner[q], dd, loop_points[q])).collect::<Vec<_>>());
+            }
             if d > epsilon {
                 return None;
             }

@@ -453,21 +453,44 @@ fn section_motion(c: &Point3<f64>, f: &Frame, c_new: &Point3<f64>, f_new: &Frame
     }
 }
 
-/// The direction the source centerline first bends toward: the mean
-/// curvature vector over its first tenth, if it bends noticeably; otherwise
-/// the first RMF normal.
+/// The direction the source centerline first bends toward: its Frenet
+/// normal at the start, estimated robustly by a curvature-weighted linear fit
+/// of the normal's angle in the RMF over the first tenth of the curve,
+/// evaluated at the start. A source that does not bend gives the first RMF normal.
 fn start_bend_direction(sk: &Skeleton) -> Vector3<f64> {
     let n = sk.centerline.len();
-    let window = (n / 10).max(3).min(n);
-    let t0 = sk.tangents[0];
-    let bend: Vector3<f64> = (0..window)
-        .map(|i| sk.normals[i] * sk.curvature[i])
-        .sum::<Vector3<f64>>()
-        / window as f64;
-    let bend = bend - t0 * t0.dot(&bend);
-    if bend.norm() * sk.length() > 0.5 {
-        bend.normalize()
-    } else {
-        sk.frames[0].u
+    let window = (n / 10).max(4).min(n - 1);
+    let mut rows: Vec<(f64, f64, f64)> = Vec::new(); // (s, angle, weight)
+    let mut last: Option<f64> = None;
+    for i in 1..window {
+        let (k, nrm, f) = (sk.curvature[i], sk.normals[i], sk.frames[i]);
+        if k <= 0.0 || nrm.norm() < 0.5 {
+            continue;
+        }
+        let mut a = nrm.dot(&f.v).atan2(nrm.dot(&f.u));
+        if let Some(prev) = last {
+            a = prev + (a - prev + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
+                - std::f64::consts::PI;
+        }
+        last = Some(a);
+        rows.push((i as f64 * sk.spacing, a, k));
     }
+    let weight: f64 = rows.iter().map(|r| r.2).sum();
+    let mean_k = weight / rows.len().max(1) as f64;
+    if rows.len() < 3 || mean_k * sk.length() < 0.5 {
+        return sk.frames[0].u;
+    }
+    let (ms, ma) = rows
+        .iter()
+        .fold((0.0, 0.0), |(s, a), r| (s + r.0 * r.2, a + r.1 * r.2));
+    let (ms, ma) = (ms / weight, ma / weight);
+    let (mut sxx, mut sxy) = (0.0, 0.0);
+    for r in &rows {
+        sxx += r.2 * (r.0 - ms).powi(2);
+        sxy += r.2 * (r.0 - ms) * (r.1 - ma);
+    }
+    let slope = if sxx > 0.0 { sxy / sxx } else { 0.0 };
+    let a0 = ma - slope * ms;
+    let f0 = sk.frames[0];
+    f0.u * a0.cos() + f0.v * a0.sin()
 }

@@ -356,10 +356,7 @@ pub fn render(
     };
 
     let tris = raster::setup_triangles(&target, &proj, &shade_data.cam_pos, &cam64, triangles);
-    let apron = match settings.filter {
-        Filter::Box => 0,
-        Filter::Tent => 1,
-    };
+    let apron = target.apron();
     let mut tri_bins = raster::Bins::new(w, h);
     for (i, t) in tris.iter().enumerate() {
         tri_bins.insert(i as u32, t.bbox, apron);
@@ -376,7 +373,15 @@ pub fn render(
     for (i, s) in segments.iter().enumerate() {
         seg_bins.insert(i as u32, s.bbox, 0);
     }
-    let tiles = raster::render_tiles(
+    let npix = settings.width as usize * settings.height as usize;
+    let mut image = Image {
+        width: settings.width,
+        height: settings.height,
+        rgba: vec![target.background; npix],
+        depth: vec![f32::INFINITY; npix],
+        normal: vec![[0.0; 3]; npix],
+    };
+    raster::render_tiles(
         &target,
         &tris,
         &tri_bins,
@@ -384,25 +389,9 @@ pub fn render(
         &segments,
         &seg_bins,
         &settings.overlay,
+        &mut image.rgba,
+        &mut image.depth,
+        &mut image.normal,
     );
-
-    let npix = settings.width as usize * settings.height as usize;
-    let mut image = Image {
-        width: settings.width,
-        height: settings.height,
-        rgba: vec![[0.0; 4]; npix],
-        depth: vec![f32::INFINITY; npix],
-        normal: vec![[0.0; 3]; npix],
-    };
-    for t in &tiles {
-        for ly in 0..t.h {
-            let src = (ly * t.w) as usize..((ly + 1) * t.w) as usize;
-            let dst0 = ((t.y0 + ly) * w + t.x0) as usize;
-            let dst = dst0..dst0 + t.w as usize;
-            image.rgba[dst.clone()].copy_from_slice(&t.rgba[src.clone()]);
-            image.depth[dst.clone()].copy_from_slice(&t.depth[src.clone()]);
-            image.normal[dst].copy_from_slice(&t.normal[src]);
-        }
-    }
     Ok(image)
 }

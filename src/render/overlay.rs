@@ -118,8 +118,8 @@ pub(crate) fn setup_segments(
     out
 }
 
-/// Draw `seg` over the pixels of a tile: `rgba` and `depth` cover pixels
-/// `[x0, x0 + w) × [y0, y0 + h)`, row by row.
+/// Draw `seg` over the pixels `[x0, x0 + w) × [y0, y0 + h)` of a band of
+/// image rows: `rgba` and `depth` start at pixel (0, y0), `stride` pixels per row.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn draw_segment(
     seg: &Segment,
@@ -127,6 +127,7 @@ pub(crate) fn draw_segment(
     y0: i32,
     w: i32,
     h: i32,
+    stride: i32,
     rgba: &mut [[f32; 4]],
     depth: &[f32],
     style: &OverlayStyle,
@@ -184,7 +185,7 @@ pub(crate) fn draw_segment(
             } else {
                 -p[2]
             };
-            let i = ((py - y0) * w + (px - x0)) as usize;
+            let i = ((py - y0) * stride + px) as usize;
             let surface = depth[i];
             let visible = !(line_depth > surface * (1.0 + style.depth_bias));
             let a = if visible {

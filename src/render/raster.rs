@@ -176,17 +176,19 @@ impl ShadeData<'_> {
             n = ng;
         }
         // Two-sided: a back face is shaded with its normal turned to the viewer.
-        if denom > 0.0 {
+        let back = denom > 0.0;
+        if back {
             n = n.map(|x| -x);
         }
+        let side = if back { self.shader.back_face } else { 1.0 };
         let view = normalize(dir.map(|x| -x));
         let w = &self.world_from_camera;
         let nw = [0, 1, 2].map(|r| w[0][r] * n[0] + w[1][r] * n[1] + w[2][r] * n[2]);
         let rgb = match &self.albedo {
-            Albedo::Constant(c) => self.shader.radiance(*c, n, view),
+            Albedo::Constant(c) => self.shader.radiance(c.map(|x| x * side), n, view),
             Albedo::PerVertex(cols) => {
                 let (c0, c1, c2) = (cols[i0], cols[i1], cols[i2]);
-                let c = [0, 1, 2].map(|k| b0 * c0[k] + b1 * c1[k] + b2 * c2[k]);
+                let c = [0, 1, 2].map(|k| (b0 * c0[k] + b1 * c1[k] + b2 * c2[k]) * side);
                 self.shader.radiance(c, n, view)
             }
             Albedo::Normals => nw.map(|x| srgb_to_linear((0.5 * x + 0.5).clamp(0.0, 1.0))),
@@ -200,11 +202,10 @@ impl ShadeData<'_> {
 }
 
 impl ShadeData<'_> {
-    /// Distance to the plane of triangle `id` along the ray through raster
-    /// point `(sx, sy)` (the pixel centre), kept within the distances of the
-    /// triangle's corners and of `at_centroid` (so that a grazing plane
-    /// cannot extrapolate far). Exact for planar surfaces.
-    fn depth_at(&self, id: u32, sx: f32, sy: f32, at_centroid: f32) -> f32 {
+    /// Where the ray through raster point `(sx, sy)` (a pixel centre) meets
+    /// the plane of triangle `id`: the distance, and whether the point lies
+    /// inside the triangle. `None` when the ray runs along the plane.
+    fn centre_hit(&self, id: u32, sx: f32, sy: f32) -> Option<(f32, bool)> {
         let [i0, i1, i2] = self.triangles[id as usize].map(|i| i as usize);
         let (p0, p1, p2) = (self.cam_pos[i0], self.cam_pos[i1], self.cam_pos[i2]);
         let pr = &self.proj;
@@ -218,22 +219,33 @@ impl ShadeData<'_> {
         let ng = cross(sub(p1, p0), sub(p2, p0));
         let t = dot(ng, sub(p0, origin)) / dot(ng, dir);
         if !t.is_finite() {
-            return at_centroid;
+            return None;
         }
         let p = [0, 1, 2].map(|c| origin[c] + t * dir[c]);
-        let dist = |q: [f32; 3]| {
-            if pr.perspective {
+        // Inside when p is on the inner side of all three edges (relative to ng).
+        let tol = -1e-6 * dot(ng, ng);
+        let inside = [(p0, p1), (p1, p2), (p2, p0)]
+            .iter()
+            .all(|&(a, b)| dot(cross(sub(b, a), sub(p, a)), ng) >= tol);
+        let depth = if pr.perspective {
+            dot(p, p).sqrt()
+        } else {
+            -p[2]
+        };
+        Some((depth, inside))
+    }
+
+    /// Camera-space distance of the corners of triangle `id`, (min, max).
+    fn corner_depths(&self, id: u32) -> (f32, f32) {
+        let d = self.triangles[id as usize].map(|i| {
+            let q = self.cam_pos[i as usize];
+            if self.proj.perspective {
                 dot(q, q).sqrt()
             } else {
                 -q[2]
             }
-        };
-        let d = [dist(p0), dist(p1), dist(p2)];
-        // The nearest point of a large triangle can be inside it, nearer than
-        // every corner: leave a generous margin below.
-        let lo = 0.5 * d[0].min(d[1]).min(d[2]).min(at_centroid);
-        let hi = d[0].max(d[1]).max(d[2]).max(2.0 * at_centroid);
-        dist(p).clamp(lo, hi)
+        });
+        (d[0].min(d[1]).min(d[2]), d[0].max(d[1]).max(d[2]))
     }
 }
 
@@ -255,10 +267,14 @@ pub(crate) struct Tri {
     id: u32,
 }
 
-/// Build the raster triangle for three raster-space vertices `(x, y, key)`.
-fn setup_tri(v: [[f64; 3]; 3], id: u32, limit: [i32; 4]) -> Option<Tri> {
-    let fx = v.map(|p| (p[0] * SUB as f64).round() as i64);
-    let fy = v.map(|p| (p[1] * SUB as f64).round() as i64);
+/// Snap a raster coordinate to the fixed-point grid.
+#[inline]
+fn snap(v: f64) -> i64 {
+    (v * SUB as f64).round() as i64
+}
+
+/// Build the raster triangle from snapped vertices `(xs, ys)` and depth keys.
+fn setup_tri(fx: [i64; 3], fy: [i64; 3], keys: [f64; 3], id: u32, limit: [i32; 4]) -> Option<Tri> {
     let area = (fx[1] - fx[0]) * (fy[2] - fy[0]) - (fx[2] - fx[0]) * (fy[1] - fy[0]);
     if area == 0 {
         return None;
@@ -266,7 +282,20 @@ fn setup_tri(v: [[f64; 3]; 3], id: u32, limit: [i32; 4]) -> Option<Tri> {
     let order = if area > 0 { [0, 1, 2] } else { [0, 2, 1] };
     let xs = order.map(|k| fx[k]);
     let ys = order.map(|k| fy[k]);
-    let ks = order.map(|k| v[k][2]);
+    let ks = order.map(|k| keys[k]);
+    let min_x = xs[0].min(xs[1]).min(xs[2]);
+    let max_x = xs[0].max(xs[1]).max(xs[2]);
+    let min_y = ys[0].min(ys[1]).min(ys[2]);
+    let max_y = ys[0].max(ys[1]).max(ys[2]);
+    let bbox = [
+        (min_x.div_euclid(SUB) as i32).max(limit[0]),
+        (min_y.div_euclid(SUB) as i32).max(limit[1]),
+        (max_x.div_euclid(SUB) as i32).min(limit[2]),
+        (max_y.div_euclid(SUB) as i32).min(limit[3]),
+    ];
+    if bbox[0] > bbox[2] || bbox[1] > bbox[3] {
+        return None;
+    }
     let mut edge = [[0i64; 3]; 3];
     for (e, (a, b)) in [(0usize, 1usize), (1, 2), (2, 0)].into_iter().enumerate() {
         let (dx, dy) = (xs[b] - xs[a], ys[b] - ys[a]);
@@ -276,19 +305,6 @@ fn setup_tri(v: [[f64; 3]; 3], id: u32, limit: [i32; 4]) -> Option<Tri> {
             xs[b] - xs[a],
             xs[a] * ys[b] - ys[a] * xs[b] + i64::from(owned) - 1,
         ];
-    }
-    let min_x = xs.iter().min().copied()?;
-    let max_x = xs.iter().max().copied()?;
-    let min_y = ys.iter().min().copied()?;
-    let max_y = ys.iter().max().copied()?;
-    let bbox = [
-        (min_x.div_euclid(SUB) as i32).max(limit[0]),
-        (min_y.div_euclid(SUB) as i32).max(limit[1]),
-        (max_x.div_euclid(SUB) as i32).min(limit[2]),
-        (max_y.div_euclid(SUB) as i32).min(limit[3]),
-    ];
-    if bbox[0] > bbox[2] || bbox[1] > bbox[3] {
-        return None;
     }
     let s = 1.0 / SUB as f64;
     let (x0, y0) = (xs[0] as f64 * s, ys[0] as f64 * s);
@@ -342,10 +358,23 @@ pub(crate) struct Target {
 
 impl Target {
     /// Pixels beyond the tile that a pixel's filter reads.
-    fn apron(&self) -> i32 {
+    pub(crate) fn apron(&self) -> i32 {
         match self.filter {
             Filter::Box => 0,
             Filter::Tent => 1,
+        }
+    }
+
+    /// The clip planes, `plane(v) ≥ 0` inside: near, then the guard band
+    /// left, right, top, bottom.
+    fn plane(&self, k: usize, v: &[f64; 4]) -> f64 {
+        let (w, h) = (f64::from(self.width), f64::from(self.height));
+        match k {
+            0 => v[3] - self.near,
+            1 => v[0] + GUARD * v[2],
+            2 => (w + GUARD) * v[2] - v[0],
+            3 => v[1] + GUARD * v[2],
+            _ => (h + GUARD) * v[2] - v[1],
         }
     }
 }
@@ -393,6 +422,18 @@ pub(crate) fn sample_offsets(n: u32) -> Vec<(i64, i64)> {
         .collect()
 }
 
+/// A vertex projected once per frame: homogeneous raster coordinates, which
+/// clip planes it is outside of (bit k for plane k), and, when inside all of
+/// them, its snapped raster position and depth key.
+#[derive(Clone, Copy)]
+struct ClipVertex {
+    clip: [f64; 4],
+    outside: u8,
+    fx: i64,
+    fy: i64,
+    key: f64,
+}
+
 /// Clip, project and snap every triangle, in triangle order.
 pub(crate) fn setup_triangles(
     target: &Target,
@@ -401,17 +442,33 @@ pub(crate) fn setup_triangles(
     cam_pos64: &[[f64; 3]],
     triangles: &[[u32; 3]],
 ) -> Vec<Tri> {
-    let (w, h) = (f64::from(target.width), f64::from(target.height));
     let a = target.apron();
     let limit = [-a, -a, target.width - 1 + a, target.height - 1 + a];
-    let near = target.near;
-    let planes: [&(dyn Fn(&[f64; 4]) -> f64 + Sync); 5] = [
-        &|v| v[3] - near,
-        &|v| v[0] + GUARD * v[2],
-        &|v| (w + GUARD) * v[2] - v[0],
-        &|v| v[1] + GUARD * v[2],
-        &|v| (h + GUARD) * v[2] - v[1],
-    ];
+    let verts: Vec<ClipVertex> = cam_pos64
+        .par_iter()
+        .map(|p| {
+            let clip = proj.clip(p);
+            let outside = (0..5).fold(0u8, |o, k| {
+                o | (u8::from(target.plane(k, &clip) < 0.0) << k)
+            });
+            let (fx, fy, key) = if outside == 0 {
+                (
+                    snap(clip[0] / clip[2]),
+                    snap(clip[1] / clip[2]),
+                    proj.key(clip[3]),
+                )
+            } else {
+                (0, 0, 0.0)
+            };
+            ClipVertex {
+                clip,
+                outside,
+                fx,
+                fy,
+                key,
+            }
+        })
+        .collect();
     let chunks: Vec<Vec<Tri>> = triangles
         .par_chunks(4096)
         .enumerate()
@@ -420,6 +477,10 @@ pub(crate) fn setup_triangles(
             for (k, t) in chunk.iter().enumerate() {
                 let id = (c * 4096 + k) as u32;
                 let [i0, i1, i2] = t.map(|i| i as usize);
+                let v = [verts[i0], verts[i1], verts[i2]];
+                if v[0].outside & v[1].outside & v[2].outside != 0 {
+                    continue;
+                }
                 if !target.two_sided {
                     let (p0, p1, p2) = (cam_pos[i0], cam_pos[i1], cam_pos[i2]);
                     let ng = cross(sub(p1, p0), sub(p2, p0));
@@ -432,32 +493,17 @@ pub(crate) fn setup_triangles(
                         continue;
                     }
                 }
-                let c = [i0, i1, i2].map(|i| proj.clip(&cam_pos64[i]));
-                let mut inside_all = true;
-                let mut outside_one = false;
-                for plane in &planes {
-                    let d = c.map(|v| plane(&v));
-                    if d.iter().all(|&x| x < 0.0) {
-                        outside_one = true;
-                        break;
-                    }
-                    if d.iter().any(|&x| x < 0.0) {
-                        inside_all = false;
-                    }
-                }
-                if outside_one {
-                    continue;
-                }
-                let to_raster = |v: &[f64; 4]| [v[0] / v[2], v[1] / v[2], proj.key(v[3])];
-                if inside_all {
-                    if let Some(tri) = setup_tri(c.map(|v| to_raster(&v)), id, limit) {
+                if v[0].outside | v[1].outside | v[2].outside == 0 {
+                    let fx = v.map(|q| q.fx);
+                    let fy = v.map(|q| q.fy);
+                    if let Some(tri) = setup_tri(fx, fy, v.map(|q| q.key), id, limit) {
                         out.push(tri);
                     }
                     continue;
                 }
-                let mut poly = c.to_vec();
-                for plane in &planes {
-                    poly = clip_polygon(&poly, plane);
+                let mut poly = v.map(|q| q.clip).to_vec();
+                for k in 0..5 {
+                    poly = clip_polygon(&poly, |q| target.plane(k, q));
                     if poly.len() < 3 {
                         break;
                     }
@@ -465,9 +511,15 @@ pub(crate) fn setup_triangles(
                 if poly.len() < 3 {
                     continue;
                 }
-                let r: Vec<[f64; 3]> = poly.iter().map(to_raster).collect();
+                let r: Vec<(i64, i64, f64)> = poly
+                    .iter()
+                    .map(|q| (snap(q[0] / q[2]), snap(q[1] / q[2]), proj.key(q[3])))
+                    .collect();
                 for k in 1..r.len() - 1 {
-                    if let Some(tri) = setup_tri([r[0], r[k], r[k + 1]], id, limit) {
+                    let (p, q, s) = (r[0], r[k], r[k + 1]);
+                    if let Some(tri) =
+                        setup_tri([p.0, q.0, s.0], [p.1, q.1, s.1], [p.2, q.2, s.2], id, limit)
+                    {
                         out.push(tri);
                     }
                 }
@@ -510,15 +562,13 @@ impl Bins {
     }
 }
 
-/// One finished tile: pixels `[x0, x0 + w) × [y0, y0 + h)`.
-pub(crate) struct TileOut {
-    pub(crate) x0: i32,
-    pub(crate) y0: i32,
-    pub(crate) w: i32,
-    pub(crate) h: i32,
-    pub(crate) rgba: Vec<[f32; 4]>,
-    pub(crate) depth: Vec<f32>,
-    pub(crate) normal: Vec<[f32; 3]>,
+/// One band of `TILE` image rows: slices of the image buffers starting at
+/// pixel (0, y0), `width` pixels per row.
+pub(crate) struct Band<'a> {
+    y0: i32,
+    rgba: &'a mut [[f32; 4]],
+    depth: &'a mut [f32],
+    normal: &'a mut [[f32; 3]],
 }
 
 /// Per-thread scratch buffers, fully reset for every tile.
@@ -529,7 +579,8 @@ struct Scratch {
     colors: Vec<[f32; 4]>,
 }
 
-/// Render every tile in parallel, in tile order.
+/// Render every tile, bands of tile rows in parallel, straight into the
+/// image buffers (`width × height`, already filled with the background).
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn render_tiles(
     target: &Target,
@@ -539,30 +590,56 @@ pub(crate) fn render_tiles(
     segments: &[Segment],
     seg_bins: &Bins,
     style: &OverlayStyle,
-) -> Vec<TileOut> {
-    let count = (tri_bins.tiles_x * tri_bins.tiles_y) as usize;
-    (0..count)
+    rgba: &mut [[f32; 4]],
+    depth: &mut [f32],
+    normal: &mut [[f32; 3]],
+) {
+    let band_len = (TILE * target.width) as usize;
+    (
+        rgba.par_chunks_mut(band_len),
+        depth.par_chunks_mut(band_len),
+        normal.par_chunks_mut(band_len),
+    )
         .into_par_iter()
-        .map_init(Scratch::default, |scratch, t| {
-            let tx = t as i32 % tri_bins.tiles_x;
-            let ty = t as i32 / tri_bins.tiles_x;
-            let mut out = render_tile(target, tris, &tri_bins.items[t], shade, tx, ty, scratch);
-            for &s in &seg_bins.items[t] {
-                overlay::draw_segment(
-                    &segments[s as usize],
-                    out.x0,
-                    out.y0,
-                    out.w,
-                    out.h,
-                    &mut out.rgba,
-                    &out.depth,
-                    style,
-                    shade.proj.perspective,
+        .enumerate()
+        .for_each_init(Scratch::default, |scratch, (ty, (rgba, depth, normal))| {
+            let ty = ty as i32;
+            let mut band = Band {
+                y0: ty * TILE,
+                rgba,
+                depth,
+                normal,
+            };
+            for tx in 0..tri_bins.tiles_x {
+                let t = (ty * tri_bins.tiles_x + tx) as usize;
+                render_tile(
+                    target,
+                    tris,
+                    &tri_bins.items[t],
+                    shade,
+                    tx,
+                    &mut band,
+                    scratch,
                 );
+                let x0 = tx * TILE;
+                let w = TILE.min(target.width - x0);
+                let h = (band.depth.len() as i32) / target.width;
+                for &s in &seg_bins.items[t] {
+                    overlay::draw_segment(
+                        &segments[s as usize],
+                        x0,
+                        band.y0,
+                        w,
+                        h,
+                        target.width,
+                        band.rgba,
+                        band.depth,
+                        style,
+                        shade.proj.perspective,
+                    );
+                }
             }
-            out
-        })
-        .collect()
+        });
 }
 
 /// A group of samples in one pixel that see the same triangle.
@@ -574,46 +651,18 @@ struct Group {
     sy: i64,
 }
 
-fn render_tile(
-    target: &Target,
+/// Rasterize the tile's triangles into the per-sample buffers.
+#[allow(clippy::too_many_arguments)]
+fn rasterize(
     tris: &[Tri],
     bin: &[u32],
-    shade: &ShadeData<'_>,
-    tx: i32,
-    ty: i32,
-    scratch: &mut Scratch,
-) -> TileOut {
-    let x0 = tx * TILE;
-    let y0 = ty * TILE;
-    let w = TILE.min(target.width - x0);
-    let h = TILE.min(target.height - y0);
-    let a = target.apron();
-    let (rx0, ry0, rw, rh) = (x0 - a, y0 - a, w + 2 * a, h + 2 * a);
-    let n = target.offsets.len();
-    let bg = target.background;
-    let npix = (w * h) as usize;
-    let mut out = TileOut {
-        x0,
-        y0,
-        w,
-        h,
-        rgba: vec![bg; npix],
-        depth: vec![f32::INFINITY; npix],
-        normal: vec![[0.0; 3]; npix],
-    };
-    if bin.is_empty() {
-        return out;
-    }
-    let len = (rw * rh) as usize * n;
-    scratch.keys.clear();
-    scratch.keys.resize(len, f32::NEG_INFINITY);
-    scratch.ids.clear();
-    scratch.ids.resize(len, NONE);
-    let keys = &mut scratch.keys;
-    let ids = &mut scratch.ids;
-
-    // Rasterize.
-    let offs = &target.offsets;
+    offs: &[(i64, i64)],
+    region: [i32; 4],
+    keys: &mut [f32],
+    ids: &mut [u32],
+) {
+    let n = offs.len();
+    let [rx0, ry0, rw, rh] = region;
     let offs_f: Vec<(f64, f64)> = offs
         .iter()
         .map(|&(x, y)| (x as f64 / SUB as f64, y as f64 / SUB as f64))
@@ -629,8 +678,14 @@ fn render_tile(
             continue;
         }
         let e = &tri.edge;
+        // Per sample offsets of the edge functions, and for each edge the
+        // largest one: a pixel whose best sample fails an edge is skipped.
+        let mut best = [i64::MIN; 3];
         for (s, &(ox, oy)) in offs.iter().enumerate() {
             so[s] = [0, 1, 2].map(|k| e[k][0] * ox + e[k][1] * oy);
+            for k in 0..3 {
+                best[k] = best[k].max(so[s][k]);
+            }
         }
         let step = [e[0][0] * SUB, e[1][0] * SUB, e[2][0] * SUB];
         for py in py0..=py1 {
@@ -640,19 +695,18 @@ fn render_tile(
             let fy = f64::from(py) - tri.y0;
             let mut base = (((py - ry0) * rw + (px0 - rx0)) as usize) * n;
             for px in px0..=px1 {
-                let fx = f64::from(px) - tri.x0;
-                for s in 0..n {
-                    let o = so[s];
-                    let e0 = row[0] + o[0];
-                    let e1 = row[1] + o[1];
-                    let e2 = row[2] + o[2];
-                    if (e0 | e1 | e2) >= 0 {
-                        let (ofx, ofy) = offs_f[s];
-                        let k = (tri.k0 + tri.ka * (fx + ofx) + tri.kb * (fy + ofy)) as f32;
-                        let slot = base + s;
-                        if k > keys[slot] {
-                            keys[slot] = k;
-                            ids[slot] = tri.id;
+                if (row[0] + best[0]) | (row[1] + best[1]) | (row[2] + best[2]) >= 0 {
+                    let fx = f64::from(px) - tri.x0;
+                    for s in 0..n {
+                        let o = so[s];
+                        if (row[0] + o[0]) | (row[1] + o[1]) | (row[2] + o[2]) >= 0 {
+                            let (ofx, ofy) = offs_f[s];
+                            let k = (tri.k0 + tri.ka * (fx + ofx) + tri.kb * (fy + ofy)) as f32;
+                            let slot = base + s;
+                            if k > keys[slot] {
+                                keys[slot] = k;
+                                ids[slot] = tri.id;
+                            }
                         }
                     }
                 }
@@ -663,9 +717,61 @@ fn render_tile(
             }
         }
     }
+}
+
+fn render_tile(
+    target: &Target,
+    tris: &[Tri],
+    bin: &[u32],
+    shade: &ShadeData<'_>,
+    tx: i32,
+    band: &mut Band<'_>,
+    scratch: &mut Scratch,
+) {
+    if bin.is_empty() {
+        return;
+    }
+    let stride = target.width as usize;
+    let x0 = tx * TILE;
+    let y0 = band.y0;
+    let w = TILE.min(target.width - x0);
+    let h = TILE.min(target.height - y0);
+    let a = target.apron();
+    let (rx0, ry0, rw, rh) = (x0 - a, y0 - a, w + 2 * a, h + 2 * a);
+    let offs = &target.offsets;
+    let n = offs.len();
+    let bg = target.background;
+    let len = (rw * rh) as usize * n;
+    scratch.keys.clear();
+    scratch.keys.resize(len, f32::NEG_INFINITY);
+    scratch.ids.clear();
+    scratch.ids.resize(len, NONE);
+    rasterize(
+        tris,
+        bin,
+        offs,
+        [rx0, ry0, rw, rh],
+        &mut scratch.keys,
+        &mut scratch.ids,
+    );
+    let ids = &scratch.ids;
 
     // Resolve: shade each distinct triangle of a pixel once.
     let mut groups = vec![Group::default(); n];
+    let mut shaded = vec![
+        Shaded {
+            rgb: [0.0; 3],
+            normal: [0.0; 3],
+            depth: 0.0,
+        };
+        n
+    ];
+    // Whether the samples' centroid is the pixel centre (then a fully covered
+    // pixel was shaded at its centre).
+    let centred = {
+        let (sx, sy) = offs.iter().fold((0, 0), |(x, y), o| (x + o.0, y + o.1));
+        sx * 2 == SUB * n as i64 && sy * 2 == SUB * n as i64
+    };
     let tent = matches!(target.filter, Filter::Tent);
     if tent {
         scratch.colors.clear();
@@ -680,6 +786,9 @@ fn render_tile(
             }
             let base = ((ly * rw + lx) as usize) * n;
             let pix_ids = &ids[base..base + n];
+            if pix_ids.iter().all(|&id| id == NONE) {
+                continue;
+            }
             let mut ng = 0;
             let mut background = 0u32;
             for (s, &id) in pix_ids.iter().enumerate() {
@@ -704,17 +813,15 @@ fn render_tile(
                 groups[g].sx += offs[s].0;
                 groups[g].sy += offs[s].1;
             }
-            if ng == 0 {
-                continue;
-            }
             let (px, py) = (rx0 + lx, ry0 + ly);
             let mut acc = [0.0f32; 4];
-            let mut best: Option<(u32, u32, Shaded)> = None;
-            for g in &groups[..ng] {
+            let mut best = 0;
+            for (gi, g) in groups[..ng].iter().enumerate() {
                 let c = g.count as f32;
                 let cx = px as f32 + (g.sx as f32 / c) / SUB as f32;
                 let cy = py as f32 + (g.sy as f32 / c) / SUB as f32;
                 let sh = shade.shade(g.id, cx, cy);
+                shaded[gi] = sh;
                 if tent {
                     let col = [sh.rgb[0], sh.rgb[1], sh.rgb[2], 1.0];
                     for (s, &id) in pix_ids.iter().enumerate() {
@@ -728,24 +835,44 @@ fn render_tile(
                     }
                     acc[3] += c;
                 }
-                if best.is_none_or(|(bc, _, _)| g.count > bc) {
-                    best = Some((g.count, g.id, sh));
+                if g.count > groups[best].count {
+                    best = gi;
                 }
             }
             if interior {
-                let i = ((ly - a) * w + (lx - a)) as usize;
+                let i = (ly - a) as usize * stride + px as usize;
                 if !tent {
                     let b = background as f32;
-                    out.rgba[i] = [0, 1, 2, 3].map(|k| (acc[k] + bg[k] * b) * inv_n);
+                    band.rgba[i] = [0, 1, 2, 3].map(|k| (acc[k] + bg[k] * b) * inv_n);
                 }
-                if let Some((_, id, sh)) = best {
-                    out.depth[i] = if n == 1 {
-                        sh.depth
-                    } else {
-                        shade.depth_at(id, px as f32 + 0.5, py as f32 + 0.5, sh.depth)
-                    };
-                    out.normal[i] = sh.normal;
-                }
+                // Z and N: the surface at the pixel centre. A single triangle
+                // covering a symmetric pattern was shaded exactly there;
+                // otherwise take the covering triangle that contains the
+                // centre, or extend the dominant one's plane (kept near it).
+                let (depth, normal) = if ng == 1 && background == 0 && centred {
+                    (shaded[0].depth, shaded[0].normal)
+                } else {
+                    let (cx, cy) = (px as f32 + 0.5, py as f32 + 0.5);
+                    let hit = groups[..ng].iter().enumerate().find_map(|(gi, g)| {
+                        match shade.centre_hit(g.id, cx, cy) {
+                            Some((d, true)) => Some((d, shaded[gi].normal)),
+                            _ => None,
+                        }
+                    });
+                    hit.unwrap_or_else(|| {
+                        let sh = shaded[best];
+                        let id = groups[best].id;
+                        let (lo, hi) = shade.corner_depths(id);
+                        let lo = 0.5 * lo.min(sh.depth);
+                        let hi = hi.max(2.0 * sh.depth);
+                        let d = shade
+                            .centre_hit(id, cx, cy)
+                            .map_or(sh.depth, |(d, _)| d.clamp(lo, hi));
+                        (d, sh.normal)
+                    })
+                };
+                band.depth[i] = depth;
+                band.normal[i] = normal;
             }
         }
     }
@@ -783,11 +910,10 @@ fn render_tile(
                         }
                     }
                 }
-                out.rgba[(ly * w + lx) as usize] = acc.map(|x| x * inv_total);
+                band.rgba[ly as usize * stride + (x0 + lx) as usize] = acc.map(|x| x * inv_total);
             }
         }
     }
-    out
 }
 
 /// Camera-space positions in f64 and f32.
@@ -803,7 +929,7 @@ pub(crate) fn to_camera(
             [q.x, q.y, q.z]
         })
         .collect();
-    let p32 = p64.iter().map(|p| p.map(|x| x as f32)).collect();
+    let p32 = p64.par_iter().map(|p| p.map(|x| x as f32)).collect();
     (p64, p32)
 }
 

@@ -61,27 +61,27 @@ impl LightRig {
         LightRig {
             lights: vec![
                 Light {
-                    direction: Vector3::new(-0.55, 0.6, 0.6),
+                    direction: Vector3::new(-0.65, 0.55, 0.5),
                     color: [1.0, 0.95, 0.88],
-                    intensity: 1.0,
+                    intensity: 1.15,
                     space: LightSpace::Camera,
                 },
                 Light {
-                    direction: Vector3::new(0.8, 0.05, 0.5),
-                    color: [0.8, 0.88, 1.0],
-                    intensity: 0.3,
+                    direction: Vector3::new(0.8, -0.15, 0.55),
+                    color: [0.78, 0.86, 1.0],
+                    intensity: 0.22,
                     space: LightSpace::Camera,
                 },
                 Light {
-                    direction: Vector3::new(0.25, 0.55, -0.8),
+                    direction: Vector3::new(0.3, 0.6, -0.75),
                     color: [1.0, 1.0, 1.0],
                     intensity: 0.7,
                     space: LightSpace::Camera,
                 },
             ],
             ambient: HemisphereAmbient {
-                sky: [0.16, 0.17, 0.19],
-                ground: [0.07, 0.06, 0.055],
+                sky: [0.1, 0.105, 0.12],
+                ground: [0.04, 0.035, 0.03],
                 up: Vector3::y(),
                 space: LightSpace::Camera,
             },
@@ -109,6 +109,10 @@ pub struct Material {
     pub roughness: f32,
     /// Reflectance at normal incidence (F0), 0 for no specular; 0.04 is plastic.
     pub specular: f32,
+    /// Albedo factor for back faces (the inside of an open tube), in [0, 1]:
+    /// a stand-in for the light a real interior does not receive, so that
+    /// inside and outside read apart. 1 shades both sides alike.
+    pub back_face: f32,
 }
 
 impl Default for Material {
@@ -116,6 +120,7 @@ impl Default for Material {
         Material {
             roughness: 0.45,
             specular: 0.04,
+            back_face: 0.7,
         }
     }
 }
@@ -128,6 +133,7 @@ pub(crate) struct Shader {
     up: [f32; 3],
     alpha2: f32,
     f0: f32,
+    pub(crate) back_face: f32,
 }
 
 fn to_camera(v: &Vector3<f64>, space: LightSpace, camera_from_world: &Matrix3<f64>) -> [f32; 3] {
@@ -178,6 +184,7 @@ impl Shader {
             up: to_camera(&rig.ambient.up, rig.ambient.space, camera_from_world),
             alpha2: r * r * r * r,
             f0: material.specular.clamp(0.0, 1.0),
+            back_face: material.back_face.clamp(0.0, 1.0),
         }
     }
 

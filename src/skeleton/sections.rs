@@ -124,8 +124,10 @@ impl<'a> SectionCutter<'a> {
     }
 
     /// The cross section at `center`: the closed loop that winds around it
-    /// (the smallest such), else the nearest loop. `reach` bounds the search;
-    /// when the chosen loop comes near that bound the cut is redone over all triangles.
+    /// (the smallest such), else the nearest loop if it passes within a
+    /// quarter of `reach` (a centerline point just outside a noisy wall).
+    /// `reach` bounds the search; when the chosen loop comes near that bound
+    /// the cut is redone over all triangles.
     pub fn section(
         &self,
         center: &Point3<f64>,
@@ -144,6 +146,7 @@ impl<'a> SectionCutter<'a> {
             }
             loops
                 .into_iter()
+                .filter(|l| l.distance < 0.25 * reach)
                 .min_by(|a, b| a.distance.total_cmp(&b.distance))
         };
         let (loops, open_chains) = self.loops_and_open_chains(center, normal, Some(reach));

@@ -1,0 +1,143 @@
+//! `tubemorph deform MESH --target RON --out OUT.(obj|ply|glb) [--twist DEG]
+//! [--stretch F] [--report R.json] [--allow-folding]`: the input's vertices
+//! in the same order and the same faces, bent onto the target curve.
+
+use super::report::{load_with_warnings, skeleton_report, timings, write_report, SkeletonOpts};
+use super::EXIT_REFUSED;
+use anyhow::Context;
+use serde_json::{json, Value};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+use tubemorph::curve::Target;
+use tubemorph::deform::{Rig, RigSettings};
+use tubemorph::mesh::{intersect, write_mesh};
+
+#[derive(clap::Args, Debug)]
+pub struct DeformArgs {
+    /// The tube mesh (.obj, .ply, .stl, .off, .gltf, .glb).
+    pub mesh: PathBuf,
+    /// Target curve as RON: 'Line()', 'Arc(radius: 4.0)', 'Helix(radius: 2.0, pitch: 3.0)',
+    /// 'Sine(amplitude: 1.0, wavelength: 6.0)', 'Spline(points: [(0,0,0), ...])', 'Polyline(file: "c.txt")', 'Source'.
+    #[arg(long)]
+    pub target: String,
+    /// Output mesh (.obj, .ply, .glb, .stl, .off).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Total twist in degrees from the first to the last cross section, linear in arc length.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub twist: f64,
+    /// Target length as a multiple of the source centerline length.
+    #[arg(long, default_value_t = 1.0)]
+    pub stretch: f64,
+    /// Write a JSON report here.
+    #[arg(long)]
+    pub report: Option<PathBuf>,
+    /// Write the output even when the target violates the relative curvature condition.
+    #[arg(long)]
+    pub allow_folding: bool,
+    #[command(flatten)]
+    pub skeleton: SkeletonOpts,
+}
+
+pub fn run(args: &DeformArgs) -> anyhow::Result<ExitCode> {
+    let t_all = Instant::now();
+    if !args.twist.is_finite() {
+        anyhow::bail!(
+            "--twist must be a finite number of degrees, got {}",
+            args.twist
+        );
+    }
+    if !(args.stretch.is_finite() && args.stretch > 0.0) {
+        anyhow::bail!("--stretch must be a positive number, got {}", args.stretch);
+    }
+    let target = Target::parse(&args.target).map_err(anyhow::Error::msg)?;
+    let target = target
+        .load_files(Path::new("."))
+        .map_err(anyhow::Error::msg)?;
+    let t = Instant::now();
+    let (loaded, mesh_report) = load_with_warnings(&args.mesh)?;
+    let load_ms = t.elapsed().as_secs_f64() * 1e3;
+    let settings = RigSettings {
+        skeleton: args.skeleton.settings()?,
+        ..Default::default()
+    };
+    let t = Instant::now();
+    let rig = Rig::build(&loaded.mesh, &settings)
+        .with_context(|| format!("building the rig of {}", args.mesh.display()))?;
+    let rig_ms = t.elapsed().as_secs_f64() * 1e3;
+    let twist_rad = args.twist.to_radians();
+    let twist = move |a: f64| twist_rad * a;
+    let t = Instant::now();
+    let frame = rig.deform(&target, &twist, args.stretch)?;
+    let frame_ms = t.elapsed().as_secs_f64() * 1e3;
+    let refused = frame.safety.refused();
+    let t = Instant::now();
+    let new_intersections = intersect::new_self_intersecting_faces(
+        &loaded.mesh.positions,
+        &frame.positions,
+        &loaded.mesh.triangles,
+    );
+    let audit_ms = t.elapsed().as_secs_f64() * 1e3;
+    let mut write_ms = 0.0;
+    if !refused || args.allow_folding {
+        let t = Instant::now();
+        write_mesh(&args.out, &loaded.mesh, &frame.positions)?;
+        write_ms = t.elapsed().as_secs_f64() * 1e3;
+    }
+    if let Some(path) = &args.report {
+        let mut report = skeleton_report(&mesh_report, &rig.skeleton);
+        report.insert("fixed_vertices".into(), json!(rig.stats.fixed_vertices));
+        report.insert("regions".into(), json!(rig.stats.regions));
+        report.insert("largest_region".into(), json!(rig.stats.largest_region));
+        report.insert("rigid_vertices".into(), json!(rig.stats.rigid_vertices));
+        report.insert("epsilon".into(), json!(rig.stats.epsilon));
+        report.insert("refused".into(), json!(refused && !args.allow_folding));
+        report.insert("folding_allowed".into(), json!(args.allow_folding));
+        report.insert("worst_rcc".into(), json!(frame.safety.worst_rcc));
+        report.insert("worst_rcc_at".into(), json!(frame.safety.worst_at));
+        report.insert(
+            "violating_ranges".into(),
+            json!(frame.safety.violating_ranges),
+        );
+        report.insert(
+            "new_self_intersecting_faces".into(),
+            json!(new_intersections),
+        );
+        report.insert("target".into(), json!(args.target));
+        report.insert("twist_degrees".into(), json!(args.twist));
+        report.insert("stretch".into(), json!(args.stretch));
+        report.insert(
+            "output_written".into(),
+            json!(!refused || args.allow_folding),
+        );
+        let mut stages = vec![("load".to_string(), load_ms)];
+        stages.extend(
+            rig.stats
+                .timings_ms
+                .iter()
+                .filter(|(k, _)| k != "total")
+                .cloned(),
+        );
+        stages.push(("rig".into(), rig_ms));
+        stages.push(("frame".into(), frame_ms));
+        stages.push(("self_intersection_audit".into(), audit_ms));
+        stages.push(("write".into(), write_ms));
+        stages.push(("total".into(), t_all.elapsed().as_secs_f64() * 1e3));
+        report.insert("timings_ms".into(), timings(&stages));
+        write_report(path, &Value::Object(report))?;
+    }
+    if refused {
+        let line = format!("{}: {}", args.mesh.display(), frame.safety.describe());
+        if args.allow_folding {
+            eprintln!("tubemorph: warning: {line} (written anyway: --allow-folding)");
+        } else {
+            eprintln!("tubemorph: refused: {line}; nothing written (use --allow-folding to write it anyway)");
+            return Ok(ExitCode::from(EXIT_REFUSED));
+        }
+    }
+    if new_intersections > 0 {
+        eprintln!("tubemorph: warning: {new_intersections} faces intersect in the output that did not in the input");
+    }
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,153 @@
+//! Shared pieces of the `skeleton` and `deform` commands: loading the mesh
+//! with its warnings, the skeleton options, and the JSON report.
+
+use anyhow::Context;
+use nalgebra::Point3;
+use serde_json::{json, Map, Value};
+use std::path::{Path, PathBuf};
+use tubemorph::curve::target::read_polyline_file;
+use tubemorph::mesh::{analyze, load_mesh, LoadedMesh, MeshReport};
+use tubemorph::skeleton::{Skeleton, SkeletonSettings};
+
+/// Options that shape the skeleton, shared by `skeleton` and `deform`.
+#[derive(clap::Args, Debug, Clone)]
+pub struct SkeletonOpts {
+    /// Number of centerline points / cross sections (default: from length and radius, 200..1000).
+    #[arg(long)]
+    pub sections: Option<usize>,
+    /// The tube's two end points, `x,y,z:x,y,z` (default: found automatically).
+    #[arg(long, value_parser = parse_ends)]
+    pub ends: Option<EndsArg>,
+    /// A centerline polyline file (`x y z` per line) to use instead of extracting one.
+    #[arg(long)]
+    pub centerline: Option<PathBuf>,
+}
+
+/// Two end points given on the command line.
+#[derive(Clone, Debug)]
+pub struct EndsArg(pub [Point3<f64>; 2]);
+
+fn parse_point(s: &str) -> Result<Point3<f64>, String> {
+    let v: Result<Vec<f64>, _> = s.split(',').map(|x| x.trim().parse::<f64>()).collect();
+    match v {
+        Ok(v) if v.len() == 3 && v.iter().all(|x| x.is_finite()) => {
+            Ok(Point3::new(v[0], v[1], v[2]))
+        }
+        _ => Err(format!("'{s}' is not a point 'x,y,z'")),
+    }
+}
+
+fn parse_ends(s: &str) -> Result<EndsArg, String> {
+    let parts: Vec<&str> = s.split(':').collect();
+    if parts.len() != 2 {
+        return Err(format!("'{s}' is not two points 'x,y,z:x,y,z'"));
+    }
+    Ok(EndsArg([parse_point(parts[0])?, parse_point(parts[1])?]))
+}
+
+impl SkeletonOpts {
+    /// The library settings, reading the centerline file if one is given.
+    pub fn settings(&self) -> anyhow::Result<SkeletonSettings> {
+        let centerline = match &self.centerline {
+            Some(p) => Some(read_polyline_file(p).map_err(anyhow::Error::msg)?),
+            None => None,
+        };
+        Ok(SkeletonSettings {
+            sections: self.sections,
+            ends: self.ends.as_ref().map(|e| e.0),
+            centerline,
+            max_iterations: None,
+        })
+    }
+}
+
+/// Load a mesh, print the loader's notes and the validator's warnings to stderr.
+pub fn load_with_warnings(path: &Path) -> anyhow::Result<(LoadedMesh, MeshReport)> {
+    let loaded = load_mesh(path)?;
+    let report = analyze(&loaded.mesh);
+    let name = path.display();
+    for note in &loaded.notes {
+        eprintln!("tubemorph: {name}: {note}");
+    }
+    if report.component_sizes.len() > 1 {
+        eprintln!(
+            "tubemorph: {name}: {} connected components; the largest ({} vertices) is the tube, the other {} vertices follow their nearest cross section rigidly",
+            report.component_sizes.len(),
+            report.component_sizes[0],
+            report.component_sizes[1..].iter().sum::<usize>()
+        );
+    }
+    if report.non_manifold_edges > 0 {
+        eprintln!(
+            "tubemorph: {name}: {} non-manifold edges",
+            report.non_manifold_edges
+        );
+    }
+    if report.degenerate_faces > 0 {
+        eprintln!(
+            "tubemorph: {name}: {} degenerate faces",
+            report.degenerate_faces
+        );
+    }
+    if report.duplicate_faces > 0 {
+        eprintln!(
+            "tubemorph: {name}: {} duplicated faces",
+            report.duplicate_faces
+        );
+    }
+    Ok((loaded, report))
+}
+
+/// The report keys shared by `skeleton` and `deform`.
+pub fn skeleton_report(mesh: &MeshReport, skeleton: &Skeleton) -> Map<String, Value> {
+    let s = &skeleton.stats;
+    let mut m = Map::new();
+    m.insert("vertices".into(), json!(mesh.vertices));
+    m.insert("faces".into(), json!(mesh.faces));
+    m.insert("components".into(), json!(mesh.component_sizes.len()));
+    m.insert("component_sizes".into(), json!(mesh.component_sizes));
+    m.insert("boundary_loops".into(), json!(mesh.boundary_loops));
+    m.insert("non_manifold_edges".into(), json!(mesh.non_manifold_edges));
+    m.insert("degenerate_faces".into(), json!(mesh.degenerate_faces));
+    m.insert("duplicate_faces".into(), json!(mesh.duplicate_faces));
+    m.insert("sections".into(), json!(skeleton.sections.len()));
+    m.insert(
+        "violating_sections_before".into(),
+        json!(s.violating_sections_before),
+    );
+    m.insert(
+        "violating_sections_after".into(),
+        json!(s.violating_sections_after),
+    );
+    m.insert("smoothing_iterations".into(), json!(s.smoothing_iterations));
+    m.insert(
+        "interpolated_sections".into(),
+        json!(s.interpolated_sections),
+    );
+    m.insert(
+        "intersecting_neighbour_pairs".into(),
+        json!(s.intersecting_neighbour_pairs),
+    );
+    m.insert("empty_sections".into(), json!(s.empty_sections));
+    m.insert("open_ends".into(), json!(s.open_ends));
+    m.insert("centerline_length".into(), json!(skeleton.length()));
+    m.insert("section_spacing".into(), json!(skeleton.spacing));
+    m.insert("typical_radius".into(), json!(s.typical_radius));
+    m
+}
+
+/// Timings as a JSON object, one entry per stage (later entries with the same name win).
+pub fn timings(stages: &[(String, f64)]) -> Value {
+    let mut m = Map::new();
+    for (k, v) in stages {
+        m.insert(k.clone(), json!((v * 1000.0).round() / 1000.0));
+    }
+    Value::Object(m)
+}
+
+/// Write a JSON report atomically.
+pub fn write_report(path: &Path, report: &Value) -> anyhow::Result<()> {
+    let text = serde_json::to_string_pretty(report)?;
+    tubemorph::output::atomic::write_atomic(path, text.as_bytes())
+        .with_context(|| format!("writing report {}", path.display()))
+}
