@@ -119,4 +119,44 @@ fn main() {
     time("base colour + overlay (41 loops), 4 spp", frames, || {
         run(&base, &overlay)
     });
+    // Close-up: the tube fills most of the frame (more pixels to shade).
+    let close = Camera {
+        eye: camera.target + (camera.eye - camera.target) * 0.4,
+        ..camera
+    };
+    let img = render(&positions, &triangles, None, &[], &close, &base).unwrap();
+    let label = format!(
+        "close-up ({:.0} % covered), 4 spp, box",
+        100.0 * img.covered_pixels() as f64 / (1280.0 * 720.0)
+    );
+    time(&label, frames, || {
+        std::hint::black_box(render(&positions, &triangles, None, &[], &close, &base).unwrap());
+    });
+    // Writers (in memory, no disk): EXR encoding and the PNG preview.
+    let img = render(&positions, &triangles, None, &[], &camera, &base).unwrap();
+    println!(
+        "(the tube covers {:.0} % of the frame)",
+        100.0 * img.covered_pixels() as f64 / (1280.0 * 720.0)
+    );
+    if let Some(p) = std::env::var_os("RENDER_BENCH_PNG") {
+        tubemorph::output::image::write_png(std::path::Path::new(&p), &img).unwrap();
+    }
+    let path = std::path::Path::new("bench.exr");
+    time("encode EXR (ZIP, 8 channels)", 5, || {
+        std::hint::black_box(tubemorph::output::image::encode_exr(&img, path).unwrap());
+    });
+    time("tone map + encode PNG", 5, || {
+        use image::ImageEncoder;
+        let rgba = tubemorph::output::image::to_rgba8(&img);
+        let mut bytes = Vec::new();
+        image::codecs::png::PngEncoder::new(&mut bytes)
+            .write_image(
+                rgba.as_raw(),
+                rgba.width(),
+                rgba.height(),
+                image::ExtendedColorType::Rgba8,
+            )
+            .unwrap();
+        std::hint::black_box(bytes);
+    });
 }

@@ -20,10 +20,9 @@ pub enum Error {
     Scene(#[from] SceneError),
     #[error(transparent)]
     Render(#[from] RenderError),
-    #[error("{path}: {source}")]
+    #[error("{path}: {error}")]
     Io {
         path: std::path::PathBuf,
-        #[source]
-        source: std::io::Error,
+        error: std::io::Error,
     },
 }

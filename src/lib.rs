@@ -22,6 +22,7 @@ pub mod mesh;
 pub mod output;
 pub mod render;
 pub mod scene;
+pub mod sequence;
 pub mod skeleton;
 
 pub use error::Error;

@@ -230,14 +230,13 @@ fn twist_of_360_degrees_turns_the_far_end_once_around() {
     let ring = |k: usize| (0..tube.around).map(move |j| k * tube.around + j);
     // Angle of each vertex about the x axis (the tube's axis), before and after.
     let angle = |p: &Point3<f64>| p.z.atan2(p.y);
+    // Circular mean of each ring's turn, in [0, 2π).
     let turn = |k: usize| -> f64 {
-        let d: Vec<f64> = ring(k)
-            .map(|v| {
-                let a = angle(&out.positions[v]) - angle(&tube.mesh.positions[v]);
-                a.rem_euclid(full)
-            })
-            .collect();
-        d.iter().sum::<f64>() / d.len() as f64
+        let (s, c) = ring(k).fold((0.0, 0.0), |(s, c), v| {
+            let a = angle(&out.positions[v]) - angle(&tube.mesh.positions[v]);
+            (s + a.sin(), c + a.cos())
+        });
+        s.atan2(c).rem_euclid(full)
     };
     // The far end has turned a whole turn: back where it started.
     let far = rings - 1;

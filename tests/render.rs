@@ -850,11 +850,27 @@ fn contact_sheet_and_gif() {
     out::write_gif(&gif, &pngs, 12.0, 64).unwrap();
     let bytes = std::fs::read(&gif).unwrap();
     assert_eq!(&bytes[..6], b"GIF89a");
+    let frames = gif_frames(&gif);
+    assert_eq!(frames.len(), 5);
+    assert_eq!(frames[0].dimensions(), (64, 36));
     // A missing frame is an error naming it.
     let e = out::write_contact_sheet(&sheet, &[dir.join("missing.png")], 2).unwrap_err();
     assert!(e.to_string().contains("missing.png"), "{e}");
+    let (exr, png) = out::write_frame_files(&dir, "seq", 12, &imgs[0]).unwrap();
+    assert!(exr.ends_with("seq.0012.exr") && exr.exists());
+    assert!(png.ends_with("seq.0012.png") && png.exists());
     let e = out::write_image(&dir.join("x.jpg"), &imgs[0]).unwrap_err();
     assert!(e.to_string().contains("x.jpg"), "{e}");
+}
+
+fn gif_frames(path: &Path) -> Vec<image::RgbaImage> {
+    use image::AnimationDecoder;
+    let file = std::io::BufReader::new(std::fs::File::open(path).unwrap());
+    image::codecs::gif::GifDecoder::new(file)
+        .unwrap()
+        .into_frames()
+        .map(|f| f.unwrap().into_buffer())
+        .collect()
 }
 
 // ---------------------------------------------------------------- golden
@@ -1164,4 +1180,60 @@ fn gallery() {
     }
     out::write_contact_sheet(&dir.join("seq.contact.png"), &frames, 4).unwrap();
     out::write_gif(&dir.join("seq.gif"), &frames, 8.0, 320).unwrap();
+    // What the GIF holds: its first and last frames.
+    let gif = gif_frames(&dir.join("seq.gif"));
+    gif[0].save(dir.join("seq.gif.first.png")).unwrap();
+    gif[gif.len() - 1]
+        .save(dir.join("seq.gif.last.png"))
+        .unwrap();
+    // What the EXR holds, read back with the exr crate: Z (near white, far
+    // black, background red) and N (½ n + ½) side by side.
+    exr_channels_png(&dir.join("seq.0001.exr"), &dir.join("seq.0001.exr.z_n.png"));
+}
+
+fn exr_channels_png(exr_path: &Path, png: &Path) {
+    use exr::prelude::*;
+    let read = read()
+        .no_deep_data()
+        .largest_resolution_level()
+        .all_channels()
+        .first_valid_layer()
+        .all_attributes()
+        .from_file(exr_path)
+        .unwrap();
+    let layer = &read.layer_data;
+    let (w, h) = (layer.size.0 as u32, layer.size.1 as u32);
+    let channel = |name: &str| -> Vec<f32> {
+        layer
+            .channel_data
+            .list
+            .iter()
+            .find(|c| c.name.to_string() == name)
+            .unwrap()
+            .sample_data
+            .values_as_f32()
+            .collect()
+    };
+    let z = channel("Z");
+    let n = [channel("N.X"), channel("N.Y"), channel("N.Z")];
+    let finite: Vec<f32> = z.iter().copied().filter(|v| v.is_finite()).collect();
+    let lo = finite.iter().copied().fold(f32::INFINITY, f32::min);
+    let hi = finite.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+    let mut img = image::RgbaImage::new(2 * w, h);
+    for y in 0..h {
+        for x in 0..w {
+            let i = (y * w + x) as usize;
+            let zc = if z[i].is_finite() {
+                let t = 1.0 - (z[i] - lo) / (hi - lo).max(1e-6);
+                let g = (255.0 * t) as u8;
+                [g, g, g, 255]
+            } else {
+                [120, 0, 0, 255]
+            };
+            img.put_pixel(x, y, image::Rgba(zc));
+            let c = [0, 1, 2].map(|k| ((0.5 * n[k][i] + 0.5) * 255.0) as u8);
+            img.put_pixel(w + x, y, image::Rgba([c[0], c[1], c[2], 255]));
+        }
+    }
+    img.save(png).unwrap();
 }

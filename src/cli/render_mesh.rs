@@ -142,11 +142,11 @@ pub fn run(args: &RenderMeshArgs) -> anyhow::Result<()> {
     for note in &loaded.notes {
         eprintln!("tubemorph: {}: {note}", args.mesh.display());
     }
-    let Some((lo, hi)) = render::bounds(&mesh.positions) else {
+    if mesh.positions.is_empty() {
         bail!("{}: the mesh has no vertices", args.mesh.display());
-    };
+    }
     let aspect = f64::from(args.width.max(1)) / f64::from(args.height.max(1));
-    let camera = Camera::auto(lo, hi, view_dir, up, args.fov, aspect, args.margin);
+    let camera = Camera::auto_points(&mesh.positions, view_dir, up, args.fov, aspect, args.margin);
     let image = render::render(
         &mesh.positions,
         &mesh.triangles,

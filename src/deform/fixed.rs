@@ -1,10 +1,11 @@
 //! Fixed vertices (paper §5.2.1): vertices within ε of a cross-section loop
 //! that satisfy the relative curvature condition. Each gets an arc-length
-//! parameter and its coordinates in the interpolated rotation minimizing
-//! frame there, so every frame maps it rigidly with the interpolated new frame.
+//! parameter and its offset from the centerline there, so every frame maps
+//! it rigidly with the section motions interpolated at that parameter.
 
-use crate::curve::frames::Frame;
+use crate::deform::sweep::SweepLocator;
 use crate::mesh::spatial::PointIndex;
+use crate::mesh::topology::Adjacency;
 use crate::skeleton::Skeleton;
 use nalgebra::{Point3, Vector3};
 use rayon::prelude::*;
@@ -17,38 +18,39 @@ pub struct FixedVertex {
     pub segment: u32,
     /// Position in that interval, in [0, 1].
     pub weight: f64,
-    /// Offset from the interpolated centre in the interpolated source frame's (t, u, v) coordinates.
-    pub local: Vector3<f64>,
+    /// Offset from the interpolated centre `c(s)`, in world coordinates.
+    pub offset: Vector3<f64>,
 }
 
-/// Frame and centre interpolated at `segment + weight` (slerp of rotations, linear centre).
-pub fn interpolate(
-    points: &[Point3<f64>],
-    frames: &[Frame],
-    segment: usize,
-    weight: f64,
-) -> (Point3<f64>, Frame) {
-    let j = (segment + 1).min(points.len() - 1);
-    let c = points[segment] + (points[j] - points[segment]) * weight;
-    let f = if weight == 0.0 || j == segment {
-        frames[segment]
-    } else {
-        Frame::slerp(&frames[segment], &frames[j], weight)
-    };
-    (c, f)
+/// Which vertices the skeleton fixes.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub enum Fixing {
+    /// The paper's choice (§5.2.1): vertices within ε of a section loop.
+    /// Everything between the bands is solved by the bending energy.
+    Band,
+    /// Every vertex whose sweep parameter is unambiguous — bracketed by the
+    /// planes of its nearest sections, consistent with its mesh neighbours,
+    /// and satisfying the RCC. The bending energy solves only the rest
+    /// (handles, noise, caps, vertices the RCC rejects). The sweep keeps the
+    /// order of the surface along the tube, so folds squeezed on the outer
+    /// side of a straightened bend do not pass through each other.
+    Sweep,
 }
 
 /// Choose the fixed vertices among `candidates` (the tube's vertices).
 ///
-/// `epsilon` is the distance to a loop below which a vertex is fixed.
-/// Sections whose plane was interpolated count as sound (Algorithm 1
-/// verified them against their neighbours); others require the vertex to
-/// satisfy κ·(x − c)·n < 1.
+/// With [`Fixing::Band`], `epsilon` is the distance to a loop below which a
+/// vertex is fixed. Sections whose plane was interpolated count as sound
+/// (Algorithm 1 verified them against their neighbours); others require the
+/// vertex to satisfy κ·(x − c)·n < 1. The parameter comes from the pencil of
+/// planes around the vertex ([`SweepLocator`]).
 pub fn select_fixed(
     skeleton: &Skeleton,
     positions: &[Point3<f64>],
+    adjacency: &Adjacency,
     candidates: &[usize],
     epsilon: f64,
+    fixing: Fixing,
 ) -> Vec<FixedVertex> {
     let mut loop_points = Vec::new();
     let mut owner: Vec<(u32, u32)> = Vec::new();
@@ -62,12 +64,21 @@ pub fn select_fixed(
         }
     }
     let index = PointIndex::new(&loop_points);
+    let locator = SweepLocator::new(skeleton);
     let n = skeleton.centerline.len();
-    let length = skeleton.length();
-    let h = skeleton.spacing;
-    candidates
+    let satisfies = |sec: usize, x: &Point3<f64>| {
+        let s = &skeleton.sections[sec];
+        s.interpolated
+            || crate::skeleton::rcc::point_satisfies(
+                &(x - s.center),
+                skeleton.curvature[sec],
+                &skeleton.normals[sec],
+            )
+    };
+    // (nearest loop distance, its section, located interval) per candidate.
+    let located: Vec<Option<(f64, usize, usize, f64)>> = candidates
         .par_iter()
-        .filter_map(|&v| {
+        .map(|&v| {
             let x = positions[v];
             let mut best: Option<(f64, usize)> = None;
             for (q, _) in index.nearest_n(&x, 6) {
@@ -83,35 +94,61 @@ pub fn select_fixed(
                 }
             }
             let (d, sec) = best?;
-            if std::env::var("TUBEMORPH_DEBUG_VERTEX").ok().and_then(|x| x.parse::<usize>().ok()) == Some(v) {
-                let s = &skeleton.sections[sec];
-                eprintln!("vertex {v} at {x:?}: section {sec} centre {:?} distance {d} plane offset {} candidates {:?}", s.center, (x - s.center).dot(&s.normal), index.nearest_n(&x, 6).iter().map(|&(q, dd)| (owner[q], dd, loop_points[q])).collect::<Vec<_>>());
-            }
-            if d > epsilon {
+            let (segment, weight) = locator.locate(&x)?;
+            if segment.abs_diff(sec) > 2 && (segment + 1).abs_diff(sec) > 2 {
                 return None;
             }
-            let s = &skeleton.sections[sec];
-            if !s.interpolated
-                && !crate::skeleton::rcc::point_satisfies(
-                    &(x - s.center),
-                    skeleton.curvature[sec],
-                    &skeleton.normals[sec],
-                )
-            {
-                return None;
+            Some((d, sec, segment, weight))
+        })
+        .collect();
+    let mut where_of = vec![u32::MAX; positions.len()];
+    for (k, &v) in candidates.iter().enumerate() {
+        if let Some((_, _, seg, _)) = located[k] {
+            where_of[v] = seg as u32;
+        }
+    }
+    candidates
+        .par_iter()
+        .zip(located.par_iter())
+        .filter_map(|(&v, loc)| {
+            let (d, sec, segment, weight) = (*loc)?;
+            let x = positions[v];
+            match fixing {
+                Fixing::Band => {
+                    if d > epsilon || !satisfies(sec, &x) {
+                        return None;
+                    }
+                }
+                Fixing::Sweep => {
+                    let j = (segment + 1).min(n - 1);
+                    if !satisfies(segment, &x) || !satisfies(j, &x) {
+                        return None;
+                    }
+                    // Consistent with the mesh: most located neighbours lie within 3 sections.
+                    let nb = &adjacency.neighbors[adjacency.offsets[v]..adjacency.offsets[v + 1]];
+                    let (mut agree, mut total) = (0, 0);
+                    for &w in nb {
+                        let sw = where_of[w as usize];
+                        if sw != u32::MAX {
+                            total += 1;
+                            if (sw as usize).abs_diff(segment) <= 3 {
+                                agree += 1;
+                            }
+                        }
+                    }
+                    if total > 0 && 2 * agree < total {
+                        return None;
+                    }
+                }
             }
-            // Arc-length parameter: the section's, moved by the distance to its plane.
-            let param = (sec as f64 * h + (x - s.center).dot(&s.normal)).clamp(0.0, length);
-            let pos = if h > 0.0 { param / h } else { 0.0 };
-            let segment = (pos.floor() as usize).min(n.saturating_sub(2));
-            let weight = (pos - segment as f64).clamp(0.0, 1.0);
-            let (c, f) = interpolate(&skeleton.centerline, &skeleton.frames, segment, weight);
-            let local = f.matrix().transpose() * (x - c);
+            let j = (segment + 1).min(n - 1);
+            let c = skeleton.centerline[segment]
+                + (skeleton.centerline[j] - skeleton.centerline[segment]) * weight;
             Some(FixedVertex {
                 vertex: v as u32,
                 segment: segment as u32,
                 weight,
-                local,
+                offset: x - c,
             })
         })
         .collect()

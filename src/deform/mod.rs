@@ -19,6 +19,7 @@ pub mod bilaplacian;
 pub mod fixed;
 pub mod kabsch;
 pub mod safety;
+pub mod sweep;
 
 use crate::curve::frames::{rotation_minimizing_frames, Frame};
 use crate::curve::polyline;
@@ -33,6 +34,7 @@ use nalgebra::{Point3, UnitQuaternion, Vector3};
 use rayon::prelude::*;
 use std::time::Instant;
 
+pub use fixed::Fixing;
 pub use safety::Safety;
 
 /// Errors while building a rig or deforming.
@@ -54,8 +56,10 @@ pub enum DeformError {
 #[derive(Clone, Debug)]
 pub struct RigSettings {
     pub skeleton: SkeletonSettings,
-    /// ε as a multiple of the section spacing (paper: 0.1).
+    /// ε as a multiple of the section spacing (paper: 0.1), for [`Fixing::Band`].
     pub epsilon_factor: f64,
+    /// Which vertices the skeleton fixes.
+    pub fixing: Fixing,
 }
 
 impl Default for RigSettings {
@@ -63,6 +67,7 @@ impl Default for RigSettings {
         RigSettings {
             skeleton: SkeletonSettings::default(),
             epsilon_factor: 0.1,
+            fixing: Fixing::Sweep,
         }
     }
 }
@@ -152,7 +157,15 @@ impl Rig {
             .min(0.5 * h);
         stats.epsilon = epsilon;
         let candidates: Vec<usize> = (0..n_v).filter(|&v| skeleton.in_tube[v]).collect();
-        let fixed = fixed::select_fixed(&skeleton, &mesh.positions, &candidates, epsilon);
+        let adjacency = topology::vertex_adjacency(mesh);
+        let fixed = fixed::select_fixed(
+            &skeleton,
+            &mesh.positions,
+            &adjacency,
+            &candidates,
+            epsilon,
+            settings.fixing,
+        );
         let mut is_fixed = vec![false; n_v];
         for f in &fixed {
             is_fixed[f.vertex as usize] = true;
@@ -162,7 +175,6 @@ impl Rig {
 
         // Regions: connected components of the tube's free vertices.
         let t = Instant::now();
-        let adjacency = topology::vertex_adjacency(mesh);
         let mut vertex_triangles: Vec<Vec<u32>> = vec![Vec::new(); n_v];
         for (f, tri) in mesh.triangles.iter().enumerate() {
             for &v in tri {
@@ -279,6 +291,22 @@ impl Rig {
         })
     }
 
+    /// The fixed vertices: each with its centerline parameter and offset.
+    pub fn fixed_vertices(&self) -> &[FixedVertex] {
+        &self.fixed
+    }
+
+    /// For each vertex, the region it was solved in (`None` for fixed and rigid vertices), `#V`.
+    pub fn region_of_vertices(&self) -> Vec<Option<u32>> {
+        let mut out = vec![None; self.rest.len()];
+        for (r, region) in self.regions.iter().enumerate() {
+            for &v in &region.unknown {
+                out[v as usize] = Some(r as u32);
+            }
+        }
+        out
+    }
+
     /// The rest positions, `#V`.
     pub fn rest_positions(&self) -> &[Point3<f64>] {
         &self.rest
@@ -363,8 +391,9 @@ impl Rig {
         stretch: f64,
     ) -> Result<Deformed, DeformError> {
         let (centerline, frames) = self.target_skeleton(target, twist, stretch)?;
-        let safety = safety::check(&self.skeleton, &centerline, &frames);
-        let positions = self.map_vertices(&centerline, &frames);
+        let motions = self.section_motions(&centerline, &frames);
+        let safety = safety::check(&self.skeleton, &centerline, &motions);
+        let positions = self.map_with_motions(&centerline, &motions);
         Ok(Deformed {
             positions,
             centerline,
@@ -373,22 +402,63 @@ impl Rig {
         })
     }
 
+    /// The rigid motion of every cross section for new centerline samples and
+    /// frames: `x ↦ to + rotation·(x − from)` with `rotation = NEWF·RMFᵀ`.
+    ///
+    /// A run of interpolated (tilted) sections instead turns by the slerp of
+    /// the motions of the orthogonal sections bounding it, so the tilted
+    /// planes keep turning evenly on the target as they did on the source.
+    pub fn section_motions(&self, centerline: &[Point3<f64>], frames: &[Frame]) -> Vec<Motion> {
+        let sk = &self.skeleton;
+        let n = centerline.len();
+        let quat = |m: nalgebra::Matrix3<f64>| {
+            UnitQuaternion::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(m))
+        };
+        let mut rotations: Vec<UnitQuaternion<f64>> = (0..n)
+            .map(|i| quat(frames[i].matrix() * sk.frames[i].matrix().transpose()))
+            .collect();
+        let mut i = 0;
+        while i < n {
+            if !sk.sections[i].interpolated {
+                i += 1;
+                continue;
+            }
+            let start = i;
+            while i < n && sk.sections[i].interpolated {
+                i += 1;
+            }
+            let (l, r) = (start.checked_sub(1), (i < n).then_some(i));
+            for j in start..i {
+                rotations[j] = match (l, r) {
+                    (Some(l), Some(r)) => {
+                        let w = (j - l) as f64 / (r - l) as f64;
+                        rotations[l]
+                            .try_slerp(&rotations[r], w, 1e-12)
+                            .unwrap_or(rotations[l])
+                    }
+                    (Some(l), None) => rotations[l],
+                    (None, Some(r)) => rotations[r],
+                    (None, None) => rotations[j],
+                };
+            }
+        }
+        (0..n)
+            .map(|i| Motion {
+                rotation: rotations[i],
+                from: sk.centerline[i],
+                to: centerline[i],
+            })
+            .collect()
+    }
+
     /// Map every vertex given the new centerline samples and frames.
     pub fn map_vertices(&self, centerline: &[Point3<f64>], frames: &[Frame]) -> Vec<Point3<f64>> {
-        let sk = &self.skeleton;
+        let motions = self.section_motions(centerline, frames);
+        self.map_with_motions(centerline, &motions)
+    }
+
+    fn map_with_motions(&self, centerline: &[Point3<f64>], motions: &[Motion]) -> Vec<Point3<f64>> {
         let mut out = self.rest.clone();
-        // Section motions: world_new_from_world_old for each section.
-        let motions: Vec<Rigid> = (0..centerline.len())
-            .map(|i| section_motion(&sk.centerline[i], &sk.frames[i], &centerline[i], &frames[i]))
-            .collect();
-        let quats: Vec<UnitQuaternion<f64>> = frames
-            .iter()
-            .map(|f| {
-                UnitQuaternion::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(
-                    f.matrix(),
-                ))
-            })
-            .collect();
         let n = centerline.len();
         let fixed_new: Vec<Point3<f64>> = self
             .fixed
@@ -398,20 +468,22 @@ impl Rig {
                 let j = (i + 1).min(n - 1);
                 let c = centerline[i] + (centerline[j] - centerline[i]) * f.weight;
                 let q = if f.weight == 0.0 || i == j {
-                    quats[i]
+                    motions[i].rotation
                 } else {
-                    quats[i]
-                        .try_slerp(&quats[j], f.weight, 1e-12)
-                        .unwrap_or(quats[i])
+                    motions[i]
+                        .rotation
+                        .try_slerp(&motions[j].rotation, f.weight, 1e-12)
+                        .unwrap_or(motions[i].rotation)
                 };
-                c + q * f.local
+                c + q * f.offset
             })
             .collect();
         for (f, p) in self.fixed.iter().zip(fixed_new) {
             out[f.vertex as usize] = p;
         }
+        let rigid_motions: Vec<Rigid> = motions.iter().map(Motion::rigid).collect();
         for g in &self.rigid {
-            let m = &motions[g.section];
+            let m = &rigid_motions[g.section];
             for &v in &g.vertices {
                 out[v as usize] = m.apply(&self.rest[v as usize]);
             }
@@ -423,7 +495,7 @@ impl Rig {
             .map(|(region, &section)| {
                 let from = region.fixed_positions(&self.rest);
                 let to = region.fixed_positions(&out);
-                let t = fit_rigid(&from, &to).unwrap_or(motions[section]);
+                let t = fit_rigid(&from, &to).unwrap_or(rigid_motions[section]);
                 let g_fixed: Vec<Vector3<f64>> =
                     from.iter().zip(&to).map(|(a, b)| b - t.apply(a)).collect();
                 let g = region.solve(&g_fixed);
@@ -444,12 +516,27 @@ impl Rig {
     }
 }
 
-/// The rigid motion taking a section from (centre, frame) to (new centre, new frame).
-fn section_motion(c: &Point3<f64>, f: &Frame, c_new: &Point3<f64>, f_new: &Frame) -> Rigid {
-    let rotation = f_new.matrix() * f.matrix().transpose();
-    Rigid {
-        rotation,
-        translation: c_new.coords - rotation * c.coords,
+/// The rigid motion of one cross section: `x ↦ to + rotation·(x − from)`.
+#[derive(Clone, Copy, Debug)]
+pub struct Motion {
+    pub rotation: UnitQuaternion<f64>,
+    pub from: Point3<f64>,
+    pub to: Point3<f64>,
+}
+
+impl Motion {
+    /// Apply the motion to a point.
+    pub fn apply(&self, x: &Point3<f64>) -> Point3<f64> {
+        self.to + self.rotation * (x - self.from)
+    }
+
+    /// As a rotation matrix and translation.
+    pub fn rigid(&self) -> Rigid {
+        let rotation = self.rotation.to_rotation_matrix().into_inner();
+        Rigid {
+            rotation,
+            translation: self.to.coords - rotation * self.from.coords,
+        }
     }
 }
 

@@ -4,8 +4,8 @@
 //! target curve would make the surface fold, and so would two neighbouring
 //! interpolated sections whose mapped loops intersect.
 
-use crate::curve::frames::Frame;
 use crate::curve::polyline;
+use crate::deform::Motion;
 use crate::skeleton::rcc::{loops_intersect, relative_curvature};
 use crate::skeleton::Skeleton;
 use nalgebra::Point3;
@@ -46,19 +46,18 @@ impl Safety {
     }
 }
 
-/// Check the deformed skeleton given the new centerline samples and frames.
-pub fn check(skeleton: &Skeleton, centerline: &[Point3<f64>], frames: &[Frame]) -> Safety {
+/// Check the deformed skeleton given the new centerline samples and the sections' motions.
+pub fn check(skeleton: &Skeleton, centerline: &[Point3<f64>], motions: &[Motion]) -> Safety {
     let n = centerline.len();
     let (kappa, normals) = polyline::curvature(centerline);
     let h = polyline::length(centerline) / (n - 1).max(1) as f64;
     let mapped: Vec<Vec<Point3<f64>>> = (0..n)
         .into_par_iter()
         .map(|i| {
-            let s = &skeleton.sections[i];
-            let rot = frames[i].matrix() * skeleton.frames[i].matrix().transpose();
-            s.loop_points
+            skeleton.sections[i]
+                .loop_points
                 .iter()
-                .map(|x| centerline[i] + rot * (x - skeleton.centerline[i]))
+                .map(|x| motions[i].apply(x))
                 .collect()
         })
         .collect();
@@ -81,15 +80,17 @@ pub fn check(skeleton: &Skeleton, centerline: &[Point3<f64>], frames: &[Frame]) 
         if !(a.interpolated || b.interpolated) {
             continue;
         }
-        let ra = frames[i].matrix() * skeleton.frames[i].matrix().transpose();
-        let rb = frames[i + 1].matrix() * skeleton.frames[i + 1].matrix().transpose();
+        let (na, nb) = (
+            motions[i].rotation * a.normal,
+            motions[i + 1].rotation * b.normal,
+        );
         if loops_intersect(
             &mapped[i],
             &centerline[i],
-            &(ra * a.normal),
+            &na,
             &mapped[i + 1],
             &centerline[i + 1],
-            &(rb * b.normal),
+            &nb,
         ) {
             bad.push(i);
             bad.push(i + 1);

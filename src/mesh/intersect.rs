@@ -127,7 +127,8 @@ struct Face {
 /// All pairs `(f, g)`, `f < g`, of intersecting faces sharing no vertex, in
 /// increasing order.
 #[track_caller]
-fn intersecting_pairs(positions: &[Point3<f64>], triangles: &[[u32; 3]]) -> Vec<(u32, u32)> {
+/// Every intersecting pair of faces that share no vertex, `(f, g)` with `f < g`, sorted.
+pub fn intersecting_pairs(positions: &[Point3<f64>], triangles: &[[u32; 3]]) -> Vec<(u32, u32)> {
     if let Some((f, t)) = triangles
         .iter()
         .enumerate()

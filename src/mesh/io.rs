@@ -108,9 +108,9 @@ pub fn load_mesh(path: &Path) -> Result<LoadedMesh, MeshError> {
     let format = format_of(path).ok_or_else(|| MeshError::UnsupportedFormat {
         path: path.to_path_buf(),
     })?;
-    let bytes = std::fs::read(path).map_err(|source| MeshError::Io {
+    let bytes = std::fs::read(path).map_err(|error| MeshError::Io {
         path: path.to_path_buf(),
-        source,
+        error,
     })?;
     let ctx = Ctx { path };
     let raw = match format {
@@ -1236,9 +1236,9 @@ pub fn write_mesh(
         ),
         Format::Gltf => return Err(unsupported()),
     };
-    result.map_err(|source| MeshError::Io {
+    result.map_err(|error| MeshError::Io {
         path: path.to_path_buf(),
-        source,
+        error,
     })
 }
 

@@ -33,11 +33,10 @@ pub struct TriMesh {
 #[non_exhaustive]
 pub enum MeshError {
     /// The file could not be opened, read or written.
-    #[error("{path}: {source}")]
+    #[error("{path}: {error}")]
     Io {
         path: PathBuf,
-        #[source]
-        source: std::io::Error,
+        error: std::io::Error,
     },
     /// The file extension names no format tubemorph reads or writes.
     #[error("{path}: unsupported mesh format (expected .obj, .ply, .stl, .off, .gltf or .glb)")]

@@ -30,6 +30,33 @@ pub fn write_atomic_with(
         fill(&mut w)?;
         w.flush()?;
     }
+    publish_permissions(tmp.as_file())?;
     tmp.persist(path).map_err(|e| e.error)?;
+    Ok(())
+}
+
+/// The process umask, read from /proc (Linux) and defaulting to 022.
+#[cfg(unix)]
+fn current_umask() -> u32 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find_map(|l| l.strip_prefix("Umask:").map(|v| v.trim().to_string()))
+        })
+        .and_then(|v| u32::from_str_radix(&v, 8).ok())
+        .unwrap_or(0o022)
+}
+
+/// Temporary files are created private (0600); give a finished file the
+/// usual 0666 less the umask before it is renamed into place.
+pub fn publish_permissions(file: &std::fs::File) -> std::io::Result<()> {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        file.set_permissions(std::fs::Permissions::from_mode(0o666 & !current_umask()))?;
+    }
+    #[cfg(not(unix))]
+    let _ = file;
     Ok(())
 }

@@ -52,8 +52,10 @@ pub fn encode_exr(image: &Image, path: &Path) -> Result<Vec<u8>, RenderError> {
         AnyChannel::new("N.Y", normal(1)),
         AnyChannel::new("N.Z", normal(2)),
     ]);
-    let mut attributes = LayerAttributes::default();
-    attributes.software_name = Some(Text::from("tubemorph"));
+    let attributes = LayerAttributes {
+        software_name: Some(Text::from("tubemorph")),
+        ..LayerAttributes::default()
+    };
     let layer = Layer::new(
         size,
         attributes,
@@ -75,6 +77,25 @@ pub fn encode_exr(image: &Image, path: &Path) -> Result<Vec<u8>, RenderError> {
 pub fn write_exr(path: &Path, image: &Image) -> Result<(), RenderError> {
     let bytes = encode_exr(image, path)?;
     write_atomic(path, &bytes).map_err(|e| output_error(path, e))
+}
+
+/// Write frame `frame` (1-based) of `scene` into `dir` as
+/// `<scene>.<frame:04>.exr` and its preview `<scene>.<frame:04>.png`;
+/// returns both paths (EXR first).
+///
+/// # Errors
+/// [`RenderError::Output`] naming the file that could not be written.
+pub fn write_frame_files(
+    dir: &Path,
+    scene: &str,
+    frame: usize,
+    image: &Image,
+) -> Result<(PathBuf, PathBuf), RenderError> {
+    let exr = dir.join(frame_file_name(scene, frame, "exr"));
+    let png = dir.join(frame_file_name(scene, frame, "png"));
+    write_exr(&exr, image)?;
+    write_png(&png, image)?;
+    Ok((exr, png))
 }
 
 /// The highlight roll-off used for previews: identity below the knee 0.8,

@@ -165,6 +165,7 @@ impl Pc2Writer {
         tmp.seek(SeekFrom::Start(SAMPLE_COUNT_OFFSET))?;
         tmp.write_all(&(self.samples as i32).to_le_bytes())?;
         tmp.flush()?;
+        crate::output::atomic::publish_permissions(tmp.as_file())?;
         tmp.persist(&self.path).map_err(|e| e.error)?;
         Ok(())
     }

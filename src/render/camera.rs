@@ -120,16 +120,52 @@ impl Camera {
     /// A perspective camera looking along `view_dir` (from the eye towards the
     /// target) that frames the box `[bounds_min, bounds_max]`.
     ///
-    /// The target is the box centre. The eye backs off until every corner of
-    /// the box lies inside the frame shrunk by `margin` (a fraction of the
-    /// half-width and half-height, in [0, 1): 0.1 leaves a 10 % border) for an
-    /// image of aspect `aspect` = width / height. Use the bounding box of the
-    /// whole sequence so that the camera does not move between frames.
-    /// A zero `view_dir` means −z; an `up` parallel to `view_dir` is replaced
-    /// by a perpendicular axis.
+    /// The eye backs off until every corner of the box lies inside the frame
+    /// shrunk by `margin` (a fraction of the half-width and half-height, in
+    /// [0, 1): 0.1 leaves a 10 % border) for an image of aspect `aspect` =
+    /// width / height, and the corners' image is centred. Use the bounding
+    /// box of the whole sequence so that the camera does not move between
+    /// frames. A zero `view_dir` means −z; an `up` parallel to `view_dir` is
+    /// replaced by a perpendicular axis.
     pub fn auto(
         bounds_min: Point3<f64>,
         bounds_max: Point3<f64>,
+        view_dir: Vector3<f64>,
+        up: Vector3<f64>,
+        fov_deg: f64,
+        aspect: f64,
+        margin: f64,
+    ) -> Camera {
+        let corners: Vec<Point3<f64>> = (0..8)
+            .map(|k| {
+                Point3::new(
+                    if k & 1 == 0 {
+                        bounds_min.x
+                    } else {
+                        bounds_max.x
+                    },
+                    if k & 2 == 0 {
+                        bounds_min.y
+                    } else {
+                        bounds_max.y
+                    },
+                    if k & 4 == 0 {
+                        bounds_min.z
+                    } else {
+                        bounds_max.z
+                    },
+                )
+            })
+            .collect();
+        Camera::auto_points(&corners, view_dir, up, fov_deg, aspect, margin)
+    }
+
+    /// Like [`Camera::auto`], but framing the points themselves (tighter than
+    /// their bounding box for oblique views). For a sequence, pass the points
+    /// of every frame (or of a subsample of frames) so that the camera stays
+    /// put. Non-finite points are ignored; no points frames the origin.
+    pub fn auto_points(
+        points: &[Point3<f64>],
         view_dir: Vector3<f64>,
         up: Vector3<f64>,
         fov_deg: f64,
@@ -141,7 +177,9 @@ impl Camera {
             .unwrap_or_else(|| -Vector3::z());
         let up = orthogonal_up(&forward, &up);
         let right = forward.cross(&up);
-        let centre = nalgebra::center(&bounds_min, &bounds_max);
+        let (lo, hi) = bounds(points).unwrap_or((Point3::origin(), Point3::origin()));
+        let centre = nalgebra::center(&lo, &hi);
+        let size = (hi - lo).norm();
         let fov = fov_deg.clamp(1e-3, 179.0).to_radians();
         let margin = margin.clamp(0.0, 0.95);
         let aspect = if aspect.is_finite() && aspect > 0.0 {
@@ -151,41 +189,66 @@ impl Camera {
         };
         let ty = (0.5 * fov).tan() * (1.0 - margin);
         let tx = ty * aspect;
-        let size = (bounds_max - bounds_min).norm();
-        let mut distance: f64 = 0.0;
-        let mut closest: f64 = 0.0;
-        for k in 0..8 {
-            let corner = Point3::new(
-                if k & 1 == 0 {
-                    bounds_min.x
-                } else {
-                    bounds_max.x
-                },
-                if k & 2 == 0 {
-                    bounds_min.y
-                } else {
-                    bounds_max.y
-                },
-                if k & 4 == 0 {
-                    bounds_min.z
-                } else {
-                    bounds_max.z
-                },
+        // View coordinates relative to the box centre: x right, y up, z towards the eye.
+        let q: Vec<[f64; 3]> = points
+            .iter()
+            .filter(|p| p.coords.iter().all(|x| x.is_finite()))
+            .map(|p| {
+                let d = p - centre;
+                [d.dot(&right), d.dot(&up), -d.dot(&forward)]
+            })
+            .collect();
+        let closest = q.iter().fold(0.0f64, |m, p| m.max(p[2]));
+        let distance_for = |cx: f64, cy: f64| {
+            q.iter().fold(0.0f64, |d, p| {
+                d.max(p[2] + (p[0] - cx).abs() / tx)
+                    .max(p[2] + (p[1] - cy).abs() / ty)
+            })
+        };
+        // Centre the lateral extent, then the perspective image of the points.
+        let extent = |k: usize| {
+            q.iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+                    (a.min(p[k]), b.max(p[k]))
+                })
+        };
+        let ((x0, x1), (y0, y1)) = (extent(0), extent(1));
+        let (mut cx, mut cy) = if q.is_empty() {
+            (0.0, 0.0)
+        } else {
+            (0.5 * (x0 + x1), 0.5 * (y0 + y1))
+        };
+        let mut distance = distance_for(cx, cy);
+        for _ in 0..3 {
+            if !(distance > closest && distance.is_finite()) {
+                break;
+            }
+            let (mut u0, mut u1, mut v0, mut v1) = (
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+                f64::INFINITY,
+                f64::NEG_INFINITY,
             );
-            let q = corner - centre;
-            let (x, y, z) = (q.dot(&right), q.dot(&up), -q.dot(&forward));
-            // The corner lies at depth d − z from the eye: |x| ≤ tx (d − z).
-            distance = distance.max(z + x.abs() / tx).max(z + y.abs() / ty);
-            closest = closest.max(z);
+            for p in &q {
+                let depth = distance - p[2];
+                let (u, v) = ((p[0] - cx) / depth, (p[1] - cy) / depth);
+                u0 = u0.min(u);
+                u1 = u1.max(u);
+                v0 = v0.min(v);
+                v1 = v1.max(v);
+            }
+            cx += 0.5 * (u0 + u1) * distance;
+            cy += 0.5 * (v0 + v1) * distance;
+            distance = distance_for(cx, cy);
         }
-        if !(distance > closest) || !distance.is_finite() {
-            // A single point or a degenerate box: stand back one unit (or the box size).
+        if distance.is_nan() || distance <= closest || !distance.is_finite() {
+            // A single point or a degenerate set: stand back one unit (or the size).
             distance = closest + size.max(1.0);
         }
-        let eye = centre - forward * distance;
+        let target = centre + right * cx + up * cy;
         Camera {
-            eye,
-            target: centre,
+            eye: target - forward * distance,
+            target,
             up,
             projection: Projection::Perspective { fov_y_deg: fov_deg },
             near: 1e-3 * distance,
@@ -326,8 +389,49 @@ mod tests {
                 worst = worst.max(nx.abs()).max(ny.abs());
             }
             assert!(worst <= 0.9 + 1e-9, "{view:?}: {worst}");
-            assert!(worst > 0.8, "{view:?} frames loosely: {worst}");
+            assert!(worst > 0.85, "{view:?} frames loosely: {worst}");
         }
+    }
+
+    #[test]
+    fn auto_points_fits_and_centres_the_points() {
+        // A diagonal line: its bounding box is much larger than it in an oblique view.
+        let pts: Vec<Point3<f64>> = (0..=20)
+            .map(|i| {
+                let t = f64::from(i) / 20.0;
+                Point3::new(4.0 * t, 3.0 * t * t, 1.0 - 2.0 * t)
+            })
+            .collect();
+        let dir = Vector3::new(-1.0, -0.7, -1.3);
+        let cam = Camera::auto_points(&pts, dir, Vector3::y(), 35.0, 1.5, 0.1);
+        let r = cam.camera_from_world().unwrap();
+        let t = (17.5f64.to_radians()).tan();
+        let (mut u0, mut u1, mut v0, mut v1) = (1e9f64, -1e9f64, 1e9f64, -1e9f64);
+        for p in &pts {
+            let q = r * (p - cam.eye);
+            let (u, v) = (q.x / (-q.z * t * 1.5), q.y / (-q.z * t));
+            u0 = u0.min(u);
+            u1 = u1.max(u);
+            v0 = v0.min(v);
+            v1 = v1.max(v);
+        }
+        let worst = u0.abs().max(u1.abs()).max(v0.abs()).max(v1.abs());
+        assert!(worst <= 0.9 + 1e-9 && worst > 0.88, "{worst}");
+        // Centred along the tighter axis to within 1 % of the frame.
+        assert!(
+            (u0 + u1).abs() < 0.02 || (v0 + v1).abs() < 0.02,
+            "{u0} {u1} {v0} {v1}"
+        );
+        let boxed = Camera::auto(
+            Point3::new(0.0, 0.0, -1.0),
+            Point3::new(4.0, 3.0, 1.0),
+            dir,
+            Vector3::y(),
+            35.0,
+            1.5,
+            0.1,
+        );
+        assert!((cam.eye - cam.target).norm() < (boxed.eye - boxed.target).norm());
     }
 
     #[test]

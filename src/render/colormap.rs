@@ -309,7 +309,7 @@ mod tests {
         let b = viridis(1.0);
         assert!((linear_to_srgb(a[0]) * 255.0 - 68.0).abs() < 0.5);
         assert!((linear_to_srgb(b[1]) * 255.0 - 231.0).abs() < 0.5);
-        assert_eq!(curvature_range(&[2.0; 10]).0 < 2.0, true);
+        assert!(curvature_range(&[2.0; 10]).0 < 2.0);
         let v: Vec<f64> = (0..=100).map(f64::from).collect();
         assert_eq!(curvature_range(&v), (2.0, 98.0));
     }

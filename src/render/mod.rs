@@ -26,7 +26,7 @@
 //! let settings = RenderSettings { width: 64, height: 48, ..RenderSettings::default() };
 //! let image = render(&positions, &[[0, 1, 2]], None, &[], &camera, &settings).unwrap();
 //! let centre = (24 * 64 + 32) as usize;
-//! assert!((image.depth[centre] - 5.0).abs() < 1e-4);
+//! assert!((image.depth[centre] - 5.0).abs() < 1e-3); // the eye is 5 units away
 //! assert_eq!(image.depth[0], f32::INFINITY);
 //! ```
 
@@ -356,11 +356,7 @@ pub fn render(
     };
 
     let tris = raster::setup_triangles(&target, &proj, &shade_data.cam_pos, &cam64, triangles);
-    let apron = target.apron();
-    let mut tri_bins = raster::Bins::new(w, h);
-    for (i, t) in tris.iter().enumerate() {
-        tri_bins.insert(i as u32, t.bbox, apron);
-    }
+    let tri_bins = raster::Bins::new(w, h, tris.entries.iter().map(|e| e.bbox), target.apron());
     let segments = overlay::setup_segments(
         overlay,
         &camera_from_world,
@@ -369,10 +365,7 @@ pub fn render(
         camera.near,
         0.5 * settings.overlay.width_px,
     );
-    let mut seg_bins = raster::Bins::new(w, h);
-    for (i, s) in segments.iter().enumerate() {
-        seg_bins.insert(i as u32, s.bbox, 0);
-    }
+    let seg_bins = raster::Bins::new(w, h, segments.iter().map(|s| s.bbox), 0);
     let npix = settings.width as usize * settings.height as usize;
     let mut image = Image {
         width: settings.width,

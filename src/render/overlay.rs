@@ -95,7 +95,7 @@ pub(crate) fn setup_segments(
             } else {
                 (p, q)
             };
-            let (sa, sb) = (proj.to_raster(&p), proj.to_raster(&q));
+            let (sa, sb) = (proj.raster_of(&p), proj.raster_of(&q));
             let lo_x = sa[0].min(sb[0]) - f64::from(reach);
             let hi_x = sa[0].max(sb[0]) + f64::from(reach);
             let lo_y = sa[1].min(sb[1]) - f64::from(reach);
@@ -187,7 +187,9 @@ pub(crate) fn draw_segment(
             };
             let i = ((py - y0) * stride + px) as usize;
             let surface = depth[i];
-            let visible = !(line_depth > surface * (1.0 + style.depth_bias));
+            // Visible unless clearly behind the surface (also when either is NaN).
+            let behind = line_depth > surface * (1.0 + style.depth_bias);
+            let visible = !behind;
             let a = if visible {
                 coverage
             } else {
@@ -197,8 +199,8 @@ pub(crate) fn draw_segment(
                 continue;
             }
             let px_rgba = &mut rgba[i];
-            for c in 0..3 {
-                px_rgba[c] = px_rgba[c] * (1.0 - a) + seg.color[c] * a;
+            for (dst, src) in px_rgba.iter_mut().zip(seg.color) {
+                *dst = *dst * (1.0 - a) + src * a;
             }
             px_rgba[3] = px_rgba[3] * (1.0 - a) + a;
         }

@@ -63,7 +63,7 @@ impl Proj {
     }
 
     /// Raster position of a camera-space point in front of the eye.
-    pub(crate) fn to_raster(&self, p: &nalgebra::Vector3<f64>) -> [f64; 2] {
+    pub(crate) fn raster_of(&self, p: &nalgebra::Vector3<f64>) -> [f64; 2] {
         let c = self.clip(&[p.x, p.y, p.z]);
         [c[0] / c[2], c[1] / c[2]]
     }
@@ -311,14 +311,14 @@ fn setup_tri(fx: [i64; 3], fy: [i64; 3], keys: [f64; 3], id: u32, limit: [i32; 4
     let (x1, y1) = (xs[1] as f64 * s - x0, ys[1] as f64 * s - y0);
     let (x2, y2) = (xs[2] as f64 * s - x0, ys[2] as f64 * s - y0);
     let (k1, k2) = (ks[1] - ks[0], ks[2] - ks[0]);
-    let d = x1 * y2 - x2 * y1;
+    let inv_d = 1.0 / (x1 * y2 - x2 * y1);
     Some(Tri {
         edge,
         x0,
         y0,
         k0: ks[0],
-        ka: (k1 * y2 - k2 * y1) / d,
-        kb: (x1 * k2 - x2 * k1) / d,
+        ka: (k1 * y2 - k2 * y1) * inv_d,
+        kb: (x1 * k2 - x2 * k1) * inv_d,
         bbox,
         id,
     })
@@ -429,53 +429,91 @@ pub(crate) fn sample_offsets(n: u32) -> Vec<(i64, i64)> {
 struct ClipVertex {
     clip: [f64; 4],
     outside: u8,
-    fx: i64,
-    fy: i64,
+}
+
+/// A snapped vertex inside all clip planes: fixed-point raster position and depth key.
+#[derive(Clone, Copy, Default)]
+pub(crate) struct Snapped {
+    fx: i32,
+    fy: i32,
     key: f64,
 }
 
-/// Clip, project and snap every triangle, in triangle order.
+/// A triangle that reaches the image: its pixel bounding box, and either the
+/// original triangle `id` (set up per tile from its snapped vertices) or a
+/// piece of it after clipping, in `Triangles::clipped`.
+#[derive(Clone, Copy)]
+pub(crate) struct Entry {
+    pub(crate) bbox: [i32; 4],
+    id: u32,
+    clipped: u32,
+}
+
+/// The triangles of a frame, ready to bin and rasterize.
+pub(crate) struct Triangles {
+    pub(crate) entries: Vec<Entry>,
+    clipped: Vec<Tri>,
+    snapped: Vec<Snapped>,
+    limit: [i32; 4],
+}
+
+impl Triangles {
+    /// The raster triangle of `entry`; `None` if it covers no area.
+    #[inline]
+    fn get(&self, entry: &Entry, triangles: &[[u32; 3]]) -> Option<Tri> {
+        if entry.clipped != NONE {
+            return Some(self.clipped[entry.clipped as usize]);
+        }
+        let v = triangles[entry.id as usize].map(|i| self.snapped[i as usize]);
+        setup_tri(
+            v.map(|q| i64::from(q.fx)),
+            v.map(|q| i64::from(q.fy)),
+            v.map(|q| q.key),
+            entry.id,
+            self.limit,
+        )
+    }
+}
+
+/// Project every vertex once, then cull, clip and bound every triangle, in
+/// triangle order.
 pub(crate) fn setup_triangles(
     target: &Target,
     proj: &Proj,
     cam_pos: &[[f32; 3]],
     cam_pos64: &[[f64; 3]],
     triangles: &[[u32; 3]],
-) -> Vec<Tri> {
+) -> Triangles {
     let a = target.apron();
     let limit = [-a, -a, target.width - 1 + a, target.height - 1 + a];
-    let verts: Vec<ClipVertex> = cam_pos64
+    let (verts, snapped): (Vec<ClipVertex>, Vec<Snapped>) = cam_pos64
         .par_iter()
         .map(|p| {
             let clip = proj.clip(p);
             let outside = (0..5).fold(0u8, |o, k| {
                 o | (u8::from(target.plane(k, &clip) < 0.0) << k)
             });
-            let (fx, fy, key) = if outside == 0 {
-                (
-                    snap(clip[0] / clip[2]),
-                    snap(clip[1] / clip[2]),
-                    proj.key(clip[3]),
-                )
+            let snapped = if outside == 0 {
+                Snapped {
+                    fx: snap(clip[0] / clip[2]) as i32,
+                    fy: snap(clip[1] / clip[2]) as i32,
+                    key: proj.key(clip[3]),
+                }
             } else {
-                (0, 0, 0.0)
+                Snapped::default()
             };
-            ClipVertex {
-                clip,
-                outside,
-                fx,
-                fy,
-                key,
-            }
+            (ClipVertex { clip, outside }, snapped)
         })
-        .collect();
-    let chunks: Vec<Vec<Tri>> = triangles
-        .par_chunks(4096)
+        .unzip();
+    const CHUNK: usize = 8192;
+    let chunks: Vec<(Vec<Entry>, Vec<Tri>)> = triangles
+        .par_chunks(CHUNK)
         .enumerate()
         .map(|(c, chunk)| {
-            let mut out = Vec::with_capacity(chunk.len());
+            let mut entries = Vec::with_capacity(chunk.len());
+            let mut clipped = Vec::new();
             for (k, t) in chunk.iter().enumerate() {
-                let id = (c * 4096 + k) as u32;
+                let id = (c * CHUNK + k) as u32;
                 let [i0, i1, i2] = t.map(|i| i as usize);
                 let v = [verts[i0], verts[i1], verts[i2]];
                 if v[0].outside & v[1].outside & v[2].outside != 0 {
@@ -494,10 +532,26 @@ pub(crate) fn setup_triangles(
                     }
                 }
                 if v[0].outside | v[1].outside | v[2].outside == 0 {
-                    let fx = v.map(|q| q.fx);
-                    let fy = v.map(|q| q.fy);
-                    if let Some(tri) = setup_tri(fx, fy, v.map(|q| q.key), id, limit) {
-                        out.push(tri);
+                    let q = [snapped[i0], snapped[i1], snapped[i2]];
+                    let fx = q.map(|q| i64::from(q.fx));
+                    let fy = q.map(|q| i64::from(q.fy));
+                    let area =
+                        (fx[1] - fx[0]) * (fy[2] - fy[0]) - (fx[2] - fx[0]) * (fy[1] - fy[0]);
+                    if area == 0 {
+                        continue;
+                    }
+                    let bbox = [
+                        (fx[0].min(fx[1]).min(fx[2]).div_euclid(SUB) as i32).max(limit[0]),
+                        (fy[0].min(fy[1]).min(fy[2]).div_euclid(SUB) as i32).max(limit[1]),
+                        (fx[0].max(fx[1]).max(fx[2]).div_euclid(SUB) as i32).min(limit[2]),
+                        (fy[0].max(fy[1]).max(fy[2]).div_euclid(SUB) as i32).min(limit[3]),
+                    ];
+                    if bbox[0] <= bbox[2] && bbox[1] <= bbox[3] {
+                        entries.push(Entry {
+                            bbox,
+                            id,
+                            clipped: NONE,
+                        });
                     }
                     continue;
                 }
@@ -517,48 +571,103 @@ pub(crate) fn setup_triangles(
                     .collect();
                 for k in 1..r.len() - 1 {
                     let (p, q, s) = (r[0], r[k], r[k + 1]);
-                    if let Some(tri) =
-                        setup_tri([p.0, q.0, s.0], [p.1, q.1, s.1], [p.2, q.2, s.2], id, limit)
-                    {
-                        out.push(tri);
+                    let tri =
+                        setup_tri([p.0, q.0, s.0], [p.1, q.1, s.1], [p.2, q.2, s.2], id, limit);
+                    if let Some(tri) = tri {
+                        entries.push(Entry {
+                            bbox: tri.bbox,
+                            id,
+                            clipped: clipped.len() as u32,
+                        });
+                        clipped.push(tri);
                     }
                 }
             }
-            out
+            (entries, clipped)
         })
         .collect();
-    chunks.into_iter().flatten().collect()
+    let total: usize = chunks.iter().map(|c| c.0.len()).sum();
+    let mut out = Triangles {
+        entries: Vec::with_capacity(total),
+        clipped: Vec::new(),
+        snapped,
+        limit,
+    };
+    for (entries, clipped) in chunks {
+        let offset = out.clipped.len() as u32;
+        out.entries.extend(entries.into_iter().map(|mut e| {
+            if e.clipped != NONE {
+                e.clipped += offset;
+            }
+            e
+        }));
+        out.clipped.extend(clipped);
+    }
+    out
 }
 
-/// Tiles of the image and, per tile, the indices of the items touching it.
+/// Tiles of the image and, per tile, the indices of the items touching it
+/// (in item order): tile t holds `items[start[t]..start[t + 1]]`.
 pub(crate) struct Bins {
     pub(crate) tiles_x: i32,
-    pub(crate) tiles_y: i32,
-    pub(crate) items: Vec<Vec<u32>>,
+    start: Vec<u32>,
+    items: Vec<u32>,
 }
 
 impl Bins {
-    pub(crate) fn new(width: i32, height: i32) -> Bins {
+    /// Bin items by their inclusive pixel bounding boxes widened by `apron`
+    /// (a counting sort: count per tile, then fill).
+    pub(crate) fn new(
+        width: i32,
+        height: i32,
+        bboxes: impl Iterator<Item = [i32; 4]> + Clone,
+        apron: i32,
+    ) -> Bins {
         let tiles_x = (width + TILE - 1) / TILE;
         let tiles_y = (height + TILE - 1) / TILE;
+        let range = |b: [i32; 4]| {
+            [
+                (b[0] - apron).div_euclid(TILE).max(0),
+                (b[1] - apron).div_euclid(TILE).max(0),
+                (b[2] + apron).div_euclid(TILE).min(tiles_x - 1),
+                (b[3] + apron).div_euclid(TILE).min(tiles_y - 1),
+            ]
+        };
+        let ntiles = (tiles_x * tiles_y) as usize;
+        let mut count = vec![0u32; ntiles + 1];
+        for b in bboxes.clone() {
+            let [x0, y0, x1, y1] = range(b);
+            for ty in y0..=y1 {
+                for tx in x0..=x1 {
+                    count[(ty * tiles_x + tx) as usize + 1] += 1;
+                }
+            }
+        }
+        for t in 0..ntiles {
+            count[t + 1] += count[t];
+        }
+        let mut fill = count.clone();
+        let mut items = vec![0u32; count[ntiles] as usize];
+        for (i, b) in bboxes.enumerate() {
+            let [x0, y0, x1, y1] = range(b);
+            for ty in y0..=y1 {
+                for tx in x0..=x1 {
+                    let t = (ty * tiles_x + tx) as usize;
+                    items[fill[t] as usize] = i as u32;
+                    fill[t] += 1;
+                }
+            }
+        }
         Bins {
             tiles_x,
-            tiles_y,
-            items: vec![Vec::new(); (tiles_x * tiles_y) as usize],
+            start: count,
+            items,
         }
     }
 
-    /// Add `item` to every tile whose pixels, widened by `apron`, meet `bbox`.
-    pub(crate) fn insert(&mut self, item: u32, bbox: [i32; 4], apron: i32) {
-        let tx0 = (bbox[0] - apron).div_euclid(TILE).max(0);
-        let ty0 = (bbox[1] - apron).div_euclid(TILE).max(0);
-        let tx1 = (bbox[2] + apron).div_euclid(TILE).min(self.tiles_x - 1);
-        let ty1 = (bbox[3] + apron).div_euclid(TILE).min(self.tiles_y - 1);
-        for ty in ty0..=ty1 {
-            for tx in tx0..=tx1 {
-                self.items[(ty * self.tiles_x + tx) as usize].push(item);
-            }
-        }
+    /// The items of tile `t`.
+    pub(crate) fn tile(&self, t: usize) -> &[u32] {
+        &self.items[self.start[t] as usize..self.start[t + 1] as usize]
     }
 }
 
@@ -584,7 +693,7 @@ struct Scratch {
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn render_tiles(
     target: &Target,
-    tris: &[Tri],
+    tris: &Triangles,
     tri_bins: &Bins,
     shade: &ShadeData<'_>,
     segments: &[Segment],
@@ -615,7 +724,7 @@ pub(crate) fn render_tiles(
                 render_tile(
                     target,
                     tris,
-                    &tri_bins.items[t],
+                    tri_bins.tile(t),
                     shade,
                     tx,
                     &mut band,
@@ -624,7 +733,7 @@ pub(crate) fn render_tiles(
                 let x0 = tx * TILE;
                 let w = TILE.min(target.width - x0);
                 let h = (band.depth.len() as i32) / target.width;
-                for &s in &seg_bins.items[t] {
+                for &s in seg_bins.tile(t) {
                     overlay::draw_segment(
                         &segments[s as usize],
                         x0,
@@ -654,7 +763,8 @@ struct Group {
 /// Rasterize the tile's triangles into the per-sample buffers.
 #[allow(clippy::too_many_arguments)]
 fn rasterize(
-    tris: &[Tri],
+    tris: &Triangles,
+    triangles: &[[u32; 3]],
     bin: &[u32],
     offs: &[(i64, i64)],
     region: [i32; 4],
@@ -669,7 +779,9 @@ fn rasterize(
         .collect();
     let mut so = vec![[0i64; 3]; n];
     for &ti in bin {
-        let tri = &tris[ti as usize];
+        let Some(tri) = tris.get(&tris.entries[ti as usize], triangles) else {
+            continue;
+        };
         let px0 = tri.bbox[0].max(rx0);
         let py0 = tri.bbox[1].max(ry0);
         let px1 = tri.bbox[2].min(rx0 + rw - 1);
@@ -721,7 +833,7 @@ fn rasterize(
 
 fn render_tile(
     target: &Target,
-    tris: &[Tri],
+    tris: &Triangles,
     bin: &[u32],
     shade: &ShadeData<'_>,
     tx: i32,
@@ -748,6 +860,7 @@ fn render_tile(
     scratch.ids.resize(len, NONE);
     rasterize(
         tris,
+        shade.triangles,
         bin,
         offs,
         [rx0, ry0, rw, rh],
@@ -830,8 +943,8 @@ fn render_tile(
                         }
                     }
                 } else {
-                    for k in 0..3 {
-                        acc[k] += sh.rgb[k] * c;
+                    for (a, v) in acc.iter_mut().zip(sh.rgb) {
+                        *a += v * c;
                     }
                     acc[3] += c;
                 }

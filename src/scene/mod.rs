@@ -1,6 +1,55 @@
-//! Stage 4: RON scenes with keyframed parameters. PLACEHOLDER — implemented by the scene work.
+//! Stage 4: RON scenes with keyframed parameters.
+//!
+//! A scene file is parsed into plain records ([`raw`], `deny_unknown_fields`
+//! throughout), then validated into a [`Scene`]: files resolved relative to
+//! the scene file and read, names checked. Every numeric parameter is a
+//! [`track::Track`]: a constant or `Keys([(frame, value), …], Smooth)`.
+//! Each error names the file, line and column ([`SceneError::At`]).
+//!
+//! Per frame, [`Scene::frame`] evaluates the tracks into [`FrameParams`],
+//! and [`Scene::deform`] maps the mesh with a [`Rig`] built once.
+//!
+//! ```
+//! use tubemorph::scene::Scene;
+//! let text = r#"Scene(
+//!     mesh: Cuboid(rings: 60),
+//!     frames: 24,
+//!     target: Line(),
+//!     twist: Keys([(1, 0.0), (24, 180.0)], EaseInOut),
+//! )"#;
+//! let scene = Scene::parse(text, std::path::Path::new("bar.ron")).unwrap();
+//! assert_eq!(scene.name, "bar");
+//! assert_eq!(scene.frame(24).twist_degrees, 180.0);
+//!
+//! let err = Scene::parse("Scene(mesh: Cuboid(), frames: 0, target: Line())", "bad.ron".as_ref());
+//! assert!(err.unwrap_err().to_string().starts_with("bad.ron:1:"));
+//! ```
+
+pub mod builtin;
+pub mod raw;
+pub mod track;
+
+use crate::curve::frames::{rotation_minimizing_frames, Frame};
+use crate::curve::polyline;
+use crate::curve::target::{read_polyline_file, ResolvedTarget};
+use crate::curve::Target;
+use crate::deform::{safety, DeformError, Deformed, Rig, RigSettings};
+use crate::mesh::{LoadedMesh, MeshError};
+use crate::render::{self, Camera, ColorMode, LightRig, RenderSettings};
+use builtin::Builtin;
+use nalgebra::{Point3, Rotation3, Unit, Vector3};
+use raw::{RawCamera, RawColor, RawImage, RawLights, RawOutputs, RawOverlay, RawScene, RawTarget};
+use std::path::{Path, PathBuf};
+use track::Track;
 
 /// Errors in a scene file; each names the file, line and column.
+///
+/// ```
+/// use tubemorph::scene::{Scene, SceneError};
+/// let err = Scene::parse("Scene(mesh: Snake(), frames: 4, target: Arc(radius: -1.0))", "s.ron".as_ref()).unwrap_err();
+/// assert!(matches!(err, SceneError::At { line: 1, .. }));
+/// assert!(err.to_string().contains("expected a value > 0, got -1"), "{err}");
+/// ```
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum SceneError {
@@ -16,4 +65,630 @@ pub enum SceneError {
         path: std::path::PathBuf,
         message: String,
     },
+}
+
+/// Where the mesh comes from.
+#[derive(Clone, Debug, PartialEq)]
+pub enum MeshSource {
+    /// A mesh file (resolved against the scene file's folder; it exists).
+    File(PathBuf),
+    Builtin(Builtin),
+}
+
+/// One end of a target: a curve whose numeric parameters are tracks.
+#[derive(Clone, Debug, PartialEq)]
+pub enum TargetTrack {
+    Line,
+    Arc {
+        radius: Track,
+    },
+    Helix {
+        radius: Track,
+        pitch: Track,
+    },
+    Sine {
+        amplitude: Track,
+        wavelength: Track,
+    },
+    /// A target without tracks (Spline, Polyline with its file read, Source).
+    Fixed {
+        target: Target,
+        resolved: ResolvedTarget,
+    },
+}
+
+impl TargetTrack {
+    /// The target at `frame`, as written and ready to sample.
+    pub fn at(&self, frame: f64) -> (Target, ResolvedTarget) {
+        let target = match self {
+            TargetTrack::Line => Target::Line(),
+            TargetTrack::Arc { radius } => Target::Arc {
+                radius: radius.value_at(frame),
+            },
+            TargetTrack::Helix { radius, pitch } => Target::Helix {
+                radius: radius.value_at(frame),
+                pitch: pitch.value_at(frame),
+            },
+            TargetTrack::Sine {
+                amplitude,
+                wavelength,
+            } => Target::Sine {
+                amplitude: amplitude.value_at(frame),
+                wavelength: wavelength.value_at(frame),
+            },
+            TargetTrack::Fixed { target, resolved } => return (target.clone(), resolved.clone()),
+        };
+        (target.clone(), ResolvedTarget::Analytic(target))
+    }
+}
+
+/// The scene's target curve.
+#[derive(Clone, Debug, PartialEq)]
+pub enum SceneTarget {
+    Plain(TargetTrack),
+    /// A length-preserving path from `from` (amount 0) to `to` (amount 1).
+    Morph {
+        from: TargetTrack,
+        to: TargetTrack,
+        amount: Track,
+    },
+}
+
+/// A validated scene. Paths are resolved; tracks are ready to evaluate.
+#[derive(Clone, Debug)]
+pub struct Scene {
+    /// Output folder name and file prefix.
+    pub name: String,
+    /// The scene file (for messages).
+    pub path: PathBuf,
+    pub mesh: MeshSource,
+    pub rig: RigSettings,
+    pub frames: usize,
+    pub fps: f64,
+    pub target: SceneTarget,
+    /// Total twist in degrees, first to last cross section, linear in arc length.
+    pub twist: Track,
+    pub stretch: Track,
+    pub allow_folding: bool,
+    pub camera: RawCamera,
+    pub lights: RawLights,
+    pub color: RawColor,
+    pub material: render::Material,
+    pub image: RawImage,
+    pub overlay: RawOverlay,
+    pub outputs: RawOutputs,
+}
+
+/// The evaluated target of one frame.
+#[derive(Clone, Debug, PartialEq)]
+pub enum FrameTarget {
+    Plain(Target, ResolvedTarget),
+    Morph {
+        from: (Target, ResolvedTarget),
+        to: (Target, ResolvedTarget),
+        amount: f64,
+    },
+}
+
+/// Every track of a scene evaluated at one frame.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FrameParams {
+    /// Frame number, from 1.
+    pub frame: usize,
+    pub target: FrameTarget,
+    pub twist_degrees: f64,
+    pub stretch: f64,
+}
+
+impl FrameParams {
+    /// The target parameters as JSON, e.g. `{"Helix": {"radius": 2.0, "pitch": 3.0}}`.
+    pub fn target_json(&self) -> serde_json::Value {
+        let one = |t: &Target| serde_json::to_value(t).unwrap_or(serde_json::Value::Null);
+        match &self.target {
+            FrameTarget::Plain(t, _) => one(t),
+            FrameTarget::Morph { from, to, amount } => serde_json::json!({
+                "Morph": { "from": one(&from.0), "to": one(&to.0), "amount": amount }
+            }),
+        }
+    }
+}
+
+/// 1-based line and column of byte `offset` in `text` (columns count characters).
+fn line_col(text: &str, offset: usize) -> (usize, usize) {
+    let before = &text[..offset.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    (line, col)
+}
+
+impl Scene {
+    /// Read and validate a scene file.
+    ///
+    /// # Errors
+    /// [`SceneError::File`] if it cannot be read; [`SceneError::At`] for
+    /// anything wrong inside it.
+    pub fn load(path: &Path) -> Result<Scene, SceneError> {
+        let text = std::fs::read_to_string(path).map_err(|e| SceneError::File {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
+        Scene::parse(&text, path)
+    }
+
+    /// Parse and validate scene `text` read from `path` (relative files are
+    /// resolved against `path`'s folder; the default name is its stem).
+    ///
+    /// # Errors
+    /// [`SceneError::At`] with the position of the offending item.
+    pub fn parse(text: &str, path: &Path) -> Result<Scene, SceneError> {
+        let at = |offset: usize, message: String| {
+            let (line, column) = line_col(text, offset);
+            SceneError::At {
+                path: path.to_path_buf(),
+                line,
+                column,
+                message,
+            }
+        };
+        // Where a string literal sits in the text, for errors found after parsing.
+        let literal = |s: &str, fallback: &str| {
+            text.find(&format!("{s:?}"))
+                .or_else(|| text.find(fallback))
+                .unwrap_or(0)
+        };
+        let options = ron::Options::default().with_default_extension(
+            ron::extensions::Extensions::IMPLICIT_SOME
+                | ron::extensions::Extensions::UNWRAP_VARIANT_NEWTYPES,
+        );
+        let raw: RawScene = options.from_str(text).map_err(|e| SceneError::At {
+            path: path.to_path_buf(),
+            line: e.span.start.line,
+            column: e.span.start.col,
+            message: e.code.to_string(),
+        })?;
+        if let Some((offset, name)) = raw::check_call_names(text) {
+            return Err(at(
+                offset,
+                format!("unknown name `{name}` (a track is a number or Keys([(frame, value), ...], Linear))"),
+            ));
+        }
+        let base = path.parent().unwrap_or(Path::new("")).to_path_buf();
+        let resolve = |p: &str| {
+            let p = PathBuf::from(p);
+            if p.is_absolute() {
+                p
+            } else {
+                base.join(p)
+            }
+        };
+
+        let name = match &raw.name {
+            Some(n) => n.clone(),
+            None => {
+                let stem = path
+                    .file_stem()
+                    .map(|s| s.to_string_lossy().into_owned())
+                    .unwrap_or_default();
+                raw::check_scene_name(&stem)
+                    .map_err(|e| at(0, format!("{e}; give the scene a name: (name: \"...\")")))?;
+                stem
+            }
+        };
+
+        let mesh = match &raw.mesh {
+            raw::RawMesh::File(f) => {
+                let p = resolve(f);
+                if !p.is_file() {
+                    return Err(at(
+                        literal(f, "File("),
+                        format!(
+                            "mesh file '{f}' not found (looked for {}; mesh paths are relative to the scene file)",
+                            p.display()
+                        ),
+                    ));
+                }
+                MeshSource::File(p)
+            }
+            raw::RawMesh::Snake(p) => MeshSource::Builtin(Builtin::Snake(p.clone())),
+            raw::RawMesh::Colon(p) => MeshSource::Builtin(Builtin::Colon(p.clone())),
+            raw::RawMesh::Cuboid(p) => MeshSource::Builtin(Builtin::Cuboid(p.clone())),
+            raw::RawMesh::Hose(p) => MeshSource::Builtin(Builtin::Hose(p.clone())),
+        };
+
+        let sk = &raw.skeleton;
+        let centerline = match &sk.centerline {
+            Some(f) => Some(read_polyline_file(&resolve(f)).map_err(|e| {
+                at(
+                    literal(f, "centerline"),
+                    format!("skeleton centerline: {e}"),
+                )
+            })?),
+            None => None,
+        };
+        let to_point = |p: (f64, f64, f64)| Point3::new(p.0, p.1, p.2);
+        let rig = RigSettings {
+            skeleton: crate::skeleton::SkeletonSettings {
+                sections: sk.sections,
+                ends: sk.ends.map(|(a, b)| [to_point(a), to_point(b)]),
+                centerline,
+                max_iterations: sk.max_iterations,
+            },
+            epsilon_factor: sk.epsilon_factor,
+            ..RigSettings::default()
+        };
+
+        let plain = |t: &RawTarget| -> Result<TargetTrack, SceneError> {
+            Ok(match t {
+                RawTarget::Line() => TargetTrack::Line,
+                RawTarget::Arc { radius } => TargetTrack::Arc {
+                    radius: radius.clone(),
+                },
+                RawTarget::Helix { radius, pitch } => TargetTrack::Helix {
+                    radius: radius.clone(),
+                    pitch: pitch.clone(),
+                },
+                RawTarget::Sine {
+                    amplitude,
+                    wavelength,
+                } => TargetTrack::Sine {
+                    amplitude: amplitude.clone(),
+                    wavelength: wavelength.clone(),
+                },
+                RawTarget::Spline { points } => {
+                    let target = Target::Spline {
+                        points: points.clone(),
+                    };
+                    let resolved = target
+                        .load_files(&base)
+                        .map_err(|e| at(literal("Spline", "Spline"), e))?;
+                    TargetTrack::Fixed { target, resolved }
+                }
+                RawTarget::Polyline { file } => {
+                    let target = Target::Polyline {
+                        file: PathBuf::from(file),
+                    };
+                    let resolved = target.load_files(&base).map_err(|e| {
+                        at(literal(file, "Polyline"), format!("target polyline: {e}"))
+                    })?;
+                    TargetTrack::Fixed { target, resolved }
+                }
+                RawTarget::Source => TargetTrack::Fixed {
+                    target: Target::Source,
+                    resolved: ResolvedTarget::Source,
+                },
+                RawTarget::Morph { .. } => unreachable!("nested Morph is rejected while parsing"),
+            })
+        };
+        let target = match &raw.target {
+            RawTarget::Morph { from, to, amount } => SceneTarget::Morph {
+                from: plain(from)?,
+                to: plain(to)?,
+                amount: amount.clone(),
+            },
+            other => SceneTarget::Plain(plain(other)?),
+        };
+
+        let m = &raw.material;
+        let material = render::Material {
+            roughness: m.roughness,
+            specular: m.specular,
+            back_face: m.back_face,
+        };
+        let scene = Scene {
+            name,
+            path: path.to_path_buf(),
+            mesh,
+            rig,
+            frames: raw.frames,
+            fps: raw.fps,
+            target,
+            twist: raw.twist,
+            stretch: raw.stretch,
+            allow_folding: raw.allow_folding,
+            camera: raw.camera,
+            lights: raw.lights,
+            color: raw.color,
+            material,
+            image: raw.image,
+            overlay: raw.overlay,
+            outputs: raw.outputs,
+        };
+        scene.render_settings(None).validate().map_err(|e| {
+            at(
+                text.find("image")
+                    .or_else(|| text.find("material"))
+                    .unwrap_or(0),
+                e.to_string(),
+            )
+        })?;
+        Ok(scene)
+    }
+
+    /// Load or generate the mesh.
+    ///
+    /// # Errors
+    /// The loader's error for a mesh file.
+    pub fn load_mesh(&self) -> Result<LoadedMesh, MeshError> {
+        match &self.mesh {
+            MeshSource::File(p) => crate::mesh::load_mesh(p),
+            MeshSource::Builtin(b) => Ok(LoadedMesh {
+                mesh: b.mesh(),
+                path: PathBuf::from(format!("<built-in {}>", b.describe())),
+                welded_from: None,
+                notes: Vec::new(),
+            }),
+        }
+    }
+
+    /// Every track evaluated at `frame` (1-based).
+    pub fn frame(&self, frame: usize) -> FrameParams {
+        let f = frame as f64;
+        let target = match &self.target {
+            SceneTarget::Plain(t) => {
+                let (a, b) = t.at(f);
+                FrameTarget::Plain(a, b)
+            }
+            SceneTarget::Morph { from, to, amount } => FrameTarget::Morph {
+                from: from.at(f),
+                to: to.at(f),
+                amount: amount.value_at(f),
+            },
+        };
+        FrameParams {
+            frame,
+            target,
+            twist_degrees: self.twist.value_at(f),
+            stretch: self.stretch.value_at(f),
+        }
+    }
+
+    /// The deformed centerline and frames of one frame (no vertex mapping: cheap).
+    ///
+    /// # Errors
+    /// [`DeformError::Target`] for a target that cannot be sampled.
+    pub fn target_skeleton(
+        &self,
+        rig: &Rig,
+        params: &FrameParams,
+    ) -> Result<(Vec<Point3<f64>>, Vec<Frame>), DeformError> {
+        let twist_rad = params.twist_degrees.to_radians();
+        let twist = move |a: f64| twist_rad * a;
+        let stretch = params.stretch;
+        match &params.target {
+            FrameTarget::Plain(_, resolved) => rig.target_skeleton(resolved, &twist, stretch),
+            FrameTarget::Morph { from, to, amount } => {
+                if *amount <= 0.0 {
+                    return rig.target_skeleton(&from.1, &twist, stretch);
+                }
+                if *amount >= 1.0 {
+                    return rig.target_skeleton(&to.1, &twist, stretch);
+                }
+                let none = |_: f64| 0.0;
+                let (a, _) = rig.target_skeleton(&from.1, &none, stretch)?;
+                let (b, _) = rig.target_skeleton(&to.1, &none, stretch)?;
+                let points = morph_curves(&a, &b, *amount);
+                let tangents = polyline::tangents(&points);
+                let n = points.len();
+                let frames =
+                    rotation_minimizing_frames(&points, &tangents, rig.skeleton.frames[0].u)
+                        .into_iter()
+                        .enumerate()
+                        .map(|(i, f)| {
+                            let angle = twist(i as f64 / (n - 1).max(1) as f64);
+                            if angle == 0.0 {
+                                f
+                            } else {
+                                f.twisted(angle)
+                            }
+                        })
+                        .collect();
+                Ok((points, frames))
+            }
+        }
+    }
+
+    /// Deform the rig's mesh for one frame: new positions, the target
+    /// skeleton and the fold check.
+    ///
+    /// # Errors
+    /// [`DeformError::Target`] for a target that cannot be sampled.
+    pub fn deform(&self, rig: &Rig, params: &FrameParams) -> Result<Deformed, DeformError> {
+        if let FrameTarget::Plain(_, resolved) = &params.target {
+            let twist_rad = params.twist_degrees.to_radians();
+            return rig.deform(resolved, &|a| twist_rad * a, params.stretch);
+        }
+        let (centerline, frames) = self.target_skeleton(rig, params)?;
+        let motions = rig.section_motions(&centerline, &frames);
+        let safety = safety::check(&rig.skeleton, &centerline, &motions);
+        let positions = rig.map_vertices(&centerline, &frames);
+        Ok(Deformed {
+            positions,
+            centerline,
+            frames,
+            safety,
+        })
+    }
+
+    /// Render settings of the scene (lights, colour, image size, overlay
+    /// style) at frame 1; `rest_curvature` is the fixed colour range used by
+    /// `Curvature()` without an explicit range.
+    pub fn render_settings(&self, rest_curvature: Option<(f32, f32)>) -> RenderSettings {
+        self.render_settings_at(1, rest_curvature)
+    }
+
+    /// Render settings at `frame` (light intensities may be keyed).
+    pub fn render_settings_at(
+        &self,
+        frame: usize,
+        rest_curvature: Option<(f32, f32)>,
+    ) -> RenderSettings {
+        let f = frame as f64;
+        let img = &self.image;
+        let lights = match &self.lights {
+            RawLights::KeyFillRim => LightRig::key_fill_rim(),
+            RawLights::Ambient(level) => LightRig::ambient_only(*level as f32),
+            RawLights::Custom(c) => LightRig {
+                lights: c
+                    .lights
+                    .iter()
+                    .map(|l| render::Light {
+                        direction: Vector3::new(l.direction.0, l.direction.1, l.direction.2),
+                        color: [l.color.0, l.color.1, l.color.2],
+                        intensity: l.intensity.value_at(f) as f32,
+                        space: match l.space {
+                            raw::RawLightSpace::Camera => render::LightSpace::Camera,
+                            raw::RawLightSpace::World => render::LightSpace::World,
+                        },
+                    })
+                    .collect(),
+                ambient: render::HemisphereAmbient {
+                    sky: [c.sky.0, c.sky.1, c.sky.2],
+                    ground: [c.ground.0, c.ground.1, c.ground.2],
+                    up: Vector3::y(),
+                    space: render::LightSpace::Camera,
+                },
+            },
+        };
+        let color_mode = match &self.color {
+            RawColor::Clay => ColorMode::Base(render::CLAY),
+            RawColor::Rgb(r, g, b) => ColorMode::Base([*r, *g, *b]),
+            RawColor::Curvature(c) => ColorMode::MeanCurvature {
+                range: c.range.or(rest_curvature),
+            },
+            RawColor::Normals => ColorMode::Normals,
+        };
+        RenderSettings {
+            width: img.width,
+            height: img.height,
+            samples: img.samples,
+            filter: match img.filter {
+                raw::RawFilter::Box => render::Filter::Box,
+                raw::RawFilter::Tent => render::Filter::Tent,
+            },
+            background: [
+                img.background.0,
+                img.background.1,
+                img.background.2,
+                img.background.3,
+            ],
+            color_mode,
+            lights,
+            material: self.material,
+            two_sided: img.two_sided,
+            overlay: render::OverlayStyle {
+                width_px: self.overlay.width,
+                ..render::OverlayStyle::default()
+            },
+        }
+    }
+
+    /// The camera of `frame`, framing `bounds` (the sequence's or the
+    /// frame's, as the scene's `framing` says; the caller passes the right one).
+    pub fn camera(&self, frame: usize, bounds: (Point3<f64>, Point3<f64>)) -> Camera {
+        let f = frame as f64;
+        let aspect = f64::from(self.image.width) / f64::from(self.image.height);
+        match &self.camera {
+            RawCamera::Auto(a) => {
+                let (dir, view_up) = match a.view {
+                    raw::RawView::Direction(x, y, z) => (Vector3::new(x, y, z), Vector3::y()),
+                    named => view_of(named).direction_and_up(),
+                };
+                let up = a.up.map_or(view_up, |(x, y, z)| Vector3::new(x, y, z));
+                let dir = orbit(dir, up, a.orbit.value_at(f), a.elevation.value_at(f));
+                Camera::auto(
+                    bounds.0,
+                    bounds.1,
+                    dir,
+                    up,
+                    a.fov.value_at(f),
+                    aspect,
+                    a.margin.value_at(f),
+                )
+            }
+            RawCamera::LookAt(c) => {
+                let v = |t: &(Track, Track, Track)| {
+                    Point3::new(t.0.value_at(f), t.1.value_at(f), t.2.value_at(f))
+                };
+                Camera::perspective(
+                    v(&c.eye),
+                    v(&c.target),
+                    Vector3::new(c.up.0, c.up.1, c.up.2),
+                    c.fov.value_at(f),
+                )
+            }
+        }
+    }
+
+    /// True when the camera frames each frame's own bounds instead of the sequence's.
+    pub fn frames_each_frame(&self) -> bool {
+        matches!(&self.camera, RawCamera::Auto(a) if a.framing == raw::Framing::Frame)
+    }
+}
+
+fn view_of(v: raw::RawView) -> render::View {
+    use raw::RawView as R;
+    use render::View as V;
+    match v {
+        R::Front => V::Front,
+        R::Back => V::Back,
+        R::Left => V::Left,
+        R::Right => V::Right,
+        R::Top => V::Top,
+        R::Bottom => V::Bottom,
+        R::Iso | R::Direction(..) => V::Iso,
+    }
+}
+
+/// Turn the view direction `dir` by `orbit_deg` about `up`, then tilt it
+/// down by `elevation_deg` (the eye rises).
+fn orbit(dir: Vector3<f64>, up: Vector3<f64>, orbit_deg: f64, elevation_deg: f64) -> Vector3<f64> {
+    let Some(axis) = Unit::try_new(up, 1e-12) else {
+        return dir;
+    };
+    let d = Rotation3::from_axis_angle(&axis, orbit_deg.to_radians()) * dir;
+    if elevation_deg == 0.0 {
+        return d;
+    }
+    match Unit::try_new(d.cross(&up), 1e-12) {
+        Some(right) => Rotation3::from_axis_angle(&right, -elevation_deg.to_radians()) * d,
+        None => d,
+    }
+}
+
+/// The curve part way from `a` to `b` (same start, same number of points):
+/// each segment's direction is slerped by `w` and its length interpolated,
+/// then the segments are chained from the common start. Both ends are
+/// reproduced exactly at w = 0 and w = 1 up to rounding, and arc length
+/// interpolates linearly (equal lengths stay equal).
+pub fn morph_curves(a: &[Point3<f64>], b: &[Point3<f64>], w: f64) -> Vec<Point3<f64>> {
+    assert_eq!(a.len(), b.len(), "morph ends differ in point count");
+    let mut out = Vec::with_capacity(a.len());
+    let Some(&start) = a.first() else {
+        return out;
+    };
+    out.push(start);
+    for i in 0..a.len() - 1 {
+        let (da, db) = (a[i + 1] - a[i], b[i + 1] - b[i]);
+        let (la, lb) = (da.norm(), db.norm());
+        let len = la + (lb - la) * w;
+        let dir = match (Unit::try_new(da, 1e-300), Unit::try_new(db, 1e-300)) {
+            (Some(ua), Some(ub)) => ua.try_slerp(&ub, w, 1e-9).unwrap_or_else(|| {
+                // Opposite directions: turn through any perpendicular plane.
+                let axis = Unit::new_normalize(crate::curve::frames::any_perpendicular(&ua));
+                Unit::new_unchecked(
+                    Rotation3::from_axis_angle(&axis, w * std::f64::consts::PI) * ua.into_inner(),
+                )
+            }),
+            (Some(u), None) | (None, Some(u)) => u,
+            (None, None) => Unit::new_unchecked(Vector3::x()),
+        };
+        let p = out[i] + dir.into_inner() * len;
+        out.push(p);
+    }
+    out
+}
+
+/// Where `tubemorph render` puts a scene's outputs by default: `out/<name>`.
+pub fn default_out_dir(scene: &Scene) -> PathBuf {
+    PathBuf::from("out").join(&scene.name)
 }

@@ -300,7 +300,7 @@ pub fn shrink_ball(
 /// Merge medial balls whose centres share a grid cell of a third of the
 /// median radius (many surface points give the same ball), so neighbours in
 /// the graph lie along the tube rather than on top of each other.
-fn cluster_balls(balls: &[(Point3<f64>, f64)]) -> (Vec<Point3<f64>>, Vec<f64>) {
+fn cluster_balls(balls: &[(Point3<f64>, f64)]) -> (Vec<Point3<f64>>, Vec<f64>, f64) {
     let mut r: Vec<f64> = balls.iter().map(|b| b.1).collect();
     r.sort_by(f64::total_cmp);
     let cell = (r[r.len() / 2] / 3.0).max(1e-300);
@@ -321,13 +321,65 @@ fn cluster_balls(balls: &[(Point3<f64>, f64)]) -> (Vec<Point3<f64>>, Vec<f64>) {
         e.1 += radius;
         e.2 += 1;
     }
-    order
+    let (centres, radii) = order
         .iter()
         .map(|k| {
             let (sum, rs, n) = cells[k];
             (Point3::from(sum / n as f64), rs / n as f64)
         })
-        .unzip()
+        .unzip();
+    (centres, radii, cell)
+}
+
+/// Dijkstra from end 0 to end 1 over the medial balls (nodes `0..m`, ends
+/// `m`, `m + 1`), edges to the `k` nearest balls. An edge is kept when its
+/// length is at most the larger radius plus `slack` (so it stays inside the
+/// two balls, up to the clustering cell); cost `length / R̄²`.
+fn medial_path(
+    index: &PointIndex,
+    centres: &[Point3<f64>],
+    radii: &[f64],
+    ends: &[TubeEnd; 2],
+    k: usize,
+    slack: f64,
+) -> (Vec<f64>, Vec<usize>) {
+    let m = centres.len();
+    let neighbours: Vec<Vec<(usize, f64)>> = (0..m)
+        .into_par_iter()
+        .map(|i| {
+            index
+                .nearest_n(&centres[i], k)
+                .into_iter()
+                .filter(|&(j, d)| j != i && d <= radii[i].max(radii[j]) + slack)
+                .map(|(j, d)| {
+                    let rr = 0.5 * (radii[i] + radii[j]);
+                    (j, d / (rr * rr))
+                })
+                .collect()
+        })
+        .collect();
+    let end_links: Vec<Vec<(usize, f64)>> = ends
+        .iter()
+        .map(|e| {
+            index
+                .nearest_n(&e.point, k)
+                .into_iter()
+                .map(|(j, d)| (j, d / (radii[j] * radii[j])))
+                .collect()
+        })
+        .collect();
+    dijkstra(m + 2, &[m], |v, out| {
+        if v < m {
+            out.extend_from_slice(&neighbours[v]);
+            for (e, links) in end_links.iter().enumerate() {
+                if let Some(&(_, w)) = links.iter().find(|(j, _)| *j == v) {
+                    out.push((m + e, w));
+                }
+            }
+        } else {
+            out.extend_from_slice(&end_links[v - m]);
+        }
+    })
 }
 
 /// Extract the initial centerline of the tube whose vertices are `members`
@@ -378,59 +430,29 @@ pub fn initial_centerline(
             balls.len()
         )));
     }
-    let (centres, radii) = cluster_balls(&balls);
+    let (centres, radii, cell) = cluster_balls(&balls);
     let ball_index = PointIndex::new(&centres);
-    let k = 16;
     let m = centres.len();
-    // Graph nodes: medial balls 0..m, then the two end points m, m+1.
-    let neighbours: Vec<Vec<(usize, f64)>> = (0..m)
-        .into_par_iter()
-        .map(|i| {
-            ball_index
-                .nearest_n(&centres[i], k)
-                .into_iter()
-                .filter(|&(j, d)| j != i && d <= radii[i].max(radii[j]))
-                .map(|(j, d)| {
-                    let rr = 0.5 * (radii[i] + radii[j]);
-                    (j, d / (rr * rr))
-                })
-                .collect()
-        })
-        .collect();
-    let end_links: Vec<Vec<(usize, f64)>> = ends
-        .iter()
-        .map(|e| {
-            ball_index
-                .nearest_n(&e.point, k)
-                .into_iter()
-                .map(|(j, d)| (j, d / (radii[j] * radii[j])))
-                .collect()
-        })
-        .collect();
-    let (dist, pred) = dijkstra(m + 2, &[m], |v, out| {
-        if v < m {
-            out.extend_from_slice(&neighbours[v]);
-            for (e, links) in end_links.iter().enumerate() {
-                if let Some(&(_, w)) = links.iter().find(|(j, _)| *j == v) {
-                    out.push((m + e, w));
-                }
-            }
-        } else {
-            out.extend_from_slice(&end_links[v - m]);
+    // Edges inside the balls first; where thin parts (tapered tails) leave the
+    // graph disconnected, any short edge (the 1/R² cost still avoids shallow balls).
+    let (mut dist, mut pred) = medial_path(&ball_index, &centres, &radii, &ends, 16, 1.5 * cell);
+    for k in [16, 48, 128] {
+        if dist[m + 1].is_finite() {
+            break;
         }
-    });
+        (dist, pred) = medial_path(&ball_index, &centres, &radii, &ends, k, f64::INFINITY);
+    }
     if std::env::var_os("TUBEMORPH_DEBUG").is_some() {
         let reached = dist.iter().filter(|d| d.is_finite()).count();
         let mut rs = radii.clone();
         rs.sort_by(f64::total_cmp);
         eprintln!(
-            "medial: {} balls, {} clusters, reached {reached}, radius quartiles {:.3} {:.3} {:.3}, end links {:?}",
+            "medial: {} balls, {} clusters, reached {reached}, radius quartiles {:.3} {:.3} {:.3}",
             balls.len(),
             m,
             rs[m / 4],
             rs[m / 2],
             rs[3 * m / 4],
-            end_links.iter().map(|l| l.len()).collect::<Vec<_>>()
         );
     }
     if !dist[m + 1].is_finite() {

@@ -1,0 +1,700 @@
+//! Stage 5: render a [`Scene`] into a folder of frames.
+//!
+//! [`prepare`] loads (or generates) the mesh and builds the [`Rig`] once —
+//! the slow part. [`Prepared::render`] then evaluates frames in parallel
+//! (rayon), a batch of a few frames per worker thread at a time, and hands
+//! them in frame order to the writers of the single-file outputs, so memory
+//! stays flat with the frame count (except for the morph-target file, which
+//! holds every frame until it is written, and the contact sheet's
+//! thumbnails). Every per-frame file is written from its own frame's data
+//! only, so the bytes do not depend on the thread count or on which frames
+//! are rendered together.
+//!
+//! Layout under the output folder (frames numbered from 1, `NNNN` = four
+//! digits or more):
+//!
+//! | file | what |
+//! |---|---|
+//! | `mesh/<scene>.NNNN.glb` | the frame's mesh, normals recomputed |
+//! | `frames/<scene>.NNNN.exr`, `.png` | renders (RGBA half, Z, N.X/Y/Z) and previews |
+//! | `<scene>.glb` | one morph target per frame, STEP weights animation at the scene fps |
+//! | `<scene>.pc2`, `<scene>_rest.glb` | PC2 point cache (Blender Z-up axes) and its rest mesh |
+//! | `<scene>_contact.png` | contact sheet of the previews |
+//! | `report.json` | per-frame parameters, RCC status, checksums, timings |
+//!
+//! A sub-range (`--frames A..B`, a shard of a render farm) writes the
+//! per-frame files with the same numbering and bytes as a full render, and
+//! its report as `report.AAAA-BBBB.json`; the single-file outputs
+//! (`<scene>.glb`, `.pc2`, `_rest.glb`, contact sheet, `report.json`) are
+//! written only by full renders.
+//!
+//! A frame whose target would fold the surface (the relative curvature
+//! condition fails on the deformed skeleton) is *refused*: none of its files
+//! are written (stale ones from an earlier run are removed) and the
+//! single-file outputs are not written either — unless the scene says
+//! `allow_folding: true`, which writes it and flags it in the report.
+//!
+//! The per-frame `checksum` in the report is FNV-1a (64 bit) over the frame's
+//! positions as little-endian f32 `x y z` in vertex order: exactly the bytes
+//! of the frame GLB's `POSITION` data (glTF Y-up).
+
+use crate::deform::{DeformError, Deformed, Rig};
+use crate::mesh::{intersect, MeshError, TriMesh};
+use crate::output::atomic::{write_atomic, write_atomic_with};
+use crate::output::gltf::{mesh_glb_bytes, MorphSequenceWriter};
+use crate::output::image::{contact_sheet, frame_file_name, to_rgba8, write_exr, write_png};
+use crate::output::pc2::{yup_to_blender, Pc2Writer};
+use crate::render::{self, overlay::Polyline, RenderError};
+use crate::scene::{FrameParams, Scene};
+use image::RgbaImage;
+use nalgebra::{Point3, Vector3};
+use rayon::prelude::*;
+use serde_json::{json, Value};
+use std::ops::RangeInclusive;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Errors while rendering a sequence; each names the frame or file.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum SequenceError {
+    #[error("{0}")]
+    Mesh(#[from] MeshError),
+    #[error("building the rig of {mesh}: {source}")]
+    Rig {
+        mesh: String,
+        #[source]
+        source: DeformError,
+    },
+    #[error("frame {frame}: {source}")]
+    Deform {
+        frame: usize,
+        #[source]
+        source: DeformError,
+    },
+    #[error("frame {frame}: {source}")]
+    Render {
+        frame: usize,
+        #[source]
+        source: RenderError,
+    },
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    /// A frame range outside the scene.
+    #[error("frames {start}..{end} are not within the scene's 1..{frames}")]
+    Range {
+        start: usize,
+        end: usize,
+        frames: usize,
+    },
+}
+
+fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> SequenceError + '_ {
+    move |source| SequenceError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+fn ms(t: Instant) -> f64 {
+    (t.elapsed().as_secs_f64() * 1e6).round() / 1e3
+}
+
+/// A scene with its mesh loaded and its rig built: ready to render any frames.
+pub struct Prepared {
+    pub scene: Scene,
+    pub mesh: TriMesh,
+    /// Where the mesh came from (a path or `<built-in …>`).
+    pub mesh_name: String,
+    /// The loader's notes (welded vertices, skipped data, …).
+    pub mesh_notes: Vec<String>,
+    pub rig: Rig,
+    pub load_ms: f64,
+    pub rig_ms: f64,
+    /// Per section: the largest distance of a rest vertex whose nearest
+    /// centerline point is this section's (a bounding sphere for framing).
+    section_radii: Vec<f64>,
+    /// Fixed colour range for `Curvature()` without a range.
+    rest_curvature: Option<(f32, f32)>,
+    /// Which rest faces already self-intersect (when the scene audits frames).
+    rest_intersections: Option<Vec<bool>>,
+}
+
+/// Load the scene's mesh and build its rig (skeleton, fixed vertices, factorizations).
+///
+/// # Errors
+/// [`SequenceError::Mesh`] if the mesh cannot be loaded,
+/// [`SequenceError::Rig`] if it is not a usable tube.
+pub fn prepare(scene: Scene) -> Result<Prepared, SequenceError> {
+    let t = Instant::now();
+    let loaded = scene.load_mesh()?;
+    let load_ms = ms(t);
+    let mesh_name = loaded.path.display().to_string();
+    let t = Instant::now();
+    let rig = Rig::build(&loaded.mesh, &scene.rig).map_err(|source| SequenceError::Rig {
+        mesh: mesh_name.clone(),
+        source,
+    })?;
+    let rig_ms = ms(t);
+    let mesh = loaded.mesh;
+    let section_radii = section_radii(&rig, &mesh.positions);
+    let rest_curvature =
+        matches!(&scene.color, crate::scene::raw::RawColor::Curvature(c) if c.range.is_none())
+            .then(|| {
+                render::curvature_range(&render::mean_curvature(&mesh.positions, &mesh.triangles))
+            });
+    let rest_intersections = scene
+        .outputs
+        .self_intersections
+        .then(|| intersect::self_intersecting_faces(&mesh.positions, &mesh.triangles));
+    Ok(Prepared {
+        scene,
+        mesh,
+        mesh_name,
+        mesh_notes: loaded.notes,
+        rig,
+        load_ms,
+        rig_ms,
+        section_radii,
+        rest_curvature,
+        rest_intersections,
+    })
+}
+
+fn section_radii(rig: &Rig, positions: &[Point3<f64>]) -> Vec<f64> {
+    let centres = &rig.skeleton.centerline;
+    let index = crate::mesh::spatial::PointIndex::new(centres);
+    let mut radii = vec![0.0f64; centres.len()];
+    for p in positions {
+        if let Some((i, d)) = index.nearest(p) {
+            radii[i] = radii[i].max(d);
+        }
+    }
+    radii
+}
+
+/// What to render.
+#[derive(Clone, Debug)]
+pub struct RenderOptions {
+    /// The output folder (created if missing).
+    pub out_dir: PathBuf,
+    /// Frames to render, 1-based inclusive; `None` = the whole scene.
+    pub range: Option<RangeInclusive<usize>>,
+    /// `false` skips every render (`--no-images`).
+    pub images: bool,
+}
+
+/// Milliseconds spent on one frame, by stage (on its worker thread).
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct FrameTimings {
+    pub deform: f64,
+    pub render: f64,
+    pub write: f64,
+    pub self_intersection_audit: f64,
+}
+
+/// One frame of the report.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct FrameRecord {
+    pub frame: usize,
+    /// The target with this frame's parameters, e.g. `{"Helix": {"radius": 2.0, "pitch": 3.0}}`.
+    pub target: Value,
+    pub twist_degrees: f64,
+    pub stretch: f64,
+    /// `"ok"` or `"violated"`: the relative curvature condition on the deformed skeleton.
+    pub rcc: &'static str,
+    pub worst_rcc: f64,
+    pub worst_rcc_at: f64,
+    pub violating_sections: usize,
+    pub violating_ranges: Vec<(f64, f64)>,
+    /// The frame violates the RCC and folding is not allowed: nothing was written for it.
+    pub refused: bool,
+    /// Faces that intersect in this frame but not at rest (`null` unless audited).
+    pub new_self_intersecting_faces: Option<usize>,
+    /// FNV-1a 64 of the positions as f32 (see the module docs), `fnv1a64:<16 hex digits>`.
+    pub checksum: String,
+    pub timings_ms: FrameTimings,
+    /// The fold description, for messages.
+    #[serde(skip)]
+    pub fold: Option<String>,
+}
+
+/// The outcome of a render.
+#[derive(Clone, Debug)]
+pub struct Summary {
+    pub records: Vec<FrameRecord>,
+    /// Frames refused because they would fold.
+    pub refused: Vec<usize>,
+    /// Frames that violate the RCC but were written (`allow_folding`).
+    pub flagged: Vec<usize>,
+    /// Whether this was the whole scene (single-file outputs written).
+    pub full: bool,
+    pub report_path: PathBuf,
+    /// Files written once per render (morph GLB, PC2, rest, contact sheet).
+    pub sequence_files: Vec<PathBuf>,
+    /// Wall time of the frame loop and of the single-file outputs, ms.
+    pub frames_ms: f64,
+    pub finish_ms: f64,
+    pub total_ms: f64,
+}
+
+/// The FNV-1a 64 checksum of positions as little-endian f32 `x y z`.
+pub fn positions_checksum(positions: &[Point3<f64>]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for p in positions {
+        for c in [p.x as f32, p.y as f32, p.z as f32] {
+            for b in c.to_le_bytes() {
+                h ^= u64::from(b);
+                h = h.wrapping_mul(0x0000_0100_0000_01b3);
+            }
+        }
+    }
+    h
+}
+
+/// Paths of the per-frame files.
+pub fn frame_mesh_path(out_dir: &Path, scene: &str, frame: usize) -> PathBuf {
+    out_dir
+        .join("mesh")
+        .join(frame_file_name(scene, frame, "glb"))
+}
+
+/// Path of a frame's render (`ext` = `exr` or `png`).
+pub fn frame_image_path(out_dir: &Path, scene: &str, frame: usize, ext: &str) -> PathBuf {
+    out_dir
+        .join("frames")
+        .join(frame_file_name(scene, frame, ext))
+}
+
+/// A rendered frame, handed to the in-order writers.
+struct FrameOut {
+    record: FrameRecord,
+    positions: Option<Vec<Point3<f64>>>,
+    thumbnail: Option<RgbaImage>,
+}
+
+/// Per-render settings shared by the workers.
+struct Job<'a> {
+    out_dir: &'a Path,
+    images: bool,
+    keep_positions: bool,
+    thumb_width: Option<u32>,
+    sequence_bounds: Option<(Point3<f64>, Point3<f64>)>,
+}
+
+impl Prepared {
+    /// Bounds of one frame's surface: a sphere per section around the deformed centerline.
+    fn frame_bounds(&self, centerline: &[Point3<f64>]) -> (Point3<f64>, Point3<f64>) {
+        let mut lo = Point3::from(Vector3::repeat(f64::INFINITY));
+        let mut hi = Point3::from(Vector3::repeat(f64::NEG_INFINITY));
+        for (c, r) in centerline.iter().zip(&self.section_radii) {
+            let r = Vector3::repeat(r * 1.02);
+            lo = lo.inf(&(c - r));
+            hi = hi.sup(&(c + r));
+        }
+        (lo, hi)
+    }
+
+    /// The bounds over every frame of the scene (all of them, whatever range
+    /// is rendered, so shards frame alike).
+    ///
+    /// # Errors
+    /// A frame whose target cannot be sampled.
+    pub fn sequence_bounds(&self) -> Result<(Point3<f64>, Point3<f64>), SequenceError> {
+        let boxes: Vec<(Point3<f64>, Point3<f64>)> = (1..=self.scene.frames)
+            .into_par_iter()
+            .map(|k| {
+                let params = self.scene.frame(k);
+                let (c, _) = self
+                    .scene
+                    .target_skeleton(&self.rig, &params)
+                    .map_err(|source| SequenceError::Deform { frame: k, source })?;
+                Ok(self.frame_bounds(&c))
+            })
+            .collect::<Result<_, SequenceError>>()?;
+        Ok(boxes
+            .into_iter()
+            .reduce(|a, b| (a.0.inf(&b.0), a.1.sup(&b.1)))
+            .expect("a scene has at least one frame"))
+    }
+
+    /// The overlay lines of a deformed frame.
+    fn overlay(&self, d: &Deformed) -> Vec<Polyline> {
+        let o = &self.scene.overlay;
+        let mut lines = Vec::new();
+        if o.sections > 0 {
+            let sk = &self.rig.skeleton;
+            for i in (0..d.centerline.len()).step_by(o.sections) {
+                let s = &sk.sections[i];
+                if s.loop_points.len() < 2 {
+                    continue;
+                }
+                let rot = d.frames[i].matrix() * sk.frames[i].matrix().transpose();
+                let pts = s
+                    .loop_points
+                    .iter()
+                    .map(|p| d.centerline[i] + rot * (p - sk.centerline[i]))
+                    .collect();
+                lines.push(Polyline::new(pts, [0.15, 0.8, 0.3], true));
+            }
+        }
+        if o.centerline {
+            lines.push(Polyline::new(d.centerline.clone(), [1.0, 0.85, 0.1], false));
+        }
+        lines
+    }
+
+    /// Evaluate, check, write and render one frame.
+    fn frame(&self, k: usize, job: &Job) -> Result<FrameOut, SequenceError> {
+        let scene = &self.scene;
+        let params: FrameParams = scene.frame(k);
+        let t = Instant::now();
+        let d = scene
+            .deform(&self.rig, &params)
+            .map_err(|source| SequenceError::Deform { frame: k, source })?;
+        let mut timings = FrameTimings {
+            deform: ms(t),
+            ..FrameTimings::default()
+        };
+        let violates = d.safety.refused();
+        let refused = violates && !scene.allow_folding;
+        let name = &scene.name;
+        let mesh_path = frame_mesh_path(job.out_dir, name, k);
+        let exr_path = frame_image_path(job.out_dir, name, k, "exr");
+        let png_path = frame_image_path(job.out_dir, name, k, "png");
+        let mut thumbnail = None;
+        let mut new_faces = None;
+        if refused {
+            for p in [&mesh_path, &exr_path, &png_path] {
+                if p.exists() {
+                    std::fs::remove_file(p).map_err(io_err(p))?;
+                }
+            }
+        } else {
+            let t = Instant::now();
+            if scene.outputs.frame_meshes {
+                let bytes = mesh_glb_bytes(&d.positions, &self.mesh.triangles);
+                write_atomic(&mesh_path, &bytes).map_err(io_err(&mesh_path))?;
+            }
+            timings.write = ms(t);
+            if let Some(rest) = &self.rest_intersections {
+                let t = Instant::now();
+                new_faces = Some(intersect::new_self_intersecting_faces_from(
+                    rest,
+                    &d.positions,
+                    &self.mesh.triangles,
+                ));
+                timings.self_intersection_audit = ms(t);
+            }
+            if job.images {
+                let t = Instant::now();
+                let bounds = match job.sequence_bounds {
+                    Some(b) => b,
+                    None => self.frame_bounds(&d.centerline),
+                };
+                let camera = scene.camera(k, bounds);
+                let settings = scene.render_settings_at(k, self.rest_curvature);
+                let image = render::render(
+                    &d.positions,
+                    &self.mesh.triangles,
+                    None,
+                    &self.overlay(&d),
+                    &camera,
+                    &settings,
+                )
+                .map_err(|source| SequenceError::Render { frame: k, source })?;
+                timings.render = ms(t);
+                let t = Instant::now();
+                let write = |r: Result<(), RenderError>| {
+                    r.map_err(|source| SequenceError::Render { frame: k, source })
+                };
+                if scene.outputs.exr {
+                    write(write_exr(&exr_path, &image))?;
+                }
+                if scene.outputs.png {
+                    write(write_png(&png_path, &image))?;
+                }
+                if let Some(tw) = job.thumb_width {
+                    let rgba = to_rgba8(&image);
+                    let th = ((u64::from(rgba.height()) * u64::from(tw))
+                        / u64::from(rgba.width().max(1)))
+                    .max(1) as u32;
+                    thumbnail = Some(image::imageops::resize(
+                        &rgba,
+                        tw,
+                        th,
+                        image::imageops::FilterType::Triangle,
+                    ));
+                }
+                timings.write += ms(t);
+            }
+        }
+        let s = &d.safety;
+        let record = FrameRecord {
+            frame: k,
+            target: params.target_json(),
+            twist_degrees: params.twist_degrees,
+            stretch: params.stretch,
+            rcc: if violates { "violated" } else { "ok" },
+            worst_rcc: s.worst_rcc,
+            worst_rcc_at: s.worst_at,
+            violating_sections: s.violating_sections.len(),
+            violating_ranges: s.violating_ranges.clone(),
+            refused,
+            new_self_intersecting_faces: new_faces,
+            checksum: format!("fnv1a64:{:016x}", positions_checksum(&d.positions)),
+            timings_ms: timings,
+            fold: violates.then(|| s.describe()),
+        };
+        Ok(FrameOut {
+            record,
+            positions: (job.keep_positions && !refused).then_some(d.positions),
+            thumbnail,
+        })
+    }
+
+    /// Render `options.range` (or every frame) into `options.out_dir`.
+    /// `progress` is called once per frame, in frame order.
+    ///
+    /// # Errors
+    /// A frame that cannot be deformed or rendered, or a file that cannot be written.
+    pub fn render(
+        &self,
+        options: &RenderOptions,
+        progress: &mut dyn FnMut(&FrameRecord),
+    ) -> Result<Summary, SequenceError> {
+        let t_all = Instant::now();
+        let scene = &self.scene;
+        let n = scene.frames;
+        let range = options.range.clone().unwrap_or(1..=n);
+        if range.is_empty() || *range.start() < 1 || *range.end() > n {
+            return Err(SequenceError::Range {
+                start: *range.start(),
+                end: *range.end(),
+                frames: n,
+            });
+        }
+        let full = *range.start() == 1 && *range.end() == n;
+        let out = &options.out_dir;
+        let images = options.images
+            && scene.outputs.images
+            && (scene.outputs.exr || scene.outputs.png || scene.outputs.contact_sheet);
+        let mut dirs = Vec::new();
+        if scene.outputs.frame_meshes {
+            dirs.push(out.join("mesh"));
+        }
+        if images {
+            dirs.push(out.join("frames"));
+        }
+        dirs.push(out.clone());
+        for d in &dirs {
+            std::fs::create_dir_all(d).map_err(io_err(d))?;
+        }
+        let name = &scene.name;
+        let o = &scene.outputs;
+        let rest = &self.mesh.positions;
+        let triangles = &self.mesh.triangles;
+        let mut sequence_files = Vec::new();
+
+        // Single-file outputs: only for a full render.
+        let morph_path = out.join(format!("{name}.glb"));
+        let pc2_path = out.join(format!("{name}.pc2"));
+        let rest_path = out.join(format!("{name}_rest.glb"));
+        let sheet_path = out.join(format!("{name}_contact.png"));
+        let mut morph = (full && o.morph).then(|| {
+            MorphSequenceWriter::new(rest, triangles, scene.fps).with_normals(o.morph_normals)
+        });
+        let mut pc2 = if full && o.pc2 {
+            Some(Pc2Writer::create(&pc2_path, rest.len(), 0.0, 1.0).map_err(io_err(&pc2_path))?)
+        } else {
+            None
+        };
+        let contact = full && images && o.contact_sheet;
+        let thumb_width = contact.then_some(if n <= 64 { 320 } else { 160 });
+
+        let sequence_bounds = if images && !scene.frames_each_frame() {
+            Some(self.sequence_bounds()?)
+        } else {
+            None
+        };
+        let job = Job {
+            out_dir: out,
+            images,
+            keep_positions: morph.is_some() || pc2.is_some(),
+            thumb_width,
+            sequence_bounds,
+        };
+
+        let t_frames = Instant::now();
+        let frames: Vec<usize> = range.clone().collect();
+        let batch = (2 * rayon::current_num_threads()).max(2);
+        let mut records = Vec::with_capacity(frames.len());
+        let mut thumbs = Vec::new();
+        for chunk in frames.chunks(batch) {
+            let outs: Vec<Result<FrameOut, SequenceError>> =
+                chunk.par_iter().map(|&k| self.frame(k, &job)).collect();
+            for r in outs {
+                let f = r?;
+                if let Some(p) = &f.positions {
+                    if let Some(w) = &mut pc2 {
+                        w.write_frame_mapped(p, yup_to_blender)
+                            .map_err(io_err(&pc2_path))?;
+                    }
+                    if let Some(m) = &mut morph {
+                        m.add_frame(&format!("{name}.{:04}", f.record.frame), p);
+                    }
+                }
+                if let Some(t) = f.thumbnail {
+                    thumbs.push(t);
+                }
+                progress(&f.record);
+                records.push(f.record);
+            }
+        }
+        let frames_ms = ms(t_frames);
+
+        let refused: Vec<usize> = records
+            .iter()
+            .filter(|r| r.refused)
+            .map(|r| r.frame)
+            .collect();
+        let flagged: Vec<usize> = records
+            .iter()
+            .filter(|r| r.rcc != "ok" && !r.refused)
+            .map(|r| r.frame)
+            .collect();
+        let t_finish = Instant::now();
+        if refused.is_empty() && full {
+            if let Some(m) = morph.take() {
+                m.finish(&morph_path).map_err(io_err(&morph_path))?;
+                sequence_files.push(morph_path);
+            }
+            if let Some(w) = pc2.take() {
+                w.finish().map_err(io_err(&pc2_path))?;
+                write_atomic(&rest_path, &mesh_glb_bytes(rest, triangles))
+                    .map_err(io_err(&rest_path))?;
+                sequence_files.push(pc2_path);
+                sequence_files.push(rest_path);
+            }
+            if contact && !thumbs.is_empty() {
+                let columns = (thumbs.len() as f64).sqrt().ceil() as u32;
+                let tw = thumbs[0].width();
+                let sheet = contact_sheet(&thumbs, columns, tw);
+                write_png_rgba8(&sheet_path, &sheet)?;
+                sequence_files.push(sheet_path);
+            }
+        }
+        drop(pc2);
+        let finish_ms = ms(t_finish);
+
+        let report_path = if full {
+            out.join("report.json")
+        } else {
+            out.join(format!(
+                "report.{:04}-{:04}.json",
+                range.start(),
+                range.end()
+            ))
+        };
+        let total_ms = ms(t_all);
+        let summary = Summary {
+            records,
+            refused,
+            flagged,
+            full,
+            report_path: report_path.clone(),
+            sequence_files,
+            frames_ms,
+            finish_ms,
+            total_ms,
+        };
+        let report = self.report(&summary, &range, images);
+        let text = serde_json::to_string_pretty(&report).expect("a report is plain JSON");
+        write_atomic(&report_path, text.as_bytes()).map_err(io_err(&report_path))?;
+        Ok(summary)
+    }
+
+    /// The report as JSON.
+    fn report(&self, s: &Summary, range: &RangeInclusive<usize>, images: bool) -> Value {
+        let scene = &self.scene;
+        let sk = &self.rig.skeleton;
+        let st = &sk.stats;
+        let rig = &self.rig.stats;
+        let sum = |f: &dyn Fn(&FrameTimings) -> f64| -> f64 {
+            (s.records.iter().map(|r| f(&r.timings_ms)).sum::<f64>() * 1e3).round() / 1e3
+        };
+        let names: Vec<String> = s
+            .sequence_files
+            .iter()
+            .filter_map(|p| p.file_name().map(|n| n.to_string_lossy().into_owned()))
+            .collect();
+        json!({
+            "scene": scene.name,
+            "scene_file": scene.path.display().to_string(),
+            "mesh": self.mesh_name,
+            "vertices": self.mesh.positions.len(),
+            "faces": self.mesh.triangles.len(),
+            "frame_count": scene.frames,
+            "fps": scene.fps,
+            "range": [range.start(), range.end()],
+            "full_render": s.full,
+            "images": images,
+            "allow_folding": scene.allow_folding,
+            "refused_frames": s.refused,
+            "flagged_frames": s.flagged,
+            "sequence_files": names,
+            "skeleton": {
+                "sections": sk.sections.len(),
+                "centerline_length": sk.length(),
+                "violating_sections_before": st.violating_sections_before,
+                "violating_sections_after": st.violating_sections_after,
+                "smoothing_iterations": st.smoothing_iterations,
+                "interpolated_sections": st.interpolated_sections,
+                "typical_radius": st.typical_radius,
+            },
+            "rig": {
+                "fixed_vertices": rig.fixed_vertices,
+                "regions": rig.regions,
+                "largest_region": rig.largest_region,
+                "rigid_vertices": rig.rigid_vertices,
+                "epsilon": rig.epsilon,
+                "timings_ms": rig
+                    .timings_ms
+                    .iter()
+                    .map(|(k, v)| (k.clone(), json!(v)))
+                    .collect::<serde_json::Map<String, Value>>(),
+            },
+            "timings_ms": {
+                "load": self.load_ms,
+                "rig": self.rig_ms,
+                "frames_wall": s.frames_ms,
+                "deform_sum": sum(&|t| t.deform),
+                "render_sum": sum(&|t| t.render),
+                "write_sum": sum(&|t| t.write),
+                "self_intersection_audit_sum": sum(&|t| t.self_intersection_audit),
+                "sequence_files": s.finish_ms,
+                "total": s.total_ms + self.load_ms + self.rig_ms,
+            },
+            "frames": s.records,
+        })
+    }
+}
+
+fn write_png_rgba8(path: &Path, img: &RgbaImage) -> Result<(), SequenceError> {
+    use image::ImageEncoder;
+    write_atomic_with(path, |w| {
+        image::codecs::png::PngEncoder::new(w)
+            .write_image(
+                img.as_raw(),
+                img.width(),
+                img.height(),
+                image::ExtendedColorType::Rgba8,
+            )
+            .map_err(std::io::Error::other)
+    })
+    .map_err(io_err(path))
+}
