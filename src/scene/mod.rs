@@ -466,7 +466,7 @@ impl Scene {
                 let none = |_: f64| 0.0;
                 let (a, _) = rig.target_skeleton(&from.1, &none, stretch)?;
                 let (b, _) = rig.target_skeleton(&to.1, &none, stretch)?;
-                let points = morph_curves(&a, &b, *amount);
+                let points = morph_curves(&a, &b, *amount, rig.skeleton.frames[0].u);
                 let tangents = polyline::tangents(&points);
                 let n = points.len();
                 let frames =
@@ -655,35 +655,57 @@ fn orbit(dir: Vector3<f64>, up: Vector3<f64>, orbit_deg: f64, elevation_deg: f64
     }
 }
 
-/// The curve part way from `a` to `b` (same start, same number of points):
-/// each segment's direction is slerped by `w` and its length interpolated,
-/// then the segments are chained from the common start. Both ends are
-/// reproduced exactly at w = 0 and w = 1 up to rounding, and arc length
-/// interpolates linearly (equal lengths stay equal).
-pub fn morph_curves(a: &[Point3<f64>], b: &[Point3<f64>], w: f64) -> Vec<Point3<f64>> {
+/// The curve part way from `a` to `b` (same start, same start tangent, same
+/// number of points) in the space of curve shapes: both curves are written
+/// as their rotation minimizing frames' turning from point to point (the
+/// discrete Bishop curvatures, Bishop 1975, "There is more than one way to
+/// frame a curve") and segment lengths; those are blended by `w` and
+/// integrated again from the common start frame (`u0` its normal).
+/// Curvature never exceeds the larger of the two ends', arc length
+/// interpolates linearly, and `w = 0` / `w = 1` give `a` / `b` up to rounding.
+///
+/// # Panics
+/// If `a` and `b` differ in length (a caller bug).
+#[track_caller]
+pub fn morph_curves(
+    a: &[Point3<f64>],
+    b: &[Point3<f64>],
+    w: f64,
+    u0: Vector3<f64>,
+) -> Vec<Point3<f64>> {
     assert_eq!(a.len(), b.len(), "morph ends differ in point count");
-    let mut out = Vec::with_capacity(a.len());
-    let Some(&start) = a.first() else {
-        return out;
+    let n = a.len();
+    if n < 2 {
+        return a.to_vec();
+    }
+    let frames = |p: &[Point3<f64>]| -> Vec<Rotation3<f64>> {
+        rotation_minimizing_frames(p, &polyline::tangents(p), u0)
+            .iter()
+            .map(|f| Rotation3::from_matrix_unchecked(f.matrix()))
+            .collect()
     };
-    out.push(start);
-    for i in 0..a.len() - 1 {
+    let (fa, fb) = (frames(a), frames(b));
+    let mut out = Vec::with_capacity(n);
+    out.push(a[0]);
+    let mut f = fa[0];
+    for i in 0..n - 1 {
+        // Turning of the frame and direction of the segment, in the local frame.
+        let turn_a = (fa[i].inverse() * fa[i + 1]).scaled_axis();
+        let turn_b = (fb[i].inverse() * fb[i + 1]).scaled_axis();
         let (da, db) = (a[i + 1] - a[i], b[i + 1] - b[i]);
         let (la, lb) = (da.norm(), db.norm());
-        let len = la + (lb - la) * w;
-        let dir = match (Unit::try_new(da, 1e-300), Unit::try_new(db, 1e-300)) {
-            (Some(ua), Some(ub)) => ua.try_slerp(&ub, w, 1e-9).unwrap_or_else(|| {
-                // Opposite directions: turn through any perpendicular plane.
-                let axis = Unit::new_normalize(crate::curve::frames::any_perpendicular(&ua));
-                Unit::new_unchecked(
-                    Rotation3::from_axis_angle(&axis, w * std::f64::consts::PI) * ua.into_inner(),
-                )
-            }),
-            (Some(u), None) | (None, Some(u)) => u,
-            (None, None) => Unit::new_unchecked(Vector3::x()),
+        let local_a = fa[i].inverse() * da;
+        let local_b = fb[i].inverse() * db;
+        let local = match (Unit::try_new(local_a, 1e-300), Unit::try_new(local_b, 1e-300)) {
+            (Some(ua), Some(ub)) => ua
+                .try_slerp(&ub, w, 1e-9)
+                .map_or_else(|| (local_a / la).lerp(&(local_b / lb), w), |u| u.into_inner()),
+            (Some(u), None) | (None, Some(u)) => u.into_inner(),
+            (None, None) => Vector3::x(),
         };
-        let p = out[i] + dir.into_inner() * len;
+        let p = out[i] + f * local * (la + (lb - la) * w);
         out.push(p);
+        f *= Rotation3::new(turn_a.lerp(&turn_b, w));
     }
     out
 }

@@ -395,8 +395,8 @@ pub fn initial_centerline(
     let axis = coarse_axis(positions, adj, members, &ends[0].point, 64);
     let inward = inward_normals(positions, normals, members, &axis);
     let axis_index = PointIndex::new(&axis);
-    // Sample at most 30k surface points for medial balls (deterministic stride).
-    let stride = members.len().div_ceil(30_000).max(1);
+    // Sample at most 12k surface points for medial balls (deterministic stride).
+    let stride = members.len().div_ceil(12_000).max(1);
     let samples: Vec<usize> = (0..members.len()).step_by(stride).collect();
     let member_positions: Vec<Point3<f64>> = members.iter().map(|&v| positions[v]).collect();
     let index = PointIndex::new(&member_positions);

@@ -254,11 +254,12 @@ pub fn extract_skeleton(
             let j = arc_fine
                 .partition_point(|&a| a < s)
                 .min(initial.radii.len() - 1);
-            4.0 * initial.radii[j].max(r)
+            2.5 * initial.radii[j].max(r)
         })
         .collect();
     let cutter = sections::SectionCutter::new(&tube.positions, tube.triangles.clone());
-    let ctx = smoothing::CutContext {
+    let local_radius: Vec<f64> = reach.iter().map(|x| x / 2.5).collect();
+    let mut ctx = smoothing::CutContext {
         cutter: &cutter,
         reach,
     };
@@ -267,6 +268,7 @@ pub fn extract_skeleton(
         for _ in 0..2 {
             let mut secs = Vec::new();
             smoothing::cut_sections(&ctl, &ctx, &mut secs, None);
+            ctx.reach = tighter_reach(&secs, &ctx.reach, 0.5 * r);
             let moved: Vec<Point3<f64>> = (0..n)
                 .map(|i| {
                     let s = &secs[i];
@@ -274,7 +276,7 @@ pub fn extract_skeleton(
                         return ctl[i];
                     }
                     let c = sections::loop_centroid(&s.loop_points, &s.normal);
-                    if (c - ctl[i]).norm() < ctx.reach[i] * 0.5 {
+                    if (c - ctl[i]).norm() < 2.0 * local_radius[i] {
                         c
                     } else {
                         ctl[i]
@@ -302,6 +304,10 @@ pub fn extract_skeleton(
     stats.intersecting_neighbour_pairs = m.intersecting_pairs;
     stats.empty_sections = sections.iter().filter(|s| s.loop_points.len() < 3).count();
     stats.timings_ms.push(("sections_and_rcc".into(), ms(t)));
+    if std::env::var_os("TUBEMORPH_DEBUG").is_some() {
+        use std::sync::atomic::Ordering::Relaxed;
+        eprintln!("cuts: {} bounded, {} over all triangles", cutter.cuts.load(Relaxed), cutter.full_cuts.load(Relaxed));
+    }
 
     // Frames.
     let t = Instant::now();
@@ -332,6 +338,28 @@ pub fn extract_skeleton(
         in_tube,
         stats,
     })
+}
+
+/// Search radii fitted to the loops found: 1.3 × the largest loop extent
+/// within three sections (cuts that reach the bound are redone in full).
+fn tighter_reach(sections: &[CrossSection], old: &[f64], floor: f64) -> Vec<f64> {
+    let extent: Vec<f64> = sections
+        .iter()
+        .map(|s| s.loop_points.iter().map(|p| (p - s.center).norm()).fold(0.0, f64::max))
+        .collect();
+    let n = sections.len();
+    (0..n)
+        .map(|i| {
+            let lo = i.saturating_sub(3);
+            let hi = (i + 3).min(n - 1);
+            let e = extent[lo..=hi].iter().copied().fold(0.0, f64::max);
+            if e > 0.0 {
+                (1.3 * e).max(floor)
+            } else {
+                old[i]
+            }
+        })
+        .collect()
 }
 
 /// At each capped end, replace the last radius of the centerline (where the

@@ -14,6 +14,9 @@ pub struct SectionCutter<'a> {
     centroids: PointIndex,
     /// Largest distance from a triangle's centroid to its corners.
     max_reach: f64,
+    /// Cuts done, and those redone over every triangle (for diagnostics).
+    pub cuts: std::sync::atomic::AtomicUsize,
+    pub full_cuts: std::sync::atomic::AtomicUsize,
 }
 
 /// One closed loop of a plane cut.
@@ -48,6 +51,8 @@ impl<'a> SectionCutter<'a> {
             centroids: PointIndex::new(&centroids),
             triangles,
             max_reach,
+            cuts: Default::default(),
+            full_cuts: Default::default(),
         }
     }
 
@@ -69,6 +74,12 @@ impl<'a> SectionCutter<'a> {
         normal: &Vector3<f64>,
         radius: Option<f64>,
     ) -> (Vec<CutLoop>, bool) {
+        use std::sync::atomic::Ordering::Relaxed;
+        if radius.is_some() {
+            self.cuts.fetch_add(1, Relaxed);
+        } else {
+            self.full_cuts.fetch_add(1, Relaxed);
+        }
         let candidates: Vec<usize> = match radius {
             Some(r) => {
                 let mut c = self.centroids.within(center, r + self.max_reach);
