@@ -36,7 +36,9 @@ fn main() {
         })
         .collect();
     let skel = extract_skeleton(&tube.mesh, &settings).unwrap();
-    println!("\n| skeleton | vertices | sections | median ms | stages (ms) |\n|---|---|---|---|---|");
+    println!(
+        "\n| skeleton | vertices | sections | median ms | stages (ms) |\n|---|---|---|---|---|"
+    );
     println!(
         "| bumpy S-bend | {n} | 300 | {:.0} | {} |",
         median(times),

@@ -37,14 +37,31 @@ fn skeleton_writes_glb_and_report_with_the_contract_keys() {
     let dir = temp();
     let mesh = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/meshes/snake_coiled.obj");
     let o = tubemorph(
-        &["skeleton", mesh.to_str().unwrap(), "--out", "skel.glb", "--sections", "120", "--report", "r.json"],
+        &[
+            "skeleton",
+            mesh.to_str().unwrap(),
+            "--out",
+            "skel.glb",
+            "--sections",
+            "120",
+            "--report",
+            "r.json",
+        ],
         dir.path(),
     );
     assert!(o.status.success(), "{}", stderr(&o));
     let r = report(&dir.path().join("r.json"));
     for key in [
-        "vertices", "faces", "components", "boundary_loops", "sections", "violating_sections_before",
-        "violating_sections_after", "smoothing_iterations", "interpolated_sections", "timings_ms",
+        "vertices",
+        "faces",
+        "components",
+        "boundary_loops",
+        "sections",
+        "violating_sections_before",
+        "violating_sections_after",
+        "smoothing_iterations",
+        "interpolated_sections",
+        "timings_ms",
     ] {
         assert!(r.get(key).is_some(), "missing {key}");
     }
@@ -53,7 +70,10 @@ fn skeleton_writes_glb_and_report_with_the_contract_keys() {
     assert_eq!(r["vertices"], 3730);
     // The glTF: the mesh, the centerline, then one node per section in order.
     let (doc, _, _) = gltf::import(dir.path().join("skel.glb")).unwrap();
-    let names: Vec<String> = doc.nodes().map(|n| n.name().unwrap_or("").to_string()).collect();
+    let names: Vec<String> = doc
+        .nodes()
+        .map(|n| n.name().unwrap_or("").to_string())
+        .collect();
     assert_eq!(names.len(), 2 + 120);
     assert_eq!(names[1], "centerline");
     assert_eq!(names[2], "section_0000");
@@ -67,7 +87,9 @@ fn deform_keeps_vertex_order_and_faces() {
     let input = load_mesh(&mesh).unwrap().mesh;
     for out in ["line.obj", "line.ply", "line.glb"] {
         let o = tubemorph(
-            &["deform", "tube.obj", "--target", "Line()", "--out", out, "--report", "r.json"],
+            &[
+                "deform", "tube.obj", "--target", "Line()", "--out", out, "--report", "r.json",
+            ],
             dir.path(),
         );
         assert!(o.status.success(), "{}", stderr(&o));
@@ -76,7 +98,14 @@ fn deform_keeps_vertex_order_and_faces() {
         assert_eq!(output.triangles, input.triangles, "{out}");
     }
     let r = report(&dir.path().join("r.json"));
-    for key in ["fixed_vertices", "regions", "rigid_vertices", "refused", "worst_rcc", "new_self_intersecting_faces"] {
+    for key in [
+        "fixed_vertices",
+        "regions",
+        "rigid_vertices",
+        "refused",
+        "worst_rcc",
+        "new_self_intersecting_faces",
+    ] {
         assert!(r.get(key).is_some(), "missing {key}");
     }
     assert_eq!(r["refused"], false);
@@ -88,11 +117,21 @@ fn deform_keeps_vertex_order_and_faces() {
 fn source_target_reproduces_the_input() {
     let dir = temp();
     let mesh = write_tube(dir.path());
-    let o = tubemorph(&["deform", "tube.obj", "--target", "Source", "--out", "same.obj"], dir.path());
+    let o = tubemorph(
+        &[
+            "deform", "tube.obj", "--target", "Source", "--out", "same.obj",
+        ],
+        dir.path(),
+    );
     assert!(o.status.success(), "{}", stderr(&o));
     let a = load_mesh(&mesh).unwrap().mesh;
     let b = load_mesh(&dir.path().join("same.obj")).unwrap().mesh;
-    let worst = a.positions.iter().zip(&b.positions).map(|(p, q)| (p - q).norm()).fold(0.0, f64::max);
+    let worst = a
+        .positions
+        .iter()
+        .zip(&b.positions)
+        .map(|(p, q)| (p - q).norm())
+        .fold(0.0, f64::max);
     assert!(worst < 1e-9 * a.diagonal(), "{worst}");
 }
 
@@ -101,7 +140,16 @@ fn a_folding_target_is_refused_with_status_3_and_nothing_written() {
     let dir = temp();
     write_tube(dir.path());
     let o = tubemorph(
-        &["deform", "tube.obj", "--target", "Arc(radius: 0.5)", "--out", "folded.obj", "--report", "r.json"],
+        &[
+            "deform",
+            "tube.obj",
+            "--target",
+            "Arc(radius: 0.5)",
+            "--out",
+            "folded.obj",
+            "--report",
+            "r.json",
+        ],
         dir.path(),
     );
     assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
@@ -111,7 +159,15 @@ fn a_folding_target_is_refused_with_status_3_and_nothing_written() {
     assert_eq!(report(&dir.path().join("r.json"))["refused"], true);
     // --allow-folding writes it anyway.
     let o = tubemorph(
-        &["deform", "tube.obj", "--target", "Arc(radius: 0.5)", "--out", "folded.obj", "--allow-folding"],
+        &[
+            "deform",
+            "tube.obj",
+            "--target",
+            "Arc(radius: 0.5)",
+            "--out",
+            "folded.obj",
+            "--allow-folding",
+        ],
         dir.path(),
     );
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
@@ -123,12 +179,60 @@ fn bad_targets_and_options_are_one_line_errors() {
     let dir = temp();
     write_tube(dir.path());
     for (args, needle) in [
-        (vec!["deform", "tube.obj", "--target", "Helx(radius: 1.0)", "--out", "x.obj"], "Helx"),
-        (vec!["deform", "tube.obj", "--target", "Arc(radius: -2.0)", "--out", "x.obj"], "radius"),
-        (vec!["deform", "tube.obj", "--target", "Line()", "--out", "x.obj", "--stretch", "0"], "stretch"),
-        (vec!["deform", "tube.obj", "--target", "Line()", "--out", "x.xyz"], "x.xyz"),
-        (vec!["deform", "missing.obj", "--target", "Line()", "--out", "x.obj"], "missing.obj"),
-        (vec!["skeleton", "tube.obj", "--out", "s.glb", "--sections", "2"], "sections"),
+        (
+            vec![
+                "deform",
+                "tube.obj",
+                "--target",
+                "Helx(radius: 1.0)",
+                "--out",
+                "x.obj",
+            ],
+            "Helx",
+        ),
+        (
+            vec![
+                "deform",
+                "tube.obj",
+                "--target",
+                "Arc(radius: -2.0)",
+                "--out",
+                "x.obj",
+            ],
+            "radius",
+        ),
+        (
+            vec![
+                "deform",
+                "tube.obj",
+                "--target",
+                "Line()",
+                "--out",
+                "x.obj",
+                "--stretch",
+                "0",
+            ],
+            "stretch",
+        ),
+        (
+            vec!["deform", "tube.obj", "--target", "Line()", "--out", "x.xyz"],
+            "x.xyz",
+        ),
+        (
+            vec![
+                "deform",
+                "missing.obj",
+                "--target",
+                "Line()",
+                "--out",
+                "x.obj",
+            ],
+            "missing.obj",
+        ),
+        (
+            vec!["skeleton", "tube.obj", "--out", "s.glb", "--sections", "2"],
+            "sections",
+        ),
     ] {
         let o = tubemorph(&args, dir.path());
         let err = stderr(&o);
@@ -148,7 +252,14 @@ fn every_bad_fixture_fails_cleanly_naming_the_file() {
         let name = path.file_name().unwrap().to_string_lossy().to_string();
         for cmd in [
             vec!["skeleton", path.to_str().unwrap(), "--out", "s.glb"],
-            vec!["deform", path.to_str().unwrap(), "--target", "Line()", "--out", "d.obj"],
+            vec![
+                "deform",
+                path.to_str().unwrap(),
+                "--target",
+                "Line()",
+                "--out",
+                "d.obj",
+            ],
         ] {
             let o = tubemorph(&cmd, dir.path());
             let err = stderr(&o);
@@ -164,7 +275,11 @@ fn every_bad_fixture_fails_cleanly_naming_the_file() {
 fn not_a_tube_is_a_clear_error() {
     // Two triangles: no inside, no tube.
     let dir = temp();
-    std::fs::write(dir.path().join("flat.obj"), "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 3\nf 2 4 3\n").unwrap();
+    std::fs::write(
+        dir.path().join("flat.obj"),
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 3\nf 2 4 3\n",
+    )
+    .unwrap();
     let o = tubemorph(&["skeleton", "flat.obj", "--out", "s.glb"], dir.path());
     let err = stderr(&o);
     assert_eq!(o.status.code(), Some(1), "{err}");

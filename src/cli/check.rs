@@ -144,7 +144,9 @@ impl Source {
     fn describe(&self) -> String {
         match &self.geometry {
             Geometry::Frames(_) => "mesh/*.glb".into(),
-            Geometry::Pc2(p) => p.file_name().map_or_else(String::new, |n| n.to_string_lossy().into_owned()),
+            Geometry::Pc2(p) => p
+                .file_name()
+                .map_or_else(String::new, |n| n.to_string_lossy().into_owned()),
         }
     }
 }
@@ -254,35 +256,33 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<ExitCode> {
             };
             if let Some(g) = &golden {
                 match g.positions(k) {
-                    Ok(Some(gp)) => {
-                        match actual.as_ref().map(|a| a.positions(k)).transpose() {
-                            Err(e) => row.problems.push(e),
-                            Ok(None) | Ok(Some(None)) => row.problems.push("geometry missing".into()),
-                            Ok(Some(Some(ap))) if ap.len() != gp.len() => row.problems.push(format!(
-                                "{} vertices, golden {}",
-                                ap.len(),
-                                gp.len()
-                            )),
-                            Ok(Some(Some(ap))) => {
-                                let (mut max, mut sum) = (0.0f64, 0.0f64);
-                                for (a, b) in ap.iter().zip(&gp) {
-                                    let d = (a - b).norm_squared();
-                                    max = max.max(d);
-                                    sum += d;
-                                }
-                                let diag = tubemorph::render::bounds(&gp)
-                                    .map_or(0.0, |(lo, hi)| (hi - lo).norm());
-                                let (max, rms) = (max.sqrt(), (sum / gp.len().max(1) as f64).sqrt());
-                                let limit = args.tol * diag;
-                                if max > limit {
-                                    row.problems.push(format!("vertex deviation {max:.3e} > {limit:.3e}"));
-                                }
-                                row.max_dev = Some(max);
-                                row.rms_dev = Some(rms);
-                                row.limit = Some(limit);
-                            }
+                    Ok(Some(gp)) => match actual.as_ref().map(|a| a.positions(k)).transpose() {
+                        Err(e) => row.problems.push(e),
+                        Ok(None) | Ok(Some(None)) => row.problems.push("geometry missing".into()),
+                        Ok(Some(Some(ap))) if ap.len() != gp.len() => {
+                            row.problems
+                                .push(format!("{} vertices, golden {}", ap.len(), gp.len()))
                         }
-                    }
+                        Ok(Some(Some(ap))) => {
+                            let (mut max, mut sum) = (0.0f64, 0.0f64);
+                            for (a, b) in ap.iter().zip(&gp) {
+                                let d = (a - b).norm_squared();
+                                max = max.max(d);
+                                sum += d;
+                            }
+                            let diag = tubemorph::render::bounds(&gp)
+                                .map_or(0.0, |(lo, hi)| (hi - lo).norm());
+                            let (max, rms) = (max.sqrt(), (sum / gp.len().max(1) as f64).sqrt());
+                            let limit = args.tol * diag;
+                            if max > limit {
+                                row.problems
+                                    .push(format!("vertex deviation {max:.3e} > {limit:.3e}"));
+                            }
+                            row.max_dev = Some(max);
+                            row.rms_dev = Some(rms);
+                            row.limit = Some(limit);
+                        }
+                    },
                     Ok(None) => {}
                     Err(e) => row.problems.push(format!("golden: {e}")),
                 }
@@ -292,14 +292,14 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<ExitCode> {
                     (Err(e), _) => row.problems.push(format!("golden: {e}")),
                     (_, None) => row.problems.push("image missing".into()),
                     (_, Some(Err(e))) => row.problems.push(e),
-                    (Ok(g), Some(Ok(a))) if (g.0, g.1) != (a.0, a.1) => row.problems.push(format!(
-                        "image {}×{}, golden {}×{}",
-                        a.0, a.1, g.0, g.1
-                    )),
+                    (Ok(g), Some(Ok(a))) if (g.0, g.1) != (a.0, a.1) => row
+                        .problems
+                        .push(format!("image {}×{}, golden {}×{}", a.0, a.1, g.0, g.1)),
                     (Ok(g), Some(Ok(a))) => {
                         let (psnr, diff) = compare_images(&a.2, &g.2, args.pixel_tol);
                         if psnr < args.min_psnr {
-                            row.problems.push(format!("PSNR {psnr:.1} dB < {:.1}", args.min_psnr));
+                            row.problems
+                                .push(format!("PSNR {psnr:.1} dB < {:.1}", args.min_psnr));
                         }
                         if diff > args.max_diff_pixels {
                             row.problems.push(format!(
@@ -352,7 +352,11 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<ExitCode> {
             opt(r.max_dev, &|v| format!("{v:.3e}")),
             opt(r.rms_dev, &|v| format!("{v:.3e}")),
             opt(r.limit, &|v| format!("{v:.3e}")),
-            opt(r.psnr, &|v| if v.is_finite() { format!("{v:.2}") } else { "inf".into() }),
+            opt(r.psnr, &|v| if v.is_finite() {
+                format!("{v:.2}")
+            } else {
+                "inf".into()
+            }),
             opt(r.diff_pixels, &|v| format!("{:.4}", v * 100.0)),
         );
     }
@@ -384,7 +388,10 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<ExitCode> {
             "tubemorph: check: {} of {} frames regressed: {}",
             bad.len(),
             rows.len(),
-            bad.iter().map(usize::to_string).collect::<Vec<_>>().join(", ")
+            bad.iter()
+                .map(usize::to_string)
+                .collect::<Vec<_>>()
+                .join(", ")
         );
         Ok(ExitCode::from(1))
     }

@@ -118,7 +118,9 @@ fn render_scene(
         }
     }
     let spinner = bar(quiet, None);
-    spinner.set_style(ProgressStyle::with_template("{spinner} {msg} {elapsed}").expect("valid template"));
+    spinner.set_style(
+        ProgressStyle::with_template("{spinner} {msg} {elapsed}").expect("valid template"),
+    );
     spinner.set_message(format!("{name}: loading the mesh and building the rig"));
     spinner.enable_steady_tick(Duration::from_millis(120));
     let prepared = sequence::prepare(scene)?;
@@ -140,9 +142,11 @@ fn render_scene(
     let count = range.as_ref().map_or(n, |r| r.end() - r.start() + 1);
     let pb = bar(quiet, Some(count as u64));
     pb.set_style(
-        ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} frames, {per_sec}, eta {eta}")
-            .expect("valid template")
-            .progress_chars("=> "),
+        ProgressStyle::with_template(
+            "{prefix} [{bar:30}] {pos}/{len} frames, {per_sec}, eta {eta}",
+        )
+        .expect("valid template")
+        .progress_chars("=> "),
     );
     pb.set_prefix(name.clone());
     let options = RenderOptions {

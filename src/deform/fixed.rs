@@ -3,7 +3,7 @@
 //! parameter and its offset from the centerline there, so every frame maps
 //! it rigidly with the section motions interpolated at that parameter.
 
-use crate::deform::sweep::SweepLocator;
+use crate::deform::sweep::{section_hints, SweepLocator, NO_SECTION};
 use crate::mesh::spatial::PointIndex;
 use crate::mesh::topology::Adjacency;
 use crate::skeleton::Skeleton;
@@ -65,6 +65,12 @@ pub fn select_fixed(
     }
     let index = PointIndex::new(&loop_points);
     let locator = SweepLocator::new(skeleton);
+    let usable: Vec<bool> = skeleton
+        .sections
+        .iter()
+        .map(|s| s.loop_points.len() >= 3 && (s.interpolated || s.rcc < 1.0))
+        .collect();
+    let hints = section_hints(skeleton, positions, adjacency, &usable);
     let n = skeleton.centerline.len();
     let satisfies = |sec: usize, x: &Point3<f64>| {
         let s = &skeleton.sections[sec];
@@ -75,14 +81,24 @@ pub fn select_fixed(
                 &skeleton.normals[sec],
             )
     };
-    // (nearest loop distance, its section, located interval) per candidate.
+    // (distance to the nearest loop of a section near the hint, that section, located interval).
     let located: Vec<Option<(f64, usize, usize, f64)>> = candidates
         .par_iter()
         .map(|&v| {
             let x = positions[v];
+            // The section along the surface; failing that (a surface that no
+            // loop crosses, such as an inner wall), the nearest loop in space.
+            let spatial = || index.nearest(&x).map(|(q, _)| owner[q].0 as usize);
+            let hint = match hints[v] {
+                NO_SECTION => spatial()?,
+                h => h as usize,
+            };
             let mut best: Option<(f64, usize)> = None;
-            for (q, _) in index.nearest_n(&x, 6) {
+            for (q, _) in index.nearest_n(&x, 8) {
                 let (sec, k) = owner[q];
+                if (sec as usize).abs_diff(hint) > 3 {
+                    continue;
+                }
                 let pts = &skeleton.sections[sec as usize].loop_points;
                 let m = pts.len();
                 let k = k as usize;
@@ -93,11 +109,10 @@ pub fn select_fixed(
                     }
                 }
             }
-            let (d, sec) = best?;
-            let (segment, weight) = locator.locate(&x)?;
-            if segment.abs_diff(sec) > 2 && (segment + 1).abs_diff(sec) > 2 {
-                return None;
-            }
+            let (d, sec) = best.unwrap_or((f64::INFINITY, hint));
+            let (segment, weight) = locator
+                .locate(&x, hint)
+                .or_else(|| spatial().and_then(|h| locator.locate(&x, h)))?;
             Some((d, sec, segment, weight))
         })
         .collect();

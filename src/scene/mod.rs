@@ -37,7 +37,7 @@ use crate::deform::{safety, DeformError, Deformed, Rig, RigSettings};
 use crate::mesh::{LoadedMesh, MeshError};
 use crate::render::{self, Camera, ColorMode, LightRig, RenderSettings};
 use builtin::Builtin;
-use nalgebra::{Point3, Rotation3, Unit, Vector3};
+use nalgebra::{Point3, Rotation3, Unit, UnitQuaternion, Vector3};
 use raw::{RawCamera, RawColor, RawImage, RawLights, RawOutputs, RawOverlay, RawScene, RawTarget};
 use std::path::{Path, PathBuf};
 use track::Track;
@@ -582,28 +582,66 @@ impl Scene {
         }
     }
 
-    /// The camera of `frame`, framing `bounds` (the sequence's or the
-    /// frame's, as the scene's `framing` says; the caller passes the right one).
-    pub fn camera(&self, frame: usize, bounds: (Point3<f64>, Point3<f64>)) -> Camera {
+    /// The camera of `frame`. An automatic camera frames `spheres` (centre,
+    /// radius: bounding spheres of the surface, of the whole sequence or of
+    /// this frame as the scene's `framing` says; the caller passes the right
+    /// ones) as tightly as its view allows: the box is taken in the view's
+    /// own axes, so a diagonal tube fills the frame.
+    ///
+    /// `plane` is the `(view direction, up)` of [`raw::RawView::Plane`],
+    /// from [`plane_view`] over the sequence's centerlines (ignored by other views).
+    pub fn camera(
+        &self,
+        frame: usize,
+        spheres: &[(Point3<f64>, f64)],
+        plane: Option<(Vector3<f64>, Vector3<f64>)>,
+    ) -> Camera {
         let f = frame as f64;
         let aspect = f64::from(self.image.width) / f64::from(self.image.height);
         match &self.camera {
             RawCamera::Auto(a) => {
                 let (dir, view_up) = match a.view {
                     raw::RawView::Direction(x, y, z) => (Vector3::new(x, y, z), Vector3::y()),
+                    raw::RawView::Plane => {
+                        plane.unwrap_or_else(|| render::View::Iso.direction_and_up())
+                    }
                     named => view_of(named).direction_and_up(),
                 };
                 let up = a.up.map_or(view_up, |(x, y, z)| Vector3::new(x, y, z));
                 let dir = orbit(dir, up, a.orbit.value_at(f), a.elevation.value_at(f));
-                Camera::auto(
-                    bounds.0,
-                    bounds.1,
-                    dir,
-                    up,
+                // The view's axes: right, up, back (camera space of a camera looking along dir).
+                let probe =
+                    Camera::auto(Point3::origin(), Point3::origin(), dir, up, 35.0, 1.0, 0.0);
+                let view_from_world = probe
+                    .camera_from_world()
+                    .unwrap_or_else(|_| nalgebra::Matrix3::identity());
+                let mut lo = Point3::from(Vector3::repeat(f64::INFINITY));
+                let mut hi = Point3::from(Vector3::repeat(f64::NEG_INFINITY));
+                for (c, r) in spheres {
+                    let q = Point3::from(view_from_world * c.coords);
+                    let r = Vector3::repeat(*r);
+                    lo = lo.inf(&(q - r));
+                    hi = hi.sup(&(q + r));
+                }
+                if spheres.is_empty() {
+                    (lo, hi) = (Point3::origin(), Point3::origin());
+                }
+                let in_view = Camera::auto(
+                    lo,
+                    hi,
+                    -Vector3::z(),
+                    Vector3::y(),
                     a.fov.value_at(f),
                     aspect,
                     a.margin.value_at(f),
-                )
+                );
+                let world_from_view = view_from_world.transpose();
+                Camera {
+                    eye: Point3::from(world_from_view * in_view.eye.coords),
+                    target: Point3::from(world_from_view * in_view.target.coords),
+                    up: world_from_view * in_view.up,
+                    ..in_view
+                }
             }
             RawCamera::LookAt(c) => {
                 let v = |t: &(Track, Track, Track)| {
@@ -617,6 +655,11 @@ impl Scene {
                 )
             }
         }
+    }
+
+    /// True when the camera faces the plane of the sequence's centerlines.
+    pub fn views_plane(&self) -> bool {
+        matches!(&self.camera, RawCamera::Auto(a) if a.view == raw::RawView::Plane)
     }
 
     /// True when the camera frames each frame's own bounds instead of the sequence's.
@@ -635,8 +678,53 @@ fn view_of(v: raw::RawView) -> render::View {
         R::Right => V::Right,
         R::Top => V::Top,
         R::Bottom => V::Bottom,
-        R::Iso | R::Direction(..) => V::Iso,
+        R::Iso | R::Plane | R::Direction(..) => V::Iso,
     }
+}
+
+/// Second moments of points: `(count, Σp, Σppᵀ)`; add them up over frames
+/// (in a fixed order, for bit-identical results) and pass them to [`plane_view`].
+pub fn point_moments(points: &[Point3<f64>]) -> (f64, Vector3<f64>, nalgebra::Matrix3<f64>) {
+    let mut sum = Vector3::zeros();
+    let mut outer = nalgebra::Matrix3::zeros();
+    for p in points {
+        sum += p.coords;
+        outer += p.coords * p.coords.transpose();
+    }
+    (points.len() as f64, sum, outer)
+}
+
+/// `(view direction, up)` facing the best-fit plane of points with the
+/// moments `m` (see [`point_moments`]): the camera looks along the
+/// smallest principal axis, with the largest one across the frame, and
+/// `first → last` (the curve's direction) pointing right. `None` for
+/// fewer than three points.
+pub fn plane_view(
+    m: &(f64, Vector3<f64>, nalgebra::Matrix3<f64>),
+    first: &Point3<f64>,
+    last: &Point3<f64>,
+) -> Option<(Vector3<f64>, Vector3<f64>)> {
+    let (n, sum, outer) = m;
+    if *n < 3.0 {
+        return None;
+    }
+    let mean = sum / *n;
+    let cov = outer / *n - mean * mean.transpose();
+    let eig = nalgebra::SymmetricEigen::new(cov);
+    let mut order = [0usize, 1, 2];
+    order.sort_by(|&a, &b| eig.eigenvalues[b].total_cmp(&eig.eigenvalues[a]));
+    let mut long = eig.eigenvectors.column(order[0]).into_owned();
+    if long.dot(&(last - first)) < 0.0 {
+        long = -long;
+    }
+    let mut normal = eig.eigenvectors.column(order[2]).into_owned();
+    // Look from the side the world's +y / +z sees, for a stable choice of sign.
+    if normal.dot(&Vector3::new(0.1, 1.0, 0.5)) > 0.0 {
+        normal = -normal;
+    }
+    // Right-handed: right = dir × up must be `long`.
+    let up = long.cross(&normal);
+    Some((normal, up))
 }
 
 /// Turn the view direction `dir` by `orbit_deg` about `up`, then tilt it
@@ -678,10 +766,12 @@ pub fn morph_curves(
     if n < 2 {
         return a.to_vec();
     }
-    let frames = |p: &[Point3<f64>]| -> Vec<Rotation3<f64>> {
+    let frames = |p: &[Point3<f64>]| -> Vec<UnitQuaternion<f64>> {
         rotation_minimizing_frames(p, &polyline::tangents(p), u0)
             .iter()
-            .map(|f| Rotation3::from_matrix_unchecked(f.matrix()))
+            .map(|f| {
+                UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(f.matrix()))
+            })
             .collect()
     };
     let (fa, fb) = (frames(a), frames(b));
@@ -696,16 +786,20 @@ pub fn morph_curves(
         let (la, lb) = (da.norm(), db.norm());
         let local_a = fa[i].inverse() * da;
         let local_b = fb[i].inverse() * db;
-        let local = match (Unit::try_new(local_a, 1e-300), Unit::try_new(local_b, 1e-300)) {
-            (Some(ua), Some(ub)) => ua
-                .try_slerp(&ub, w, 1e-9)
-                .map_or_else(|| (local_a / la).lerp(&(local_b / lb), w), |u| u.into_inner()),
+        let local = match (
+            Unit::try_new(local_a, 1e-300),
+            Unit::try_new(local_b, 1e-300),
+        ) {
+            (Some(ua), Some(ub)) => ua.try_slerp(&ub, w, 1e-9).map_or_else(
+                || (local_a / la).lerp(&(local_b / lb), w),
+                |u| u.into_inner(),
+            ),
             (Some(u), None) | (None, Some(u)) => u.into_inner(),
             (None, None) => Vector3::x(),
         };
         let p = out[i] + f * local * (la + (lb - la) * w);
         out.push(p);
-        f *= Rotation3::new(turn_a.lerp(&turn_b, w));
+        f *= UnitQuaternion::from_scaled_axis(turn_a.lerp(&turn_b, w));
     }
     out
 }

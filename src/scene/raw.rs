@@ -204,6 +204,9 @@ pub enum RawView {
     Top,
     Bottom,
     Iso,
+    /// Face the best-fit plane of the deformed centerlines over the whole
+    /// sequence, their long axis across the frame (a planar target seen flat).
+    Plane,
     Direction(f64, f64, f64),
 }
 

@@ -60,29 +60,16 @@ use std::time::Instant;
 pub enum SequenceError {
     #[error("{0}")]
     Mesh(#[from] MeshError),
-    #[error("building the rig of {mesh}: {source}")]
-    Rig {
-        mesh: String,
-        #[source]
-        source: DeformError,
-    },
-    #[error("frame {frame}: {source}")]
-    Deform {
-        frame: usize,
-        #[source]
-        source: DeformError,
-    },
-    #[error("frame {frame}: {source}")]
-    Render {
-        frame: usize,
-        #[source]
-        source: RenderError,
-    },
-    #[error("{path}: {source}")]
+    #[error("building the rig of {mesh}: {error}")]
+    Rig { mesh: String, error: DeformError },
+    #[error("frame {frame}: {error}")]
+    Deform { frame: usize, error: DeformError },
+    #[error("frame {frame}: {error}")]
+    Render { frame: usize, error: RenderError },
+    #[error("{}: {error}", path.display())]
     Io {
         path: PathBuf,
-        #[source]
-        source: std::io::Error,
+        error: std::io::Error,
     },
     /// A frame range outside the scene.
     #[error("frames {start}..{end} are not within the scene's 1..{frames}")]
@@ -94,9 +81,9 @@ pub enum SequenceError {
 }
 
 fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> SequenceError + '_ {
-    move |source| SequenceError::Io {
+    move |error| SequenceError::Io {
         path: path.to_path_buf(),
-        source,
+        error,
     }
 }
 
@@ -135,9 +122,9 @@ pub fn prepare(scene: Scene) -> Result<Prepared, SequenceError> {
     let load_ms = ms(t);
     let mesh_name = loaded.path.display().to_string();
     let t = Instant::now();
-    let rig = Rig::build(&loaded.mesh, &scene.rig).map_err(|source| SequenceError::Rig {
+    let rig = Rig::build(&loaded.mesh, &scene.rig).map_err(|error| SequenceError::Rig {
         mesh: mesh_name.clone(),
-        source,
+        error,
     })?;
     let rig_ms = ms(t);
     let mesh = loaded.mesh;
@@ -283,43 +270,69 @@ struct Job<'a> {
     images: bool,
     keep_positions: bool,
     thumb_width: Option<u32>,
-    sequence_bounds: Option<(Point3<f64>, Point3<f64>)>,
+    sequence_spheres: Option<Vec<(Point3<f64>, f64)>>,
+    plane: Option<(Vector3<f64>, Vector3<f64>)>,
 }
 
 impl Prepared {
-    /// Bounds of one frame's surface: a sphere per section around the deformed centerline.
-    fn frame_bounds(&self, centerline: &[Point3<f64>]) -> (Point3<f64>, Point3<f64>) {
-        let mut lo = Point3::from(Vector3::repeat(f64::INFINITY));
-        let mut hi = Point3::from(Vector3::repeat(f64::NEG_INFINITY));
-        for (c, r) in centerline.iter().zip(&self.section_radii) {
-            let r = Vector3::repeat(r * 1.02);
-            lo = lo.inf(&(c - r));
-            hi = hi.sup(&(c + r));
-        }
-        (lo, hi)
+    /// Bounding spheres of one frame's surface: one per section around the
+    /// deformed centerline, or one per `step` sections (radii grown to cover
+    /// the sections skipped).
+    fn frame_spheres(&self, centerline: &[Point3<f64>], step: usize) -> Vec<(Point3<f64>, f64)> {
+        let step = step.max(1);
+        let n = centerline.len();
+        (0..n)
+            .step_by(step)
+            .map(|i| {
+                let end = (i + step).min(n);
+                let r = (i..end)
+                    .map(|j| self.section_radii[j] + (centerline[j] - centerline[i]).norm())
+                    .fold(0.0, f64::max);
+                (centerline[i], r * 1.02)
+            })
+            .collect()
     }
 
-    /// The bounds over every frame of the scene (all of them, whatever range
-    /// is rendered, so shards frame alike).
+    /// Bounding spheres over every frame of the scene (all of them, whatever
+    /// range is rendered, so shards frame alike; at most 64 per frame), and
+    /// the plane view of all their centerlines (see [`crate::scene::plane_view`]).
     ///
     /// # Errors
     /// A frame whose target cannot be sampled.
-    pub fn sequence_bounds(&self) -> Result<(Point3<f64>, Point3<f64>), SequenceError> {
-        let boxes: Vec<(Point3<f64>, Point3<f64>)> = (1..=self.scene.frames)
+    #[allow(clippy::type_complexity)]
+    pub fn sequence_framing(
+        &self,
+    ) -> Result<
+        (
+            Vec<(Point3<f64>, f64)>,
+            Option<(Vector3<f64>, Vector3<f64>)>,
+        ),
+        SequenceError,
+    > {
+        let step = self.rig.skeleton.centerline.len().div_ceil(64);
+        let per_frame: Vec<_> = (1..=self.scene.frames)
             .into_par_iter()
             .map(|k| {
                 let params = self.scene.frame(k);
                 let (c, _) = self
                     .scene
                     .target_skeleton(&self.rig, &params)
-                    .map_err(|source| SequenceError::Deform { frame: k, source })?;
-                Ok(self.frame_bounds(&c))
+                    .map_err(|error| SequenceError::Deform { frame: k, error })?;
+                Ok((
+                    self.frame_spheres(&c, step),
+                    crate::scene::point_moments(&c),
+                    c[0],
+                    c[c.len() - 1],
+                ))
             })
             .collect::<Result<_, SequenceError>>()?;
-        Ok(boxes
-            .into_iter()
-            .reduce(|a, b| (a.0.inf(&b.0), a.1.sup(&b.1)))
-            .expect("a scene has at least one frame"))
+        let mut it = per_frame.into_iter();
+        let (mut spheres, mut m, first, last) = it.next().expect("a scene has at least one frame");
+        for (s, mk, _, _) in it {
+            spheres.extend(s);
+            m = (m.0 + mk.0, m.1 + mk.1, m.2 + mk.2);
+        }
+        Ok((spheres, crate::scene::plane_view(&m, &first, &last)))
     }
 
     /// The overlay lines of a deformed frame.
@@ -355,7 +368,17 @@ impl Prepared {
         let t = Instant::now();
         let d = scene
             .deform(&self.rig, &params)
-            .map_err(|source| SequenceError::Deform { frame: k, source })?;
+            .map_err(|error| SequenceError::Deform { frame: k, error })?;
+        if let Some(v) = d
+            .positions
+            .iter()
+            .position(|p| !p.coords.iter().all(|x| x.is_finite()))
+        {
+            return Err(SequenceError::Deform {
+                frame: k,
+                error: DeformError::Internal(format!("vertex {v} has a non-finite position")),
+            });
+        }
         let mut timings = FrameTimings {
             deform: ms(t),
             ..FrameTimings::default()
@@ -392,11 +415,15 @@ impl Prepared {
             }
             if job.images {
                 let t = Instant::now();
-                let bounds = match job.sequence_bounds {
-                    Some(b) => b,
-                    None => self.frame_bounds(&d.centerline),
+                let own;
+                let spheres = match &job.sequence_spheres {
+                    Some(s) => s,
+                    None => {
+                        own = self.frame_spheres(&d.centerline, 1);
+                        &own
+                    }
                 };
-                let camera = scene.camera(k, bounds);
+                let camera = scene.camera(k, spheres, job.plane);
                 let settings = scene.render_settings_at(k, self.rest_curvature);
                 let image = render::render(
                     &d.positions,
@@ -406,11 +433,11 @@ impl Prepared {
                     &camera,
                     &settings,
                 )
-                .map_err(|source| SequenceError::Render { frame: k, source })?;
+                .map_err(|error| SequenceError::Render { frame: k, error })?;
                 timings.render = ms(t);
                 let t = Instant::now();
                 let write = |r: Result<(), RenderError>| {
-                    r.map_err(|source| SequenceError::Render { frame: k, source })
+                    r.map_err(|error| SequenceError::Render { frame: k, error })
                 };
                 if scene.outputs.exr {
                     write(write_exr(&exr_path, &image))?;
@@ -516,17 +543,19 @@ impl Prepared {
         let contact = full && images && o.contact_sheet;
         let thumb_width = contact.then_some(if n <= 64 { 320 } else { 160 });
 
-        let sequence_bounds = if images && !scene.frames_each_frame() {
-            Some(self.sequence_bounds()?)
+        let (sequence_spheres, plane) = if images {
+            let (s, plane) = self.sequence_framing()?;
+            ((!scene.frames_each_frame()).then_some(s), plane)
         } else {
-            None
+            (None, None)
         };
         let job = Job {
             out_dir: out,
             images,
             keep_positions: morph.is_some() || pc2.is_some(),
             thumb_width,
-            sequence_bounds,
+            sequence_spheres,
+            plane,
         };
 
         let t_frames = Instant::now();

@@ -331,17 +331,19 @@ fn cluster_balls(balls: &[(Point3<f64>, f64)]) -> (Vec<Point3<f64>>, Vec<f64>, f
     (centres, radii, cell)
 }
 
+/// Cost factor of a graph edge that leaves the union of its two balls.
+const BRIDGE_PENALTY: f64 = 1000.0;
+
 /// Dijkstra from end 0 to end 1 over the medial balls (nodes `0..m`, ends
-/// `m`, `m + 1`), edges to the `k` nearest balls. An edge is kept when its
-/// length is at most the larger radius plus `slack` (so it stays inside the
-/// two balls, up to the clustering cell); cost `length / R̄²`.
+/// `m`, `m + 1`), edges to the `k` nearest balls with cost `length / R̄²`,
+/// times [`BRIDGE_PENALTY`] when the edge is longer than the larger radius
+/// (it may leave the inside).
 fn medial_path(
     index: &PointIndex,
     centres: &[Point3<f64>],
     radii: &[f64],
     ends: &[TubeEnd; 2],
     k: usize,
-    slack: f64,
 ) -> (Vec<f64>, Vec<usize>) {
     let m = centres.len();
     let neighbours: Vec<Vec<(usize, f64)>> = (0..m)
@@ -350,10 +352,11 @@ fn medial_path(
             index
                 .nearest_n(&centres[i], k)
                 .into_iter()
-                .filter(|&(j, d)| j != i && d <= radii[i].max(radii[j]) + slack)
+                .filter(|&(j, _)| j != i)
                 .map(|(j, d)| {
                     let rr = 0.5 * (radii[i] + radii[j]);
-                    (j, d / (rr * rr))
+                    let inside = d <= radii[i].max(radii[j]);
+                    (j, d / (rr * rr) * if inside { 1.0 } else { BRIDGE_PENALTY })
                 })
                 .collect()
         })
@@ -435,12 +438,13 @@ pub fn initial_centerline(
     let m = centres.len();
     // Edges inside the balls first; where thin parts (tapered tails) leave the
     // graph disconnected, any short edge (the 1/R² cost still avoids shallow balls).
-    let (mut dist, mut pred) = medial_path(&ball_index, &centres, &radii, &ends, 16, 1.5 * cell);
-    for k in [16, 48, 128] {
-        if dist[m + 1].is_finite() {
-            break;
-        }
-        (dist, pred) = medial_path(&ball_index, &centres, &radii, &ends, k, f64::INFINITY);
+    // Edges inside the balls cost length/R²; edges that leave them (needed
+    // where thin parts or sparse sampling disconnect the graph) cost a
+    // thousand times more, so the path takes them only as bridges.
+    let _ = cell;
+    let (mut dist, mut pred) = medial_path(&ball_index, &centres, &radii, &ends, 16);
+    if !dist[m + 1].is_finite() {
+        (dist, pred) = medial_path(&ball_index, &centres, &radii, &ends, 64);
     }
     if std::env::var_os("TUBEMORPH_DEBUG").is_some() {
         let reached = dist.iter().filter(|d| d.is_finite()).count();

@@ -47,6 +47,8 @@ pub struct CrossSection {
     pub normal: Vector3<f64>,
     /// The closed loop, in order (the last point connects to the first). Empty if the plane cuts no loop.
     pub loop_points: Vec<Point3<f64>>,
+    /// The mesh edge each loop point lies on (`[min, max]` vertex ids), `#loop_points`.
+    pub loop_edges: Vec<[u32; 2]>,
     /// True when Algorithm 1 replaced the orthogonal plane by an interpolated one.
     pub interpolated: bool,
     /// Relative curvature `max κ·r·cos θ` over the loop on the modified centerline (RCC holds when < 1).
@@ -306,7 +308,11 @@ pub fn extract_skeleton(
     stats.timings_ms.push(("sections_and_rcc".into(), ms(t)));
     if std::env::var_os("TUBEMORPH_DEBUG").is_some() {
         use std::sync::atomic::Ordering::Relaxed;
-        eprintln!("cuts: {} bounded, {} over all triangles", cutter.cuts.load(Relaxed), cutter.full_cuts.load(Relaxed));
+        eprintln!(
+            "cuts: {} bounded, {} over all triangles",
+            cutter.cuts.load(Relaxed),
+            cutter.full_cuts.load(Relaxed)
+        );
     }
 
     // Frames.
@@ -345,7 +351,12 @@ pub fn extract_skeleton(
 fn tighter_reach(sections: &[CrossSection], old: &[f64], floor: f64) -> Vec<f64> {
     let extent: Vec<f64> = sections
         .iter()
-        .map(|s| s.loop_points.iter().map(|p| (p - s.center).norm()).fold(0.0, f64::max))
+        .map(|s| {
+            s.loop_points
+                .iter()
+                .map(|p| (p - s.center).norm())
+                .fold(0.0, f64::max)
+        })
         .collect();
     let n = sections.len();
     (0..n)

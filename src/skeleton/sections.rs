@@ -23,6 +23,8 @@ pub struct SectionCutter<'a> {
 #[derive(Clone, Debug)]
 pub struct CutLoop {
     pub points: Vec<Point3<f64>>,
+    /// The mesh edge each point lies on, as `[min, max]` vertex ids.
+    pub edges: Vec<[u32; 2]>,
     /// Whether the loop, seen in its plane, winds around the cut's centre point.
     pub contains_center: bool,
     /// Smallest distance from the centre point to the loop's points.
@@ -92,6 +94,7 @@ impl<'a> SectionCutter<'a> {
         let side = |v: u32| -> f64 { (self.positions[v as usize] - center).dot(normal) };
         let mut points: HashMap<(u32, u32), usize> = HashMap::new();
         let mut point_pos: Vec<Point3<f64>> = Vec::new();
+        let mut point_edge: Vec<[u32; 2]> = Vec::new();
         let mut segments: Vec<[usize; 2]> = Vec::new();
         for &f in &candidates {
             let t = self.triangles[f];
@@ -112,6 +115,7 @@ impl<'a> SectionCutter<'a> {
                         let w = di / (di - dj);
                         point_pos
                             .push(self.positions[i] + (self.positions[j] - self.positions[i]) * w);
+                        point_edge.push([key.0, key.1]);
                         point_pos.len() - 1
                     });
                     if n < 2 {
@@ -128,7 +132,15 @@ impl<'a> SectionCutter<'a> {
         (
             loops
                 .into_iter()
-                .map(|pts| describe_loop(pts, center, normal))
+                .map(|ids| {
+                    let edges = ids.iter().map(|&i| point_edge[i]).collect();
+                    describe_loop(
+                        ids.iter().map(|&i| point_pos[i]).collect(),
+                        edges,
+                        center,
+                        normal,
+                    )
+                })
                 .collect(),
             open,
         )
@@ -144,7 +156,7 @@ impl<'a> SectionCutter<'a> {
         center: &Point3<f64>,
         normal: &Vector3<f64>,
         reach: f64,
-    ) -> Option<Vec<Point3<f64>>> {
+    ) -> Option<CutLoop> {
         let pick = |loops: Vec<CutLoop>| -> Option<CutLoop> {
             let mut containing: Vec<CutLoop> = loops
                 .iter()
@@ -163,10 +175,10 @@ impl<'a> SectionCutter<'a> {
         let (loops, open_chains) = self.loops_and_open_chains(center, normal, Some(reach));
         let near_bound = |l: &CutLoop| l.points.iter().any(|p| (p - center).norm() >= reach * 0.9);
         match pick(loops) {
-            Some(l) if !near_bound(&l) && (l.contains_center || !open_chains) => Some(l.points),
+            Some(l) if !near_bound(&l) && (l.contains_center || !open_chains) => Some(l),
             // The cut reached the search bound, or left open chains: redo it over every triangle.
-            Some(_) => pick(self.loops(center, normal, None)).map(|l| l.points),
-            None if open_chains => pick(self.loops(center, normal, None)).map(|l| l.points),
+            Some(_) => pick(self.loops(center, normal, None)),
+            None if open_chains => pick(self.loops(center, normal, None)),
             None => None,
         }
     }
@@ -174,10 +186,7 @@ impl<'a> SectionCutter<'a> {
 
 /// Chain segments (pairs of point ids) into closed loops; open chains are
 /// dropped, and the flag says whether there were any.
-fn assemble_loops(
-    points: &[Point3<f64>],
-    segments: &[[usize; 2]],
-) -> (Vec<Vec<Point3<f64>>>, bool) {
+fn assemble_loops(points: &[Point3<f64>], segments: &[[usize; 2]]) -> (Vec<Vec<usize>>, bool) {
     let mut open = false;
     let mut incident: Vec<Vec<usize>> = vec![Vec::new(); points.len()];
     for (s, seg) in segments.iter().enumerate() {
@@ -212,7 +221,7 @@ fn assemble_loops(
             }
         }
         if closed && chain.len() >= 3 {
-            loops.push(chain.into_iter().map(|i| points[i]).collect());
+            loops.push(chain);
         } else if !closed {
             open = true;
         }
@@ -220,7 +229,12 @@ fn assemble_loops(
     (loops, open)
 }
 
-fn describe_loop(points: Vec<Point3<f64>>, center: &Point3<f64>, normal: &Vector3<f64>) -> CutLoop {
+fn describe_loop(
+    points: Vec<Point3<f64>>,
+    edges: Vec<[u32; 2]>,
+    center: &Point3<f64>,
+    normal: &Vector3<f64>,
+) -> CutLoop {
     let u = crate::curve::frames::any_perpendicular(normal);
     let v = normal.cross(&u);
     let uv: Vec<(f64, f64)> = points
@@ -251,6 +265,7 @@ fn describe_loop(points: Vec<Point3<f64>>, center: &Point3<f64>, normal: &Vector
         .fold(f64::INFINITY, f64::min);
     CutLoop {
         points,
+        edges,
         contains_center: winding % 2 == 1,
         distance,
         area: 0.5 * area2.abs(),
@@ -288,7 +303,10 @@ mod tests {
         let mesh = procedural::straight_tube(1.0, 10.0, 48, 60, true);
         let cutter = SectionCutter::new(&mesh.positions, mesh.triangles.clone());
         let c = Point3::new(3.3, 0.0, 0.0);
-        let loop_pts = cutter.section(&c, &Vector3::x(), 3.0).expect("a section");
+        let loop_pts = cutter
+            .section(&c, &Vector3::x(), 3.0)
+            .expect("a section")
+            .points;
         assert!(loop_pts.len() >= 48);
         for p in &loop_pts {
             assert!((p.x - 3.3).abs() < 1e-12);
@@ -308,7 +326,7 @@ mod tests {
         let t = (tube.axis[11] - tube.axis[9]).normalize();
         let all = cutter.loops(&c, &t, None);
         assert!(all.len() >= 1);
-        let chosen = cutter.section(&c, &t, 2.0).unwrap();
+        let chosen = cutter.section(&c, &t, 2.0).unwrap().points;
         for p in &chosen {
             assert!((p - c).norm() < 0.51);
         }

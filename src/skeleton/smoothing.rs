@@ -40,9 +40,15 @@ pub struct CutContext<'a> {
 }
 
 impl CutContext<'_> {
-    fn cut(&self, i: usize, center: &Point3<f64>, normal: &Vector3<f64>) -> Vec<Point3<f64>> {
+    fn cut(
+        &self,
+        i: usize,
+        center: &Point3<f64>,
+        normal: &Vector3<f64>,
+    ) -> (Vec<Point3<f64>>, Vec<[u32; 2]>) {
         self.cutter
             .section(center, normal, self.reach[i])
+            .map(|l| (l.points, l.edges))
             .unwrap_or_default()
     }
 }
@@ -64,6 +70,7 @@ pub fn cut_sections(
                 center: *c,
                 normal: *ti,
                 loop_points: Vec::new(),
+                loop_edges: Vec::new(),
                 interpolated: false,
                 rcc: 0.0,
             })
@@ -80,7 +87,7 @@ pub fn cut_sections(
     let fresh: Vec<(usize, CrossSection)> = idx
         .par_iter()
         .map(|&i| {
-            let loop_points = ctx.cut(i, &ctl[i], &t[i]);
+            let (loop_points, loop_edges) = ctx.cut(i, &ctl[i], &t[i]);
             let rcc = relative_curvature(&loop_points, &ctl[i], k[i], &n[i]);
             (
                 i,
@@ -88,6 +95,7 @@ pub fn cut_sections(
                     center: ctl[i],
                     normal: t[i],
                     loop_points,
+                    loop_edges,
                     interpolated: false,
                     rcc,
                 },
@@ -355,12 +363,14 @@ fn interpolate_marked(
     let fresh: Vec<(usize, CrossSection)> = jobs
         .par_iter()
         .map(|&(j, nt)| {
+            let (loop_points, loop_edges) = ctx.cut(j, &ctl[j], &nt);
             (
                 j,
                 CrossSection {
                     center: ctl[j],
                     normal: nt,
-                    loop_points: ctx.cut(j, &ctl[j], &nt),
+                    loop_points,
+                    loop_edges,
                     interpolated: true,
                     rcc: sections[j].rcc,
                 },
