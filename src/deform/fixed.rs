@@ -22,6 +22,9 @@ pub struct FixedVertex {
     pub offset: Vector3<f64>,
 }
 
+static REJECTED_RCC: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+static REJECTED_NEIGHBOURS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+
 /// Which vertices the skeleton fixes.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum Fixing {
@@ -116,6 +119,13 @@ pub fn select_fixed(
             Some((d, sec, segment, weight))
         })
         .collect();
+    if std::env::var_os("TUBEMORPH_DEBUG").is_some() {
+        eprintln!(
+            "fixing: {} candidates, {} not located",
+            candidates.len(),
+            located.iter().filter(|l| l.is_none()).count()
+        );
+    }
     let mut where_of = vec![u32::MAX; positions.len()];
     for (k, &v) in candidates.iter().enumerate() {
         if let Some((_, _, seg, _)) = located[k] {
@@ -137,6 +147,7 @@ pub fn select_fixed(
                 Fixing::Sweep => {
                     let j = (segment + 1).min(n - 1);
                     if !satisfies(segment, &x) || !satisfies(j, &x) {
+                        REJECTED_RCC.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
                         return None;
                     }
                     // Consistent with the mesh: most located neighbours lie within 3 sections.
@@ -152,6 +163,7 @@ pub fn select_fixed(
                         }
                     }
                     if total > 0 && 2 * agree < total {
+                        REJECTED_NEIGHBOURS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
                         return None;
                     }
                 }
@@ -178,4 +190,16 @@ fn point_segment_distance(p: &Point3<f64>, a: &Point3<f64>, b: &Point3<f64>) -> 
         0.0
     };
     (p - (a + ab * t)).norm()
+}
+
+/// Print (with `TUBEMORPH_DEBUG`) and reset the rejection counters of the last selection.
+pub fn report_rejections() {
+    use std::sync::atomic::Ordering::Relaxed;
+    let (r, nb) = (
+        REJECTED_RCC.swap(0, Relaxed),
+        REJECTED_NEIGHBOURS.swap(0, Relaxed),
+    );
+    if std::env::var_os("TUBEMORPH_DEBUG").is_some() {
+        eprintln!("fixing: {r} rejected by the RCC, {nb} by their neighbours");
+    }
 }

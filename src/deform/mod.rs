@@ -166,6 +166,7 @@ impl Rig {
             epsilon,
             settings.fixing,
         );
+        fixed::report_rejections();
         let mut is_fixed = vec![false; n_v];
         for f in &fixed {
             is_fixed[f.vertex as usize] = true;

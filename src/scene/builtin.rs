@@ -296,7 +296,7 @@ impl Default for Hose {
             ribs: 48,
             rib_depth: 0.12,
             bend: 60.0,
-            around: 40,
+            around: 48,
             rings: 480,
             capped: true,
         }

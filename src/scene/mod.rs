@@ -609,6 +609,11 @@ impl Scene {
                 };
                 let up = a.up.map_or(view_up, |(x, y, z)| Vector3::new(x, y, z));
                 let dir = orbit(dir, up, a.orbit.value_at(f), a.elevation.value_at(f));
+                let roll = a.roll.value_at(f).to_radians();
+                let up = match Unit::try_new(dir, 1e-12) {
+                    Some(axis) if roll != 0.0 => Rotation3::from_axis_angle(&axis, -roll) * up,
+                    _ => up,
+                };
                 // The view's axes: right, up, back (camera space of a camera looking along dir).
                 let probe =
                     Camera::auto(Point3::origin(), Point3::origin(), dir, up, 35.0, 1.0, 0.0);

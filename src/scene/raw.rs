@@ -149,7 +149,7 @@ impl Default for RawCamera {
     }
 }
 
-/// `Auto(view: Iso, orbit: 0.0, elevation: 0.0, fov: 35.0, margin: 0.08, framing: Sequence)`.
+/// `Auto(view: Iso, orbit: 0.0, elevation: 0.0, roll: 0.0, fov: 35.0, margin: 0.08, framing: Sequence)`.
 #[derive(Clone, Debug, serde::Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct AutoCamera {
@@ -160,6 +160,8 @@ pub struct AutoCamera {
     pub orbit: Track,
     /// Degrees the view direction tilts down towards the subject from above.
     pub elevation: Track,
+    /// Degrees the camera rolls about its view direction (counter-clockwise on screen).
+    pub roll: Track,
     /// Vertical field of view in degrees.
     #[serde(deserialize_with = "fov_track")]
     pub fov: Track,
@@ -176,6 +178,7 @@ impl Default for AutoCamera {
             up: None,
             orbit: Track::constant(0.0),
             elevation: Track::constant(0.0),
+            roll: Track::constant(0.0),
             fov: Track::constant(35.0),
             margin: Track::constant(0.08),
             framing: Framing::Sequence,

@@ -55,6 +55,12 @@ pub struct CrossSection {
     pub rcc: f64,
 }
 
+/// Smoothing iterations of Algorithm 1 before planes are interpolated. The
+/// paper uses 20; on the real colons more smoothing leaves fewer tilted spans
+/// to sweep through and fewer self-intersections after straightening
+/// (README, "Where tubemorph departs from the paper").
+pub const DEFAULT_SMOOTHING_ITERATIONS: usize = 60;
+
 /// Settings of the extraction. `Default` is the automatic behaviour.
 #[derive(Clone, Debug, Default)]
 pub struct SkeletonSettings {
@@ -64,7 +70,7 @@ pub struct SkeletonSettings {
     pub ends: Option<[Point3<f64>; 2]>,
     /// A whole initial centerline, instead of extracting one.
     pub centerline: Option<Vec<Point3<f64>>>,
-    /// Maximum smoothing iterations of Algorithm 1 (default 20).
+    /// Maximum smoothing iterations of Algorithm 1 (default [`DEFAULT_SMOOTHING_ITERATIONS`]).
     pub max_iterations: Option<usize>,
 }
 
@@ -297,8 +303,14 @@ pub fn extract_skeleton(
 
     // Algorithm 1.
     let t = Instant::now();
-    let (ctl, sections, m) =
-        smoothing::modify_centerline(ctl, &ctx, r, settings.max_iterations.unwrap_or(20));
+    let (ctl, sections, m) = smoothing::modify_centerline(
+        ctl,
+        &ctx,
+        r,
+        settings
+            .max_iterations
+            .unwrap_or(DEFAULT_SMOOTHING_ITERATIONS),
+    );
     stats.violating_sections_before = m.violating_before;
     stats.violating_sections_after = m.violating_after;
     stats.smoothing_iterations = m.iterations;
