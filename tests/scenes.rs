@@ -1,30 +1,845 @@
+//! Issue 4: scenes, keyframe tracks, `tubemorph render` sequences, shards,
+//! determinism, PC2/morph outputs, `tubemorph check`, the demo and the
+//! example scenes.
+//!
+//! Run with `cargo test --release --test scenes`.
+
+use nalgebra::Point3;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use tubemorph::output::gltf::{read_glb_morph_frames, read_glb_positions};
+use tubemorph::output::pc2::{read_pc2, yup_to_blender};
+use tubemorph::scene::track::{Interpolation, Track};
+use tubemorph::scene::{Scene, SceneError};
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn scenes_dir() -> PathBuf {
+    root().join("tests/data/scenes")
+}
+
+/// Run the binary in `cwd` with extra environment variables.
+fn tubemorph(args: &[&str], cwd: &Path, env: &[(&str, &str)]) -> Output {
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_tubemorph"));
+    cmd.args(args).current_dir(cwd);
+    for (k, v) in env {
+        cmd.env(k, v);
+    }
+    let out = cmd.output().expect("the tubemorph binary runs");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !stderr.contains("panicked"),
+        "tubemorph {args:?} panicked:\n{stderr}"
+    );
+    out
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn read(p: &Path) -> Vec<u8> {
+    std::fs::read(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+fn json(p: &Path) -> serde_json::Value {
+    serde_json::from_slice(&read(p)).unwrap()
+}
+
+// ---- keyframe tracks ----
+
+fn keys(k: &[(f64, f64)], i: Interpolation) -> Track {
+    Track::keys(k.to_vec(), i).unwrap()
+}
+
 #[test]
-fn dbg_morph() {
-    use tubemorph::scene::Scene;
-    let scene = Scene::load("scenes/colon_straighten.ron".as_ref()).unwrap();
-    let p = tubemorph::sequence::prepare(scene).unwrap();
-    for k in 1..4 {
-        let params = p.scene.frame(k);
-        let (c, f) = p.scene.target_skeleton(&p.rig, &params).unwrap();
-        let bad = c
-            .iter()
-            .position(|q| !q.coords.iter().all(|x| x.is_finite()));
-        let badf = f
-            .iter()
-            .position(|q| !q.t.iter().chain(q.u.iter()).all(|x| x.is_finite()));
-        eprintln!(
-            "frame {k}: {:?} bad pt {bad:?} bad frame {badf:?} n {}",
-            params.target,
-            c.len()
+fn track_constant_and_single_key_hold_everywhere() {
+    let c = Track::constant(2.5);
+    for f in [-10.0, 0.0, 1.0, 48.0, 1e9] {
+        assert_eq!(c.value_at(f), 2.5);
+    }
+    for mode in [
+        Interpolation::Step,
+        Interpolation::Linear,
+        Interpolation::Smooth,
+        Interpolation::EaseInOut,
+    ] {
+        let t = keys(&[(12.0, -3.0)], mode);
+        for f in [0.0, 12.0, 13.0, 100.0] {
+            assert_eq!(t.value_at(f), -3.0, "{mode:?} at {f}");
+        }
+        assert!(t.is_constant());
+    }
+}
+
+#[test]
+fn track_holds_the_end_values_outside_the_keys_and_hits_every_key() {
+    let k = [(5.0, 1.0), (10.0, 4.0), (20.0, 2.0), (30.0, 8.0)];
+    for mode in [
+        Interpolation::Step,
+        Interpolation::Linear,
+        Interpolation::Smooth,
+        Interpolation::EaseInOut,
+    ] {
+        let t = keys(&k, mode);
+        assert_eq!(t.value_at(-1.0), 1.0, "{mode:?}");
+        assert_eq!(t.value_at(5.0), 1.0, "{mode:?}");
+        assert_eq!(t.value_at(30.0), 8.0, "{mode:?}");
+        assert_eq!(t.value_at(31.5), 8.0, "{mode:?}");
+        for &(f, v) in &k {
+            assert!((t.value_at(f) - v).abs() < 1e-12, "{mode:?} at key {f}");
+        }
+        assert_eq!(t.range(), (1.0, 8.0));
+    }
+}
+
+#[test]
+fn track_step_holds_until_the_next_key() {
+    let t = keys(
+        &[(1.0, 0.0), (10.0, 5.0), (20.0, -1.0)],
+        Interpolation::Step,
+    );
+    assert_eq!(t.value_at(9.999), 0.0);
+    assert_eq!(t.value_at(10.0), 5.0);
+    assert_eq!(t.value_at(19.5), 5.0);
+    assert_eq!(t.value_at(20.0), -1.0);
+}
+
+#[test]
+fn track_linear_interpolates_with_uneven_spacing() {
+    let t = keys(
+        &[(0.0, 0.0), (10.0, 10.0), (12.0, 0.0)],
+        Interpolation::Linear,
+    );
+    assert!((t.value_at(2.5) - 2.5).abs() < 1e-12);
+    assert!((t.value_at(11.0) - 5.0).abs() < 1e-12);
+}
+
+#[test]
+fn track_ease_in_out_is_smoothstep_with_flat_keys() {
+    let t = keys(
+        &[(0.0, 0.0), (10.0, 2.0), (20.0, 0.0)],
+        Interpolation::EaseInOut,
+    );
+    assert!((t.value_at(5.0) - 1.0).abs() < 1e-12);
+    assert!((t.value_at(2.5) - 2.0 * (3.0 * 0.0625 - 2.0 * 0.015625)).abs() < 1e-12);
+    // Zero slope on both sides of every key.
+    let h = 1e-6;
+    for f in [0.0, 10.0, 20.0] {
+        let right = (t.value_at(f + h) - t.value_at(f)) / h;
+        let left = (t.value_at(f) - t.value_at(f - h)) / h;
+        assert!(
+            right.abs() < 1e-4 && left.abs() < 1e-4,
+            "slope at {f}: {left} {right}"
         );
-        let (a, _) = p
-            .rig
-            .target_skeleton(
-                &tubemorph::curve::target::ResolvedTarget::Source,
-                &|_| 0.0,
-                1.0,
-            )
-            .unwrap();
-        eprintln!("src first {:?} {:?}", a[0], a[1]);
+    }
+}
+
+#[test]
+fn track_smooth_is_c1_monotone_and_differs_from_ease() {
+    let k = [
+        (1.0, 0.0),
+        (4.0, 1.0),
+        (12.0, 5.0),
+        (14.0, 5.5),
+        (20.0, 2.0),
+    ];
+    let t = keys(&k, Interpolation::Smooth);
+    let h = 1e-6;
+    let slope = |f: f64| (t.value_at(f + h) - t.value_at(f - h)) / (2.0 * h);
+    // C¹ at interior keys: left and right one-sided slopes agree.
+    for &(f, _) in &k[1..k.len() - 1] {
+        let right = (t.value_at(f + h) - t.value_at(f)) / h;
+        let left = (t.value_at(f) - t.value_at(f - h)) / h;
+        assert!(
+            (right - left).abs() < 1e-4,
+            "kink at {f}: {left} vs {right}"
+        );
+    }
+    // C¹ across the held ends (zero end slopes).
+    assert!(slope(1.0 + 2.0 * h).abs() < 1e-3 && slope(20.0 - 2.0 * h).abs() < 1e-3);
+    // Monotone where the keys are: no overshoot on the rising run 1..14.
+    let mut prev = t.value_at(1.0);
+    let mut f = 1.0;
+    while f <= 14.0 {
+        let v = t.value_at(f);
+        assert!(v >= prev - 1e-12, "not monotone at {f}");
+        assert!(v <= 5.5 + 1e-12);
+        prev = v;
+        f += 0.01;
+    }
+    // Between 14 and 20 it stays within [2, 5.5].
+    let mut f = 14.0;
+    while f <= 20.0 {
+        let v = t.value_at(f);
+        assert!(
+            (2.0 - 1e-12..=5.5 + 1e-12).contains(&v),
+            "overshoot {v} at {f}"
+        );
+        f += 0.01;
+    }
+    // Smooth keeps moving through interior keys (EaseInOut stops there).
+    assert!(slope(4.0) > 0.1);
+    let e = keys(&k, Interpolation::EaseInOut);
+    assert!((e.value_at(4.0 + 1e-3) - e.value_at(4.0)).abs() < 1e-5);
+    // Two keys: a cubic with zero end slopes (the same as EaseInOut).
+    let two = keys(&[(0.0, 0.0), (10.0, 1.0)], Interpolation::Smooth);
+    let ease = keys(&[(0.0, 0.0), (10.0, 1.0)], Interpolation::EaseInOut);
+    for f in [1.0, 3.3, 5.0, 9.0] {
+        assert!((two.value_at(f) - ease.value_at(f)).abs() < 1e-12);
+    }
+}
+
+#[test]
+fn track_rejects_bad_keys() {
+    assert!(Track::keys(vec![], Interpolation::Linear).is_err());
+    let e = Track::keys(
+        vec![(1.0, 0.0), (3.0, 1.0), (3.0, 2.0)],
+        Interpolation::Linear,
+    )
+    .unwrap_err();
+    assert!(e.contains("key 3") && e.contains("increase"), "{e}");
+    assert!(Track::keys(vec![(f64::NAN, 0.0)], Interpolation::Linear).is_err());
+}
+
+#[test]
+fn tracks_parse_from_ron_in_every_numeric_slot() {
+    let text = r#"Scene(
+        mesh: Cuboid(rings: 40),
+        frames: 48,
+        target: Helix(radius: Keys([(1, 6.0), (48, 1.5)], Smooth), pitch: 3),
+        twist: Keys([(1, 0), (48, 90)]),
+        stretch: Keys([(1, 1.0), (24, 1.5), (48, 1.0)], Step),
+        camera: Auto(view: Plane, orbit: Keys([(1, 0.0), (48, 90.0)], EaseInOut), fov: 40),
+    )"#;
+    let s = Scene::parse(text, Path::new("inline.ron")).unwrap();
+    assert_eq!(s.name, "inline");
+    let f1 = s.frame(1);
+    let f48 = s.frame(48);
+    assert_eq!(f1.twist_degrees, 0.0);
+    assert_eq!(f48.twist_degrees, 90.0);
+    assert_eq!(s.frame(30).stretch, 1.5);
+    let radius =
+        |p: &tubemorph::scene::FrameParams| match p.target_json()["Helix"]["radius"].as_f64() {
+            Some(r) => r,
+            None => panic!("{:?}", p.target_json()),
+        };
+    assert_eq!(radius(&f1), 6.0);
+    assert_eq!(radius(&f48), 1.5);
+    assert_eq!(f1.target_json()["Helix"]["pitch"], 3.0);
+}
+
+// ---- scene errors name file, line and column ----
+
+#[test]
+fn scene_errors_name_file_line_and_column() {
+    // (fixture, line, column, part of the message)
+    let cases = [
+        ("bad_syntax.ron", 4, 5, "Expected comma"),
+        (
+            "bad_unknown_field.ron",
+            5,
+            5,
+            "Unexpected field named `colour`",
+        ),
+        ("bad_wrong_type.ron", 4, 26, "found the string \"large\""),
+        (
+            "bad_keys_order.ron",
+            5,
+            53,
+            "key 3 is at frame 12, not after the previous key at frame 24",
+        ),
+        (
+            "bad_missing_mesh.ron",
+            2,
+            16,
+            "mesh file 'meshes/no_such_tube.obj' not found",
+        ),
+        (
+            "bad_target_param.ron",
+            4,
+            46,
+            "expected a value > 0, got -4",
+        ),
+        ("bad_track_name.ron", 5, 12, "unknown name `Key`"),
+    ];
+    for (file, line, column, part) in cases {
+        let path = scenes_dir().join(file);
+        let err = Scene::load(&path).unwrap_err();
+        match &err {
+            SceneError::At {
+                path: p,
+                line: l,
+                column: c,
+                message,
+            } => {
+                assert_eq!(p, &path, "{file}");
+                assert_eq!((*l, *c), (line, column), "{file}: {message}");
+                assert!(message.contains(part), "{file}: {message}");
+            }
+            other => panic!("{file}: {other:?}"),
+        }
+        let text = err.to_string();
+        assert!(
+            text.starts_with(&format!("{}:{line}:{column}: ", path.display())),
+            "{text}"
+        );
+        // The CLI: exit 1, one line naming the file, no panic.
+        let rel = format!("tests/data/scenes/{file}");
+        let out = tubemorph(&["render", &rel, "--out", "target/never"], &root(), &[]);
+        assert_eq!(out.status.code(), Some(1), "{file}");
+        let msg = stderr(&out);
+        assert!(
+            msg.starts_with(&format!("tubemorph: {rel}:{line}:{column}: ")),
+            "{msg}"
+        );
+        assert_eq!(msg.trim_end().lines().count(), 1, "{msg}");
+    }
+}
+
+#[test]
+fn scene_file_that_cannot_be_read_is_named() {
+    let out = tubemorph(&["render", "no/such/scene.ron"], &root(), &[]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(
+        stderr(&out).contains("no/such/scene.ron"),
+        "{}",
+        stderr(&out)
+    );
+}
+
+#[test]
+fn more_value_checks_point_into_the_scene() {
+    let bad = [
+        ("Scene(mesh: Snake(), frames: 0, target: Line())", "frames must be in 1..="),
+        ("Scene(mesh: Snake(rings: 2), frames: 3, target: Line())", "3..="),
+        ("Scene(mesh: Snake(), frames: 3, target: Spline(points: [(0, 0, 0)]))", "at least 2 points"),
+        (
+            "Scene(mesh: Snake(), frames: 3, target: Morph(from: Source, to: Morph(from: Source, to: Line(), amount: 0), amount: 0.5))",
+            "plain targets",
+        ),
+        ("Scene(mesh: Snake(), frames: 3, target: Morph(from: Source, to: Line(), amount: 1.5))", "[0, 1]"),
+        ("Scene(mesh: Snake(), frames: 3, target: Line(), image: (samples: 0))", "samples"),
+        ("Scene(mesh: Snake(), frames: 3, target: Line(), name: \"../x\")", "scene name"),
+        ("Scene(mesh: Snake(), frames: 3, target: Line(), stretch: Keys([(1, 1.0), (3, 0.0)]))", "> 0"),
+        ("Scene(mesh: Snake(), frames: 3, target: Line(), camera: Auto(fov: 200))", "field of view"),
+        ("Scene(mesh: Snake(), frames: 3, target: Line)", "("),
+        ("Thing(mesh: Snake(), frames: 3, target: Line())", "Scene"),
+    ];
+    for (text, part) in bad {
+        let err = Scene::parse(text, Path::new("x.ron")).unwrap_err();
+        let msg = err.to_string();
+        assert!(msg.starts_with("x.ron:1:"), "{text}: {msg}");
+        assert!(msg.contains(part), "{text}: {msg}");
+    }
+}
+
+// ---- rendering: shards, determinism, PC2, morph, report ----
+
+struct Renders {
+    _dir: tempfile::TempDir,
+    one: PathBuf,
+    two: PathBuf,
+    shard: PathBuf,
+}
+
+/// `small.ron` rendered with 1 and 2 threads, and frames 10..20 alone.
+fn renders() -> &'static Renders {
+    static R: std::sync::OnceLock<Renders> = std::sync::OnceLock::new();
+    R.get_or_init(|| {
+        let dir = tempfile::tempdir().unwrap();
+        let scene = scenes_dir().join("small.ron");
+        let scene = scene.to_str().unwrap();
+        let one = dir.path().join("one");
+        let two = dir.path().join("two");
+        let shard = dir.path().join("shard");
+        for (out, threads, extra) in [
+            (&one, "1", &[][..]),
+            (&two, "2", &[][..]),
+            (&shard, "2", &["--frames", "10..20"][..]),
+        ] {
+            let mut args = vec!["render", scene, "--out", out.to_str().unwrap(), "--quiet"];
+            args.extend_from_slice(extra);
+            let o = tubemorph(&args, dir.path(), &[("RAYON_NUM_THREADS", threads)]);
+            assert!(o.status.success(), "{}", stderr(&o));
+        }
+        Renders {
+            _dir: dir,
+            one,
+            two,
+            shard,
+        }
+    })
+}
+
+fn frame_files(dir: &Path, k: usize) -> Vec<PathBuf> {
+    vec![
+        dir.join(format!("mesh/small.{k:04}.glb")),
+        dir.join(format!("frames/small.{k:04}.exr")),
+        dir.join(format!("frames/small.{k:04}.png")),
+    ]
+}
+
+#[test]
+fn shard_writes_the_same_files_as_the_full_render() {
+    let r = renders();
+    for k in 1..=24 {
+        for (full, part) in frame_files(&r.one, k).iter().zip(frame_files(&r.shard, k)) {
+            if (10..=20).contains(&k) {
+                assert_eq!(read(full), read(&part), "{}", part.display());
+            } else {
+                assert!(
+                    !part.exists(),
+                    "{} written by the 10..20 shard",
+                    part.display()
+                );
+            }
+        }
+    }
+    // Single-file outputs only for full renders; the shard has its own report.
+    for f in [
+        "small.glb",
+        "small.pc2",
+        "small_rest.glb",
+        "small_contact.png",
+        "report.json",
+    ] {
+        assert!(r.one.join(f).is_file(), "{f}");
+        assert!(!r.shard.join(f).exists(), "{f} in the shard");
+    }
+    let report = json(&r.shard.join("report.0010-0020.json"));
+    assert_eq!(report["range"], serde_json::json!([10, 20]));
+    assert_eq!(report["full_render"], false);
+    let full = json(&r.one.join("report.json"));
+    let frames = report["frames"].as_array().unwrap();
+    assert_eq!(frames.len(), 11);
+    for f in frames {
+        let k = f["frame"].as_u64().unwrap() as usize;
+        assert_eq!(f["checksum"], full["frames"][k - 1]["checksum"]);
+    }
+}
+
+#[test]
+fn outputs_are_byte_identical_with_one_and_two_threads() {
+    let r = renders();
+    let mut compared = 0;
+    for k in 1..=24 {
+        for (a, b) in frame_files(&r.one, k).iter().zip(frame_files(&r.two, k)) {
+            assert_eq!(read(a), read(&b), "{}", b.display());
+            compared += 1;
+        }
+    }
+    for f in [
+        "small.glb",
+        "small.pc2",
+        "small_rest.glb",
+        "small_contact.png",
+        "small_skeleton.glb",
+    ] {
+        assert_eq!(read(&r.one.join(f)), read(&r.two.join(f)), "{f}");
+        compared += 1;
+    }
+    assert_eq!(compared, 24 * 3 + 5);
+    let (a, b) = (
+        json(&r.one.join("report.json")),
+        json(&r.two.join("report.json")),
+    );
+    for k in 0..24 {
+        assert_eq!(a["frames"][k]["checksum"], b["frames"][k]["checksum"]);
+        assert_eq!(a["frames"][k]["target"], b["frames"][k]["target"]);
+    }
+}
+
+fn fnv(points: &[Point3<f64>]) -> String {
+    format!(
+        "fnv1a64:{:016x}",
+        tubemorph::sequence::positions_checksum(points)
+    )
+}
+
+#[test]
+fn pc2_morph_and_frame_files_agree_and_round_trip() {
+    let r = renders();
+    let report = json(&r.one.join("report.json"));
+    let rest = read_glb_positions(&r.one.join("small_rest.glb")).unwrap();
+    let pc2 = read_pc2(&r.one.join("small.pc2")).unwrap();
+    assert_eq!(pc2.vertex_count, rest.len());
+    assert_eq!(pc2.frames.len(), 24);
+    assert_eq!((pc2.start_frame, pc2.sample_rate), (0.0, 1.0));
+    let morph = read_glb_morph_frames(&r.one.join("small.glb")).unwrap();
+    assert_eq!(morph.len(), 24);
+    for k in 1..=24 {
+        let frame = read_glb_positions(&r.one.join(format!("mesh/small.{k:04}.glb"))).unwrap();
+        assert_eq!(frame.len(), rest.len());
+        // The checksum in the report is that of the frame file's f32 positions.
+        assert_eq!(
+            report["frames"][k - 1]["checksum"].as_str().unwrap(),
+            fnv(&frame),
+            "frame {k}"
+        );
+        // PC2 holds the same f32 values in Blender's axes, exactly.
+        let expect: Vec<[f32; 3]> = frame.iter().map(yup_to_blender).collect();
+        assert_eq!(pc2.frames[k - 1], expect, "PC2 sample {}", k - 1);
+        // Morph target k = base + delta, to f32 rounding.
+        assert_eq!(morph[k - 1].name, format!("small.{k:04}"));
+        let worst = morph[k - 1]
+            .positions
+            .iter()
+            .zip(&frame)
+            .map(|(a, b)| (a - b).norm())
+            .fold(0.0, f64::max);
+        assert!(worst < 1e-5, "morph frame {k}: {worst}");
+    }
+    // Frames really move.
+    assert_ne!(pc2.frames[0], pc2.frames[23]);
+}
+
+#[test]
+fn report_lists_parameters_rcc_and_timings_per_frame() {
+    let r = renders();
+    let report = json(&r.one.join("report.json"));
+    assert_eq!(report["scene"], "small");
+    assert_eq!(report["frame_count"], 24);
+    assert_eq!(report["full_render"], true);
+    assert_eq!(report["refused_frames"], serde_json::json!([]));
+    let frames = report["frames"].as_array().unwrap();
+    assert_eq!(frames.len(), 24);
+    for (i, f) in frames.iter().enumerate() {
+        assert_eq!(f["frame"], i + 1);
+        assert!(f["target"]["Helix"]["radius"].is_number());
+        assert_eq!(f["rcc"], "ok");
+        assert_eq!(f["refused"], false);
+        assert!(f["worst_rcc"].as_f64().unwrap() < 1.0);
+        assert!(f["timings_ms"]["deform"].as_f64().unwrap() >= 0.0);
+        assert!(f["new_self_intersecting_faces"].is_null());
+    }
+    assert_eq!(frames[0]["target"]["Helix"]["radius"], 12.0);
+    assert_eq!(frames[23]["target"]["Helix"]["radius"], 2.0);
+    assert_eq!(frames[23]["twist_degrees"], 45.0);
+    for k in [
+        "load",
+        "rig",
+        "frames_wall",
+        "deform_sum",
+        "render_sum",
+        "write_sum",
+        "total",
+    ] {
+        assert!(report["timings_ms"][k].is_number(), "{k}");
+    }
+}
+
+#[test]
+fn folding_frames_are_refused_with_exit_3_unless_allowed() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = scenes_dir().join("fold.ron");
+    let out = dir.path().join("fold");
+    let o = tubemorph(
+        &[
+            "render",
+            scene.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+        ],
+        dir.path(),
+        &[],
+    );
+    assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
+    let msg = stderr(&o);
+    assert!(msg.contains("frames 3-4 would fold"), "{msg}");
+    assert!(
+        msg.contains("frame 3: the target bends too tightly"),
+        "{msg}"
+    );
+    let report = json(&out.join("report.json"));
+    assert_eq!(report["refused_frames"], serde_json::json!([3, 4]));
+    assert_eq!(report["frames"][2]["rcc"], "violated");
+    assert!(out.join("mesh/fold.0002.glb").is_file());
+    assert!(!out.join("mesh/fold.0003.glb").exists());
+    assert!(!out.join("fold.glb").exists() && !out.join("fold.pc2").exists());
+
+    let o = tubemorph(
+        &[
+            "render",
+            scene.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+            "--allow-folding",
+        ],
+        dir.path(),
+        &[],
+    );
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(stderr(&o).contains("frames 3-4 violate"), "{}", stderr(&o));
+    let report = json(&out.join("report.json"));
+    assert_eq!(report["refused_frames"], serde_json::json!([]));
+    assert_eq!(report["flagged_frames"], serde_json::json!([3, 4]));
+    assert!(out.join("mesh/fold.0004.glb").is_file() && out.join("fold.pc2").is_file());
+}
+
+#[test]
+fn check_passes_identical_renders_and_flags_regressions() {
+    let r = renders();
+    let ok = tubemorph(
+        &[
+            "check",
+            r.two.to_str().unwrap(),
+            "--against",
+            r.one.to_str().unwrap(),
+        ],
+        &root(),
+        &[],
+    );
+    assert_eq!(ok.status.code(), Some(0), "{}", stderr(&ok));
+    let table = String::from_utf8_lossy(&ok.stdout);
+    assert!(table.contains("ok: 24 frames match"), "{table}");
+    assert!(table.contains("inf"), "PSNR of identical images: {table}");
+
+    // A shard checked against the full render: its 11 frames match; the
+    // full render checked against the shard compares those 11 only.
+    let o = tubemorph(
+        &[
+            "check",
+            r.one.to_str().unwrap(),
+            "--against",
+            r.shard.to_str().unwrap(),
+        ],
+        &root(),
+        &[],
+    );
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+
+    // A different twist regresses geometry and images.
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(scenes_dir().join("small.ron"))
+        .unwrap()
+        .replace("(24, 45.0)], EaseInOut", "(24, 60.0)], EaseInOut");
+    let scene = dir.path().join("small.ron");
+    std::fs::write(&scene, text).unwrap();
+    let changed = dir.path().join("changed");
+    let o = tubemorph(
+        &[
+            "render",
+            scene.to_str().unwrap(),
+            "--out",
+            changed.to_str().unwrap(),
+            "--quiet",
+        ],
+        dir.path(),
+        &[],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let bad = tubemorph(
+        &[
+            "check",
+            changed.to_str().unwrap(),
+            "--against",
+            r.one.to_str().unwrap(),
+        ],
+        &root(),
+        &[],
+    );
+    assert_eq!(bad.status.code(), Some(1));
+    let table = String::from_utf8_lossy(&bad.stdout);
+    assert!(table.contains("REGRESSED: vertex deviation"), "{table}");
+    let row1 = table
+        .lines()
+        .find(|l| l.trim_start().starts_with("1 "))
+        .unwrap();
+    assert!(
+        row1.ends_with(" ok") && row1.contains("0.000e0"),
+        "frame 1 has no twist: {table}"
+    );
+    assert!(
+        stderr(&bad).contains("frames regressed"),
+        "{}",
+        stderr(&bad)
+    );
+
+    // Geometry from the PC2 when a folder has no frame meshes.
+    let pc2_only = dir.path().join("pc2_only");
+    std::fs::create_dir_all(&pc2_only).unwrap();
+    std::fs::copy(changed.join("small.pc2"), pc2_only.join("small.pc2")).unwrap();
+    let golden = dir.path().join("golden_pc2");
+    std::fs::create_dir_all(&golden).unwrap();
+    std::fs::copy(r.one.join("small.pc2"), golden.join("small.pc2")).unwrap();
+    let o = tubemorph(
+        &[
+            "check",
+            pc2_only.to_str().unwrap(),
+            "--against",
+            golden.to_str().unwrap(),
+        ],
+        &root(),
+        &[],
+    );
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("small.pc2"));
+}
+
+// ---- morph targets ----
+
+#[test]
+fn morph_curves_keep_length_and_ends() {
+    use tubemorph::scene::morph_curves;
+    let n = 200;
+    let h = 0.05;
+    let line: Vec<Point3<f64>> = (0..n)
+        .map(|i| Point3::new(i as f64 * h, 0.0, 0.0))
+        .collect();
+    let r = 2.0;
+    let arc: Vec<Point3<f64>> = (0..n)
+        .map(|i| {
+            let a = i as f64 * h / r;
+            Point3::new(r * a.sin(), r * (1.0 - a.cos()), 0.0)
+        })
+        .collect();
+    let u0 = nalgebra::Vector3::y();
+    for w in [0.0, 0.3, 0.5, 1.0] {
+        let m = morph_curves(&line, &arc, w, u0);
+        // Segment lengths interpolate: so does the total (the arc's chords are a bit shorter).
+        let len = tubemorph::curve::polyline::length(&m);
+        let (la, lb) = (
+            tubemorph::curve::polyline::length(&line),
+            tubemorph::curve::polyline::length(&arc),
+        );
+        let expect = la + (lb - la) * w;
+        assert!(
+            (len - expect).abs() < 1e-9 * expect.max(1.0),
+            "w {w}: {len}"
+        );
+        let (k, _) = tubemorph::curve::polyline::curvature(&m);
+        let kmax = k[2..n - 2].iter().cloned().fold(0.0, f64::max);
+        assert!(kmax <= 1.0 / r * (1.0 + 1e-3) + 1e-9, "w {w}: κ {kmax}");
+        assert!(kmax >= w / r * 0.99 - 1e-9, "w {w}: κ {kmax}");
+    }
+    let m0 = morph_curves(&line, &arc, 0.0, u0);
+    let m1 = morph_curves(&line, &arc, 1.0, u0);
+    for i in 0..n {
+        assert!((m0[i] - line[i]).norm() < 1e-9);
+        assert!((m1[i] - arc[i]).norm() < 1e-6, "{i}");
+    }
+}
+
+#[test]
+fn morph_scene_starts_at_the_source_and_ends_at_the_target() {
+    let text = r#"Scene(
+        mesh: Hose(length: 8.0, ribs: 0, around: 24, rings: 120, bend: 45.0),
+        skeleton: (sections: 80),
+        frames: 3,
+        target: Morph(from: Source, to: Line(), amount: Keys([(1, 0.0), (3, 1.0)])),
+    )"#;
+    let scene = Scene::parse(text, Path::new("m.ron")).unwrap();
+    let p = tubemorph::sequence::prepare(scene).unwrap();
+    let rest = &p.mesh.positions;
+    let diag = p.mesh.diagonal();
+    let f1 = p.scene.deform(&p.rig, &p.scene.frame(1)).unwrap();
+    let worst = f1
+        .positions
+        .iter()
+        .zip(rest)
+        .map(|(a, b)| (a - b).norm())
+        .fold(0.0, f64::max);
+    assert!(worst < 1e-6 * diag, "amount 0 moves the mesh by {worst}");
+    let f3 = p.scene.deform(&p.rig, &p.scene.frame(3)).unwrap();
+    let line = tubemorph::curve::Target::Line()
+        .load_files(Path::new("."))
+        .unwrap();
+    let direct = p.rig.deform(&line, &|_| 0.0, 1.0).unwrap();
+    assert_eq!(f3.positions, direct.positions);
+    let f2 = p.scene.deform(&p.rig, &p.scene.frame(2)).unwrap();
+    let length = tubemorph::curve::polyline::length(&f2.centerline);
+    assert!(
+        (length - p.rig.skeleton.length()).abs() < 1e-6 * length,
+        "{length}"
+    );
+    assert!(!f2.safety.refused());
+}
+
+// ---- the demo and the example scenes ----
+
+#[test]
+fn demo_writes_every_output_into_out_demo() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = tubemorph(&[], dir.path(), &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = dir.path().join("out/demo");
+    for f in [
+        "demo.glb",
+        "demo.pc2",
+        "demo_rest.glb",
+        "demo_contact.png",
+        "demo_skeleton.glb",
+        "report.json",
+        "mesh/demo.0001.glb",
+        "mesh/demo.0048.glb",
+        "frames/demo.0001.exr",
+        "frames/demo.0048.png",
+    ] {
+        assert!(out.join(f).is_file(), "{f} missing");
+    }
+    let report = json(&out.join("report.json"));
+    assert_eq!(report["frame_count"], 48);
+    assert_eq!(report["refused_frames"], serde_json::json!([]));
+    assert!(report["vertices"].as_u64().unwrap() > 15_000);
+    // The embedded demo is scenes/demo.ron.
+    assert!(Scene::load(&root().join("scenes/demo.ron")).is_ok());
+}
+
+#[test]
+fn every_example_scene_parses_and_renders() {
+    let mut scenes: Vec<PathBuf> = std::fs::read_dir(root().join("scenes"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "ron"))
+        .collect();
+    scenes.sort();
+    assert!(scenes.len() >= 6, "{scenes:?}");
+    let dir = tempfile::tempdir().unwrap();
+    for s in &scenes {
+        let scene = Scene::load(s).unwrap_or_else(|e| panic!("{e}"));
+        let out = dir.path().join(&scene.name);
+        // Three frames from the middle, images on: every scene builds its rig and renders.
+        let mid = scene.frames / 2;
+        let range = format!("{}..{}", mid, mid + 2);
+        let o = tubemorph(
+            &[
+                "render",
+                s.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+                "--frames",
+                &range,
+                "--quiet",
+            ],
+            dir.path(),
+            &[],
+        );
+        assert!(o.status.success(), "{}: {}", s.display(), stderr(&o));
+        for k in mid..=mid + 2 {
+            let png = out.join(format!("frames/{}.{k:04}.png", scene.name));
+            let img = image::open(&png).unwrap().to_rgba8();
+            let bg = *img.get_pixel(0, 0);
+            let covered = img.pixels().filter(|p| **p != bg).count();
+            let frac = covered as f64 / (img.width() * img.height()) as f64;
+            assert!(
+                frac > 0.02,
+                "{}: only {:.1} % covered",
+                png.display(),
+                frac * 100.0
+            );
+            assert!(out
+                .join(format!("mesh/{}.{k:04}.glb", scene.name))
+                .is_file());
+        }
     }
 }

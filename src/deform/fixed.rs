@@ -150,14 +150,17 @@ pub fn select_fixed(
                         REJECTED_RCC.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
                         return None;
                     }
-                    // Consistent with the mesh: most located neighbours lie within 3 sections.
+                    // Consistent with the mesh: most located neighbours lie within three
+                    // sections plus their own distance along the tube.
                     let nb = &adjacency.neighbors[adjacency.offsets[v]..adjacency.offsets[v + 1]];
                     let (mut agree, mut total) = (0, 0);
                     for &w in nb {
                         let sw = where_of[w as usize];
                         if sw != u32::MAX {
                             total += 1;
-                            if (sw as usize).abs_diff(segment) <= 3 {
+                            let allowed =
+                                3.0 + 1.5 * (positions[w as usize] - x).norm() / skeleton.spacing;
+                            if ((sw as usize).abs_diff(segment) as f64) <= allowed {
                                 agree += 1;
                             }
                         }

@@ -415,10 +415,14 @@ mod tests {
             ..Cuboid::default()
         }
         .mesh();
-        for p in &m.positions {
-            let e = p.y.abs().max(p.z.abs());
-            assert!(e <= 0.8 + 1e-9, "{p}");
-        }
+        // Ring vertices lie between the inscribed and the circumscribed circle of the 1.6 × 1.6 square.
+        let ring = &m.positions[..m.positions.len() - 2];
+        let r: Vec<f64> = ring.iter().map(|p| p.y.hypot(p.z)).collect();
+        let (lo, hi) = r
+            .iter()
+            .fold((f64::INFINITY, 0.0f64), |(a, b), &x| (a.min(x), b.max(x)));
+        assert!((lo - 0.8).abs() < 1e-9, "{lo}");
+        assert!((hi - 0.8 * 2f64.sqrt()).abs() < 1e-9, "{hi}");
     }
 
     #[test]

@@ -782,7 +782,8 @@ pub fn morph_curves(
     let (fa, fb) = (frames(a), frames(b));
     let mut out = Vec::with_capacity(n);
     out.push(a[0]);
-    let mut f = fa[0];
+    // The start frames agree up to the tangent estimate at the first point; blend them too.
+    let mut f = fa[0].try_slerp(&fb[0], w, 1e-12).unwrap_or(fa[0]);
     for i in 0..n - 1 {
         // Turning of the frame and direction of the segment, in the local frame.
         let turn_a = (fa[i].inverse() * fa[i + 1]).scaled_axis();
