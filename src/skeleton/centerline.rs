@@ -282,7 +282,7 @@ pub fn shrink_ball(
             return accepted;
         }
         let r_new = d.norm_squared() / denom;
-        if !(r_new < r) || !r_new.is_finite() {
+        if r_new.is_nan() || r_new >= r || !r_new.is_finite() {
             return Some((c, r));
         }
         // Denoising: a contact point right beside p (separation angle < ~20°) means noise, not the far wall.
@@ -304,7 +304,8 @@ fn cluster_balls(balls: &[(Point3<f64>, f64)]) -> (Vec<Point3<f64>>, Vec<f64>, f
     let mut r: Vec<f64> = balls.iter().map(|b| b.1).collect();
     r.sort_by(f64::total_cmp);
     let cell = (r[r.len() / 2] / 3.0).max(1e-300);
-    let mut cells: std::collections::HashMap<(i64, i64, i64), (Vector3<f64>, f64, usize)> =
+    type Cell = (Vector3<f64>, f64, usize);
+    let mut cells: std::collections::HashMap<(i64, i64, i64), Cell> =
         std::collections::HashMap::new();
     let mut order = Vec::new();
     for (c, radius) in balls {
@@ -478,7 +479,6 @@ pub fn initial_centerline(
     let typical = sorted.get(sorted.len() / 2).copied().unwrap_or(diag * 0.05);
     // Capped ends: drop the surface extremity and the shallow balls next to
     // it, then extend the path along its end direction to the cap surface.
-    let mut path = path;
     let mut ends = ends;
     for side in 0..2 {
         if ends[side].open {

@@ -395,8 +395,8 @@ fn reach_caps(
     r: f64,
 ) -> Vec<Point3<f64>> {
     let mut pts = points.to_vec();
-    for side in 0..2 {
-        if !capped[side] {
+    for (side, &is_capped) in capped.iter().enumerate() {
+        if !is_capped {
             continue;
         }
         if side == 1 {

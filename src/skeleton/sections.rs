@@ -325,7 +325,7 @@ mod tests {
         let c = tube.axis[10];
         let t = (tube.axis[11] - tube.axis[9]).normalize();
         let all = cutter.loops(&c, &t, None);
-        assert!(all.len() >= 1);
+        assert!(!all.is_empty());
         let chosen = cutter.section(&c, &t, 2.0).unwrap().points;
         for p in &chosen {
             assert!((p - c).norm() < 0.51);
