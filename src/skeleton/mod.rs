@@ -212,10 +212,19 @@ pub fn extract_skeleton(
         }
         (None, ends) => {
             let ends = match ends {
-                Some([a, b]) => [
-                    snap_end(&tube, &members, &loops, a)?,
-                    snap_end(&tube, &members, &loops, b)?,
-                ],
+                Some([a, b]) => {
+                    let ends = [
+                        snap_end(&tube, &members, &loops, a)?,
+                        snap_end(&tube, &members, &loops, b)?,
+                    ];
+                    if (ends[0].point - ends[1].point).norm() <= 1e-9 * mesh.diagonal().max(1e-300)
+                    {
+                        return Err(SkeletonError::Input(
+                            "--ends: both points snap to the same place on the tube; give one point near each end".into(),
+                        ));
+                    }
+                    ends
+                }
                 None => centerline::find_ends(&tube.positions, &adjacency, &members, &loops)?,
             };
             let normals = tube.vertex_normals();
