@@ -92,6 +92,7 @@ pub fn run(args: &DeformArgs) -> anyhow::Result<ExitCode> {
         report.insert("largest_region".into(), json!(rig.stats.largest_region));
         report.insert("rigid_vertices".into(), json!(rig.stats.rigid_vertices));
         report.insert("epsilon".into(), json!(rig.stats.epsilon));
+        report.insert("free_vertices".into(), json!(rig.stats.free_vertices));
         report.insert("refused".into(), json!(refused && !args.allow_folding));
         report.insert("folding_allowed".into(), json!(args.allow_folding));
         report.insert("worst_rcc".into(), json!(frame.safety.worst_rcc));

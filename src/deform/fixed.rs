@@ -9,6 +9,7 @@ use crate::mesh::topology::Adjacency;
 use crate::skeleton::Skeleton;
 use nalgebra::{Point3, Vector3};
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicUsize, Ordering::Relaxed};
 
 /// A vertex whose displacement the skeleton fixes.
 #[derive(Clone, Copy, Debug)]
@@ -22,8 +23,16 @@ pub struct FixedVertex {
     pub offset: Vector3<f64>,
 }
 
-static REJECTED_RCC: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
-static REJECTED_NEIGHBOURS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+/// Why tube vertices were left free, for reports.
+#[derive(Clone, Copy, Debug, Default, serde::Serialize)]
+pub struct FixingStats {
+    /// No sweep interval brackets the vertex near its section.
+    pub not_located: usize,
+    /// The vertex violates the RCC of its bracketing sections (`Sweep`).
+    pub rejected_rcc: usize,
+    /// Most of its neighbours lie far from it along the tube (`Sweep`).
+    pub rejected_neighbours: usize,
+}
 
 /// Which vertices the skeleton fixes.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -54,7 +63,7 @@ pub fn select_fixed(
     candidates: &[usize],
     epsilon: f64,
     fixing: Fixing,
-) -> Vec<FixedVertex> {
+) -> (Vec<FixedVertex>, FixingStats) {
     let mut loop_points = Vec::new();
     let mut owner: Vec<(u32, u32)> = Vec::new();
     for (i, s) in skeleton.sections.iter().enumerate() {
@@ -119,20 +128,15 @@ pub fn select_fixed(
             Some((d, sec, segment, weight))
         })
         .collect();
-    if std::env::var_os("TUBEMORPH_DEBUG").is_some() {
-        eprintln!(
-            "fixing: {} candidates, {} not located",
-            candidates.len(),
-            located.iter().filter(|l| l.is_none()).count()
-        );
-    }
+    let not_located = located.iter().filter(|l| l.is_none()).count();
+    let (rejected_rcc, rejected_neighbours) = (AtomicUsize::new(0), AtomicUsize::new(0));
     let mut where_of = vec![u32::MAX; positions.len()];
     for (k, &v) in candidates.iter().enumerate() {
         if let Some((_, _, seg, _)) = located[k] {
             where_of[v] = seg as u32;
         }
     }
-    candidates
+    let fixed: Vec<FixedVertex> = candidates
         .par_iter()
         .zip(located.par_iter())
         .filter_map(|(&v, loc)| {
@@ -147,7 +151,7 @@ pub fn select_fixed(
                 Fixing::Sweep => {
                     let j = (segment + 1).min(n - 1);
                     if !satisfies(segment, &x) || !satisfies(j, &x) {
-                        REJECTED_RCC.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                        rejected_rcc.fetch_add(1, Relaxed);
                         return None;
                     }
                     // Consistent with the mesh: most located neighbours lie within three
@@ -166,7 +170,7 @@ pub fn select_fixed(
                         }
                     }
                     if total > 0 && 2 * agree < total {
-                        REJECTED_NEIGHBOURS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                        rejected_neighbours.fetch_add(1, Relaxed);
                         return None;
                     }
                 }
@@ -181,7 +185,13 @@ pub fn select_fixed(
                 offset: x - c,
             })
         })
-        .collect()
+        .collect();
+    let stats = FixingStats {
+        not_located,
+        rejected_rcc: rejected_rcc.into_inner(),
+        rejected_neighbours: rejected_neighbours.into_inner(),
+    };
+    (fixed, stats)
 }
 
 fn point_segment_distance(p: &Point3<f64>, a: &Point3<f64>, b: &Point3<f64>) -> f64 {
@@ -193,16 +203,4 @@ fn point_segment_distance(p: &Point3<f64>, a: &Point3<f64>, b: &Point3<f64>) -> 
         0.0
     };
     (p - (a + ab * t)).norm()
-}
-
-/// Print (with `TUBEMORPH_DEBUG`) and reset the rejection counters of the last selection.
-pub fn report_rejections() {
-    use std::sync::atomic::Ordering::Relaxed;
-    let (r, nb) = (
-        REJECTED_RCC.swap(0, Relaxed),
-        REJECTED_NEIGHBOURS.swap(0, Relaxed),
-    );
-    if std::env::var_os("TUBEMORPH_DEBUG").is_some() {
-        eprintln!("fixing: {r} rejected by the RCC, {nb} by their neighbours");
-    }
 }
