@@ -20,6 +20,7 @@ pub mod fixed;
 pub mod kabsch;
 pub mod safety;
 pub mod sweep;
+pub mod unfold;
 
 use crate::curve::frames::{rotation_minimizing_frames, Frame};
 use crate::curve::polyline;
@@ -81,6 +82,8 @@ pub struct RigStats {
     pub rigid_vertices: usize,
     pub largest_region: usize,
     pub epsilon: f64,
+    /// Why the tube's other vertices were left to the bending energy.
+    pub free_vertices: fixed::FixingStats,
     pub timings_ms: Vec<(String, f64)>,
 }
 
@@ -158,7 +161,7 @@ impl Rig {
         stats.epsilon = epsilon;
         let candidates: Vec<usize> = (0..n_v).filter(|&v| skeleton.in_tube[v]).collect();
         let adjacency = topology::vertex_adjacency(mesh);
-        let fixed = fixed::select_fixed(
+        let (fixed, fixing_stats) = fixed::select_fixed(
             &skeleton,
             &mesh.positions,
             &adjacency,
@@ -166,12 +169,12 @@ impl Rig {
             epsilon,
             settings.fixing,
         );
-        fixed::report_rejections();
         let mut is_fixed = vec![false; n_v];
         for f in &fixed {
             is_fixed[f.vertex as usize] = true;
         }
         stats.fixed_vertices = fixed.len();
+        stats.free_vertices = fixing_stats;
         stats.timings_ms.push(("fixed_vertices".into(), ms(t)));
 
         // Regions: connected components of the tube's free vertices.
@@ -346,9 +349,24 @@ impl Rig {
                 .map(|p| p0 + (p - p0) * stretch)
                 .collect(),
             other => {
-                let canonical = other.canonical(sk.length() * stretch, n).ok_or_else(|| {
-                    DeformError::Target("the target curve has zero length".into())
-                })?;
+                // A geodesic with a `Source` end needs the (stretched) source in canonical space.
+                let source = other.uses_source().then(|| {
+                    let stretched: Vec<Point3<f64>> = sk
+                        .centerline
+                        .iter()
+                        .map(|p| p0 + (p - p0) * stretch)
+                        .collect();
+                    crate::curve::target::canonical_from_world(
+                        &stretched,
+                        sk.tangents[0],
+                        self.reference_normal,
+                    )
+                });
+                let canonical = other
+                    .canonical(sk.length() * stretch, n, source.as_ref())
+                    .ok_or_else(|| {
+                        DeformError::Target("the target curve has zero length".into())
+                    })?;
                 place(&canonical, p0, sk.tangents[0], self.reference_normal)
             }
         };
