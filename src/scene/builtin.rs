@@ -1,7 +1,7 @@
 //! Built-in procedural tubes, so that a scene needs no mesh file: a snake
 //! with a head and a tapered tail, a colon-like tube with haustral folds,
 //! taeniae and flexures, a cuboid bar for twisting, and a corrugated
-//! flexible hose. Each is a swept tube ([`procedural::sweep_tube`]) with
+//! flexible hose. Each is a swept tube ([`sweep_tube`]) with
 //! its vertex order ring by ring; those with random detail take a `seed`
 //! (the same seed gives the same mesh, bit for bit, on every machine).
 //!

@@ -9,6 +9,33 @@
 //! Per frame, [`Scene::frame`] evaluates the tracks into [`FrameParams`],
 //! and [`Scene::deform`] maps the mesh with a [`Rig`] built once.
 //!
+//! # The format
+//!
+//! `Scene(` … `)` with these fields (`T` = a track; only `mesh`, `frames`
+//! and `target` are required; examples in `scenes/`):
+//!
+//! | field | value (default) |
+//! |---|---|
+//! | `name` | output folder and file prefix (the scene file's stem) |
+//! | `mesh` | `File("path/relative/to/scene.obj")`, or a built-in: `Snake(..)`, `Colon(..)`, `Cuboid(..)`, `Hose(..)` (see [`builtin`]; every parameter optional) |
+//! | `skeleton` | `(sections: N, ends: ((x,y,z), (x,y,z)), centerline: "file.txt", max_iterations: N, epsilon_factor: 0.1)` (automatic) |
+//! | `frames`, `fps` | frame count, numbered from 1; frames per second (24) |
+//! | `target` | `Line()`, `Arc(radius: T)`, `Helix(radius: T, pitch: T)`, `Sine(amplitude: T, wavelength: T)`, `Spline(points: [(x,y,z), …])`, `Polyline(file: "c.txt")`, `Source`, or `Morph(from: …, to: …, amount: T)` (a length-preserving shape-space path between two of those, [`morph_curves`]) |
+//! | `twist` | T: total degrees from the first to the last section, linear in arc length (0) |
+//! | `stretch` | T: target length / source length (1) |
+//! | `allow_folding` | write frames that violate the RCC instead of refusing them (false) |
+//! | `camera` | `Auto(view: Iso \| Front \| … \| Plane \| Direction(x,y,z), up: (x,y,z), orbit: T, elevation: T, roll: T, fov: T, margin: T, framing: Sequence \| Frame)` or `LookAt(eye: (T,T,T), target: (T,T,T), up: (x,y,z), fov: T)` (`Auto()`) |
+//! | `lights` | `KeyFillRim`, `Ambient(level)`, `Custom(lights: [(direction: (x,y,z), color: (r,g,b), intensity: T, space: Camera \| World)], sky: (r,g,b), ground: (r,g,b))` |
+//! | `color` | `Clay`, `Rgb(r, g, b)`, `Curvature()` (range fixed from the rest mesh) or `Curvature(range: (lo, hi))`, `Normals` |
+//! | `material` | `(roughness: 0.45, specular: 0.04, back_face: 0.7)` |
+//! | `image` | `(width: 640, height: 360, samples: 4, filter: Box \| Tent, background: (r,g,b,a), two_sided: true)` |
+//! | `overlay` | `(centerline: false, sections: 0, width: 1.5)`: draw the deformed centerline / every n-th section loop |
+//! | `outputs` | `(frame_meshes, morph, morph_normals, pc2, skeleton, images, exr, png, contact_sheet: true, self_intersections: false)` |
+//!
+//! A track is a number or `Keys([(frame, value), …], Step | Linear | Smooth | EaseInOut)`
+//! ([`track`]); `Some(…)` may be left out around optional values, and a
+//! built-in's parameters are written directly (`Snake(seed: 2)`).
+//!
 //! ```
 //! use tubemorph::scene::Scene;
 //! let text = r#"Scene(
@@ -660,11 +687,6 @@ impl Scene {
                 )
             }
         }
-    }
-
-    /// True when the camera faces the plane of the sequence's centerlines.
-    pub fn views_plane(&self) -> bool {
-        matches!(&self.camera, RawCamera::Auto(a) if a.view == raw::RawView::Plane)
     }
 
     /// True when the camera frames each frame's own bounds instead of the sequence's.

@@ -226,20 +226,15 @@ pub struct LookAtCamera {
 }
 
 /// The lights.
-#[derive(Clone, Debug, serde::Deserialize)]
+#[derive(Clone, Debug, Default, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 pub enum RawLights {
     /// Key, fill and rim lights that follow the camera, plus a soft ambient.
+    #[default]
     KeyFillRim,
     /// A uniform ambient of the given level only.
     Ambient(#[serde(deserialize_with = "non_negative_f64")] f64),
     Custom(CustomLights),
-}
-
-impl Default for RawLights {
-    fn default() -> Self {
-        RawLights::KeyFillRim
-    }
 }
 
 /// `Custom(lights: [(direction: (…), intensity: 1.0), …], sky: (…), ground: (…))`.

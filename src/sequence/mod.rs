@@ -37,6 +37,19 @@
 //! The per-frame `checksum` in the report is FNV-1a (64 bit) over the frame's
 //! positions as little-endian f32 `x y z` in vertex order: exactly the bytes
 //! of the frame GLB's `POSITION` data (glTF Y-up).
+//!
+//! ```
+//! use tubemorph::scene::Scene;
+//! use tubemorph::sequence::{prepare, RenderOptions};
+//! let text = "Scene(mesh: Cuboid(around: 16, rings: 40), frames: 3, target: Line(), twist: Keys([(1, 0), (3, 90)]), outputs: (images: false))";
+//! let prepared = prepare(Scene::parse(text, "bar.ron".as_ref())?)?;
+//! let dir = tempfile::tempdir()?;
+//! let options = RenderOptions { out_dir: dir.path().to_owned(), range: None, images: false };
+//! let summary = prepared.render(&options, &mut |_| {})?;
+//! assert_eq!(summary.records.len(), 3);
+//! assert!(dir.path().join("mesh/bar.0003.glb").is_file() && dir.path().join("bar.pc2").is_file());
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 
 use crate::deform::{DeformError, Deformed, Rig};
 use crate::mesh::{intersect, MeshError, TriMesh};
@@ -610,8 +623,12 @@ impl Prepared {
                 sequence_files.push(rest_path);
             }
             if contact && !thumbs.is_empty() {
-                let columns = (thumbs.len() as f64).sqrt().ceil() as u32;
-                let tw = thumbs[0].width();
+                // Columns for a roughly 16:9 sheet whatever the frame's aspect.
+                let (tw, th) = thumbs[0].dimensions();
+                let columns = (thumbs.len() as f64 * 16.0 / 9.0 * f64::from(th) / f64::from(tw))
+                    .sqrt()
+                    .ceil()
+                    .clamp(1.0, thumbs.len() as f64) as u32;
                 let sheet = contact_sheet(&thumbs, columns, tw);
                 write_png_rgba8(&sheet_path, &sheet)?;
                 sequence_files.push(sheet_path);
