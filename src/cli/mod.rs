@@ -7,6 +7,7 @@ pub mod render;
 pub mod render_mesh;
 pub mod report;
 pub mod skeleton;
+pub mod unfold;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -35,6 +36,8 @@ pub enum Command {
     Check(check::CheckArgs),
     /// Render one mesh to an EXR or PNG image.
     RenderMesh(render_mesh::RenderMeshArgs),
+    /// Straighten a tube, slit it open and unroll it into a half-cylinder.
+    Unfold(unfold::UnfoldArgs),
 }
 
 /// Exit status for a target that would fold the surface.
@@ -49,6 +52,7 @@ pub fn main() -> ExitCode {
         Some(Command::Render(a)) => render::run(a),
         Some(Command::Check(a)) => check::run(a),
         Some(Command::RenderMesh(a)) => render_mesh::run(a).map(|()| ExitCode::SUCCESS),
+        Some(Command::Unfold(a)) => unfold::run(a),
         None => render::run_demo(),
     };
     match result {

@@ -1,0 +1,379 @@
+//! `tubemorph unfold MESH --out OUT.(obj|ply|glb) [--opening F]
+//! [--slit-angle DEG | --slit least-curvature] [--index-map MAP.json]
+//! [--report R.json] [--render IMG.png]`: straighten a tube onto a line,
+//! slit it open along one longitudinal line and unroll it toward a
+//! half-cylinder (paper §6.4). The only command whose output has more
+//! vertices than its input: the vertices on the slit are duplicated, after
+//! the input's own, and `--index-map` says which is which.
+
+use super::report::{load_with_warnings, skeleton_report, timings, write_report, SkeletonOpts};
+use super::EXIT_REFUSED;
+use anyhow::{bail, Context};
+use nalgebra::Point3;
+use serde_json::{json, Value};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+use tubemorph::curve::Target;
+use tubemorph::deform::unfold::{unfold_positions, Slit, SlitChoice};
+use tubemorph::deform::{Rig, RigSettings};
+use tubemorph::mesh::{intersect, write_mesh, TriMesh};
+use tubemorph::render::{self, Camera, ColorMode, RenderSettings};
+
+/// How to choose the slit line when no angle is given.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SlitArg {
+    /// The longitudinal line that crosses the least mean curvature (avoids folds).
+    LeastCurvature,
+}
+
+#[derive(clap::Args, Debug)]
+pub struct UnfoldArgs {
+    /// The tube mesh (.obj, .ply, .stl, .off, .gltf, .glb).
+    pub mesh: PathBuf,
+    /// Output mesh (.obj, .ply, .glb, .stl, .off): the input's vertices in order, then the slit's duplicates.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Opening, 0 (the straightened tube) to 1 (a half-cylinder).
+    #[arg(long, default_value_t = 1.0)]
+    pub opening: f64,
+    /// Slit angle in degrees, in the first cross section's frame (from u toward v).
+    #[arg(long, allow_negative_numbers = true, conflicts_with = "slit")]
+    pub slit_angle: Option<f64>,
+    /// Choose the slit line automatically [default: least-curvature].
+    #[arg(long, value_enum)]
+    pub slit: Option<SlitArg>,
+    /// Write the index map (original vertex → output vertices) as JSON here.
+    #[arg(long)]
+    pub index_map: Option<PathBuf>,
+    /// Write a JSON report here.
+    #[arg(long)]
+    pub report: Option<PathBuf>,
+    /// Render the opened surface seen from the inside, mean-curvature colours, to this PNG.
+    #[arg(long)]
+    pub render: Option<PathBuf>,
+    /// Width of the render in pixels (the height follows the sheet's shape).
+    #[arg(long, default_value_t = 2400)]
+    pub render_width: u32,
+    #[command(flatten)]
+    pub skeleton: SkeletonOpts,
+}
+
+fn ms(t: Instant) -> f64 {
+    t.elapsed().as_secs_f64() * 1e3
+}
+
+pub fn run(args: &UnfoldArgs) -> anyhow::Result<ExitCode> {
+    let t_all = Instant::now();
+    if !(args.opening.is_finite() && (0.0..=1.0).contains(&args.opening)) {
+        bail!(
+            "--opening must be a number from 0 to 1, got {}",
+            args.opening
+        );
+    }
+    let choice = match args.slit_angle {
+        Some(d) if !d.is_finite() => {
+            bail!("--slit-angle must be a finite number of degrees, got {d}")
+        }
+        Some(d) => SlitChoice::Degrees(d),
+        None => SlitChoice::LeastCurvature,
+    };
+    if let Some(path) = &args.render {
+        let ext = path.extension().and_then(|e| e.to_str());
+        if !ext.is_some_and(|e| e.eq_ignore_ascii_case("png")) {
+            bail!(
+                "{}: --render writes PNG (expected a .png file)",
+                path.display()
+            );
+        }
+        if !(64..=16384).contains(&args.render_width) {
+            bail!(
+                "--render-width must be 64..=16384 pixels, got {}",
+                args.render_width
+            );
+        }
+    }
+    let mut stages: Vec<(String, f64)> = Vec::new();
+    let t = Instant::now();
+    let (loaded, mesh_report) = load_with_warnings(&args.mesh)?;
+    stages.push(("load".into(), ms(t)));
+    let settings = RigSettings {
+        skeleton: args.skeleton.settings()?,
+        ..Default::default()
+    };
+    let t = Instant::now();
+    let rig = Rig::build(&loaded.mesh, &settings)
+        .with_context(|| format!("building the rig of {}", args.mesh.display()))?;
+    stages.push(("rig".into(), ms(t)));
+    let line = Target::parse("Line()")
+        .and_then(|l| l.load_files(Path::new(".")))
+        .map_err(anyhow::Error::msg)?;
+    let t = Instant::now();
+    let straight = rig.deform(&line, &|_| 0.0, 1.0)?;
+    stages.push(("straighten".into(), ms(t)));
+    if straight.safety.refused() {
+        eprintln!(
+            "tubemorph: refused: {}: {}; nothing written",
+            args.mesh.display(),
+            straight.safety.describe()
+        );
+        return Ok(ExitCode::from(EXIT_REFUSED));
+    }
+    let t = Instant::now();
+    let slit = Slit::from_deformed(&straight, rig.triangles(), choice)
+        .with_context(|| format!("slitting {}", args.mesh.display()))?;
+    stages.push(("slit".into(), ms(t)));
+    let t = Instant::now();
+    let unfolded = unfold_positions(&slit, args.opening);
+    stages.push(("unfold".into(), ms(t)));
+
+    let t = Instant::now();
+    let rest_flags = intersect::self_intersecting_faces(&loaded.mesh.positions, rig.triangles());
+    let straight_flags = intersect::self_intersecting_faces(&straight.positions, rig.triangles());
+    let straightening_new = straight_flags
+        .iter()
+        .zip(&rest_flags)
+        .filter(|(&s, &r)| s && !r)
+        .count();
+    let (new_off_slit, new_on_slit) = slit.new_self_intersecting_faces(&straight_flags, &unfolded);
+    stages.push(("self_intersection_audit".into(), ms(t)));
+
+    let t = Instant::now();
+    let out_mesh = TriMesh {
+        positions: unfolded.clone(),
+        triangles: slit.triangles().to_vec(),
+    };
+    write_mesh(&args.out, &out_mesh, &unfolded)?;
+    if let Some(path) = &args.index_map {
+        write_index_map(path, &slit)?;
+    }
+    stages.push(("write".into(), ms(t)));
+
+    if let Some(path) = &args.render {
+        let t = Instant::now();
+        render_inside(path, &slit, &unfolded, args.render_width)
+            .with_context(|| format!("rendering {}", path.display()))?;
+        stages.push(("render".into(), ms(t)));
+    }
+
+    if let Some(path) = &args.report {
+        let mut report = skeleton_report(&mesh_report, &rig.skeleton);
+        let relief = slit.relief();
+        let (wall_relief, deviation) = wall_deviation(&slit, &unfolded, args.opening, &relief);
+        report.insert("vertices_in".into(), json!(slit.input_vertex_count()));
+        report.insert("vertices_out".into(), json!(slit.output_vertex_count()));
+        report.insert(
+            "duplicated_vertices".into(),
+            json!(slit.duplicated_vertices()),
+        );
+        report.insert(
+            "slit_faces".into(),
+            json!(slit.slit_faces().iter().filter(|&&s| s).count()),
+        );
+        report.insert(
+            "slit_angle_degrees".into(),
+            json!(round3(slit.slit_angle_degrees())),
+        );
+        report.insert(
+            "slit_choice".into(),
+            json!(match choice {
+                SlitChoice::Degrees(_) => "angle",
+                _ => "least-curvature",
+            }),
+        );
+        report.insert("opening".into(), json!(args.opening));
+        report.insert("mean_radius".into(), json!(slit.mean_radius()));
+        report.insert(
+            "half_cylinder_radius".into(),
+            json!(slit.half_cylinder(args.opening).1),
+        );
+        report.insert("wall_relief".into(), wall_relief);
+        let (origin, length) = slit.axis_span();
+        report.insert(
+            "axis".into(),
+            json!({
+                "origin": [origin.x, origin.y, origin.z],
+                "direction": slit.axis_direction().as_slice(),
+                "length": length,
+            }),
+        );
+        report.insert(
+            "view_direction".into(),
+            json!(slit.view_direction().as_slice()),
+        );
+        report.insert(
+            "across_direction".into(),
+            json!(slit.across_direction().as_slice()),
+        );
+        report.insert("half_cylinder_deviation".into(), deviation);
+        report.insert("new_self_intersecting_faces".into(), json!(new_off_slit));
+        report.insert(
+            "new_self_intersecting_slit_faces".into(),
+            json!(new_on_slit),
+        );
+        report.insert(
+            "straightened_new_self_intersecting_faces".into(),
+            json!(straightening_new),
+        );
+        stages.push(("total".into(), ms(t_all)));
+        report.insert("timings_ms".into(), timings(&stages));
+        write_report(path, &Value::Object(report))?;
+    }
+    eprintln!(
+        "tubemorph: {}: slit at {:.1}°, {} vertices duplicated ({} in, {} out)",
+        args.mesh.display(),
+        slit.slit_angle_degrees(),
+        slit.duplicated_vertices(),
+        slit.input_vertex_count(),
+        slit.output_vertex_count()
+    );
+    if new_off_slit + new_on_slit > 0 {
+        eprintln!(
+            "tubemorph: warning: {} faces intersect in the unfolded mesh that did not in the straightened one ({} of them on the slit)",
+            new_off_slit + new_on_slit,
+            new_on_slit
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn round3(x: f64) -> f64 {
+    (x * 1000.0).round() / 1000.0
+}
+
+/// Percentiles of |relief| on the wall (the vertices whose relief the map
+/// keeps exactly: full radial push, between the centerline's ends), and how far the wall lies from the half-cylinder:
+/// `max_abs` of the distance, and `max_excess_over_relief` = max(distance − |relief|).
+fn wall_deviation(
+    slit: &Slit,
+    unfolded: &[Point3<f64>],
+    opening: f64,
+    relief: &[f64],
+) -> (Value, Value) {
+    let (c0, radius) = slit.half_cylinder(opening);
+    let t = slit.axis_direction();
+    let (_, length) = slit.axis_span();
+    let coords = slit.coordinates();
+    let push = slit.radial_push();
+    let mut rel = Vec::new();
+    let (mut max_dev, mut max_excess) = (0.0f64, f64::NEG_INFINITY);
+    for (p, &v) in unfolded.iter().zip(slit.source_vertices()) {
+        let v = v as usize;
+        if push[v] < 1.0 || !(0.0..=length).contains(&coords[v].s) {
+            continue;
+        }
+        let d = p - c0;
+        let dev = ((d - t * d.dot(&t)).norm() - radius).abs();
+        max_dev = max_dev.max(dev);
+        max_excess = max_excess.max(dev - relief[v].abs());
+        rel.push(relief[v].abs());
+    }
+    rel.sort_by(f64::total_cmp);
+    let pct = |q: f64| {
+        rel.get(((rel.len().saturating_sub(1)) as f64 * q).round() as usize)
+            .copied()
+            .unwrap_or(0.0)
+    };
+    (
+        json!({ "p50": pct(0.5), "p95": pct(0.95), "max": pct(1.0), "vertices": rel.len() }),
+        json!({ "max_abs": max_dev, "max_excess_over_relief": if rel.is_empty() { 0.0 } else { max_excess } }),
+    )
+}
+
+/// `{vertices_in, vertices_out, duplicated_vertices, index_map: [[v], [v, dup], …], duplicates: [[v, dup], …]}`.
+fn write_index_map(path: &Path, slit: &Slit) -> anyhow::Result<()> {
+    let duplicates: Vec<[u32; 2]> = slit
+        .index_map()
+        .iter()
+        .enumerate()
+        .filter(|(_, m)| m.len() > 1)
+        .map(|(v, m)| [v as u32, m[1]])
+        .collect();
+    let value = json!({
+        "vertices_in": slit.input_vertex_count(),
+        "vertices_out": slit.output_vertex_count(),
+        "duplicated_vertices": slit.duplicated_vertices(),
+        "index_map": slit.index_map(),
+        "duplicates": duplicates,
+    });
+    let text = serde_json::to_string(&value)?;
+    tubemorph::output::atomic::write_atomic(path, text.as_bytes())
+        .with_context(|| format!("writing index map {}", path.display()))
+}
+
+/// Render the unfolded mesh looking along the slit's view direction (from
+/// the inside of the half pipe), s to the right, orthographic, with
+/// mean-curvature colours.
+fn render_inside(
+    path: &Path,
+    slit: &Slit,
+    positions: &[Point3<f64>],
+    width: u32,
+) -> anyhow::Result<()> {
+    let camera_and_height = inside_camera(slit, positions, width);
+    let (camera, height) = camera_and_height;
+    let settings = RenderSettings {
+        width,
+        height,
+        samples: 4,
+        color_mode: ColorMode::MeanCurvature {
+            range: Some(curvature_window(positions, slit.triangles())),
+        },
+        two_sided: true,
+        ..RenderSettings::default()
+    };
+    let image = render::render(positions, slit.triangles(), None, &[], &camera, &settings)?;
+    tubemorph::output::image::write_png(path, &image)?;
+    Ok(())
+}
+
+/// A mean-curvature colour range centred on the median (the half-cylinder's
+/// own curvature) and as wide as the 90th percentile of |H − median| each
+/// way: folds and valleys saturate to the two ends of the map instead of a
+/// few sharp creases setting the range (CT colons have long tails).
+fn curvature_window(positions: &[Point3<f64>], triangles: &[[u32; 3]]) -> (f32, f32) {
+    let h: Vec<f64> = render::mean_curvature(positions, triangles)
+        .into_iter()
+        .filter(|x| x.is_finite())
+        .collect();
+    if h.is_empty() {
+        return (-1.0, 1.0);
+    }
+    let mut sorted = h.clone();
+    let mid = sorted.len() / 2;
+    let median = *sorted.select_nth_unstable_by(mid, f64::total_cmp).1;
+    let mut dev: Vec<f64> = h.iter().map(|x| (x - median).abs()).collect();
+    let k = ((dev.len() - 1) as f64 * 0.9).round() as usize;
+    let half = dev.select_nth_unstable_by(k, f64::total_cmp).1.max(1e-9);
+    ((median - half) as f32, (median + half) as f32)
+}
+
+/// An orthographic camera looking along `slit.view_direction()` with the
+/// axis to the right, framing `positions` with a 4 % margin, and the image
+/// height for `width` pixels.
+pub fn inside_camera(slit: &Slit, positions: &[Point3<f64>], width: u32) -> (Camera, u32) {
+    let (d, up, t) = (
+        slit.view_direction(),
+        slit.across_direction(),
+        slit.axis_direction(),
+    );
+    let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+    for p in positions {
+        let q = [p.coords.dot(&t), p.coords.dot(&up), p.coords.dot(&d)];
+        for k in 0..3 {
+            lo[k] = lo[k].min(q[k]);
+            hi[k] = hi[k].max(q[k]);
+        }
+    }
+    let margin = 1.08;
+    let span_x = (hi[0] - lo[0]).max(1e-12) * margin;
+    let span_y = (hi[1] - lo[1]).max(1e-12) * margin;
+    let height = ((f64::from(width) * span_y / span_x).round() as u32).clamp(64, width.max(64));
+    let frame_height = span_y.max(span_x * f64::from(height) / f64::from(width));
+    let depth = (hi[2] - lo[2]).max(1e-12);
+    let centre = Point3::from(
+        t * (0.5 * (lo[0] + hi[0])) + up * (0.5 * (lo[1] + hi[1])) + d * (0.5 * (lo[2] + hi[2])),
+    );
+    let eye = centre - d * depth * 2.0;
+    (Camera::orthographic(eye, centre, up, frame_height), height)
+}
