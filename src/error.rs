@@ -20,6 +20,8 @@ pub enum Error {
     Scene(#[from] SceneError),
     #[error(transparent)]
     Render(#[from] RenderError),
+    #[error(transparent)]
+    Unfold(#[from] crate::deform::unfold::UnfoldError),
     #[error("{path}: {error}")]
     Io {
         path: std::path::PathBuf,
