@@ -1,8 +1,10 @@
 //! Curves: polylines and arc length ([`polyline`]), the parametric target
-//! curves a tube can be bent onto ([`target`]), and rotation minimizing
-//! frames ([`frames`]).
+//! curves a tube can be bent onto ([`target`]), rotation minimizing
+//! frames ([`frames`]), and shape-space geodesics between curves
+//! ([`geodesic`]).
 
 pub mod frames;
+pub mod geodesic;
 pub mod polyline;
 pub mod target;
 

@@ -3,15 +3,30 @@
 //! A [`Target`] is written as a RON value (`Line()`, `Arc(radius: 4.0)`,
 //! `Helix(radius: 2.0, pitch: 3.0)`, `Sine(amplitude: 1.0, wavelength: 6.0)`,
 //! `Spline(points: [(0,0,0), (1,2,0), …])`, `Polyline(file: "c.txt")`,
-//! `Source`). Each curve is defined in a canonical space — it starts at the
+//! `Source`, `Geodesic(from: Source, to: Helix(radius: 3.0, pitch: 4.0), t: 0.5)`).
+//! Each curve is defined in a canonical space — it starts at the
 //! origin heading along +x and first bends toward +y (a helix winds about an
 //! axis parallel to +z's image, a sine oscillates in the xy plane) — and is
 //! sampled uniformly in arc length to the requested length. [`place`] then
 //! moves it rigidly so that its start point and start frame coincide with the
 //! source's first cross section.
+//!
+//! A `Geodesic` is sampled from its two ends: each is sampled canonically
+//! and turned so that its start frame is exactly (+x, +y), the path at `t`
+//! is computed by [`super::geodesic`] (SRVF, respaced to the ends' spacing,
+//! or Bishop curvatures), and the result is scaled to the ends' polyline
+//! lengths interpolated, (1 − t) Lₐ + t L_b: the requested length up to
+//! the ends' chord sampling error, and exactly the ends at t = 0 and 1.
+//! Its canonical start normal is the ends' start frames interpolated along
+//! the path (+y, turned by the path's rotation of `to` raised to the power
+//! `t`), so that `t = 0` places exactly like `from` and `t = 1` exactly like
+//! `to`. A `Source` end needs the source centerline in canonical space:
+//! [`canonical_from_world`] builds it, and [`ResolvedTarget::canonical`]
+//! takes it as an argument.
 
+use super::geodesic;
 use super::polyline;
-use nalgebra::{Matrix3, Point3, Vector3};
+use nalgebra::{Matrix3, Point3, UnitQuaternion, Vector3};
 use std::f64::consts::TAU;
 use std::path::{Path, PathBuf};
 
@@ -33,6 +48,38 @@ pub enum Target {
     Polyline { file: PathBuf },
     /// The source's own (modified) centerline: with no twist, the identity.
     Source,
+    /// The curve a fraction `t ∈ [0, 1]` of the way from `from` to `to` along
+    /// a shape-space geodesic (see [`super::geodesic`]); both ends are any
+    /// target, `Source` included. `method` defaults to `Srvf`; `align`
+    /// (default true) first turns `to` to best match `from` (SRVF: the best
+    /// rotation; Bishop: the best start-normal phase).
+    Geodesic {
+        from: Box<Target>,
+        to: Box<Target>,
+        t: f64,
+        #[serde(default)]
+        method: GeodesicMethod,
+        #[serde(default = "default_align")]
+        align: bool,
+    },
+}
+
+/// How a [`Target::Geodesic`] interpolates its two curves.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+pub enum GeodesicMethod {
+    /// Great circle between the square-root velocity functions (the elastic
+    /// shape space of Srivastava et al. 2011): rotation invariant with
+    /// `align`; keeps the total length, respaced to uniform samples.
+    #[default]
+    Srvf,
+    /// Linear interpolation of the Bishop (rotation minimizing) curvatures
+    /// k₁, k₂ along arc length: keeps arc length exactly, and never bends
+    /// tighter than the tighter end at any arc length.
+    Bishop,
+}
+
+fn default_align() -> bool {
+    true
 }
 
 /// Canonical samples of a target: `#N` points starting at the origin, and
@@ -58,7 +105,7 @@ impl Target {
         };
         let target: Target = ron::from_str(normalized).map_err(|e| {
             format!(
-                "error parsing target '{text}': {} at column {} (expected e.g. Line(), Arc(radius: 4.0), Helix(radius: 2.0, pitch: 3.0), Sine(amplitude: 1.0, wavelength: 6.0), Spline(points: [(0,0,0), (1,1,0), (2,0,0)]), Polyline(file: \"curve.txt\"), Source)",
+                "error parsing target '{text}': {} at column {} (expected e.g. Line(), Arc(radius: 4.0), Helix(radius: 2.0, pitch: 3.0), Sine(amplitude: 1.0, wavelength: 6.0), Spline(points: [(0,0,0), (1,1,0), (2,0,0)]), Polyline(file: \"curve.txt\"), Source, Geodesic(from: Source, to: Line(), t: 0.5))",
                 e.code, e.span.start.col
             )
         })?;
@@ -88,6 +135,18 @@ impl Target {
         };
         match self {
             Target::Line() | Target::Source | Target::Polyline { .. } => Ok(()),
+            Target::Geodesic { from, to, t, .. } => {
+                from.validate()
+                    .map_err(|e| format!("Geodesic 'from': {e}"))?;
+                to.validate().map_err(|e| format!("Geodesic 'to': {e}"))?;
+                if (0.0..=1.0).contains(t) {
+                    Ok(())
+                } else {
+                    Err(format!(
+                        "Geodesic parameter t must be a number in [0, 1] (0 is 'from', 1 is 'to'), got {t}"
+                    ))
+                }
+            }
             Target::Arc { radius } => positive("radius", *radius),
             Target::Helix { radius, pitch } => {
                 positive("radius", *radius)?;
@@ -148,6 +207,19 @@ impl Target {
                 smooth: true,
             }),
             Target::Source => Ok(ResolvedTarget::Source),
+            Target::Geodesic {
+                from,
+                to,
+                t,
+                method,
+                align,
+            } => Ok(ResolvedTarget::Geodesic {
+                from: Box::new(from.load_files(base_dir)?),
+                to: Box::new(to.load_files(base_dir)?),
+                t: *t,
+                method: *method,
+                align: *align,
+            }),
             other => Ok(ResolvedTarget::Analytic(other.clone())),
         }
     }
@@ -165,15 +237,93 @@ pub enum ResolvedTarget {
     },
     /// The source centerline.
     Source,
+    /// A shape-space geodesic between two resolved targets.
+    Geodesic {
+        from: Box<ResolvedTarget>,
+        to: Box<ResolvedTarget>,
+        t: f64,
+        method: GeodesicMethod,
+        align: bool,
+    },
 }
 
 impl ResolvedTarget {
-    /// Canonical samples: `n ≥ 2` points uniformly spaced in arc length over `length`.
-    /// Not defined for `Source` (returns `None`): the caller uses the source centerline.
-    pub fn canonical(&self, length: f64, n: usize) -> Option<CanonicalCurve> {
+    /// Whether sampling needs the source centerline (`Source`, or a `Geodesic` with a `Source` end).
+    pub fn uses_source(&self) -> bool {
+        match self {
+            ResolvedTarget::Source => true,
+            ResolvedTarget::Geodesic { from, to, .. } => from.uses_source() || to.uses_source(),
+            _ => false,
+        }
+    }
+
+    /// Canonical samples: `n ≥ 2` points uniformly spaced in arc length over `length`
+    /// (for a `Geodesic` by SRVF, spaced like its ends: uniformly when they are).
+    ///
+    /// `source` is the source centerline in canonical space (see
+    /// [`canonical_from_world`]); `Source` (alone or as a geodesic end)
+    /// returns it scaled to `length` (resampled uniformly only if it does
+    /// not have `n` points), and `None` without it. `None` also for a curve
+    /// of zero length.
+    pub fn canonical(
+        &self,
+        length: f64,
+        n: usize,
+        source: Option<&CanonicalCurve>,
+    ) -> Option<CanonicalCurve> {
         let s_at = |i: usize| length * i as f64 / (n - 1) as f64;
         match self {
-            ResolvedTarget::Source => None,
+            ResolvedTarget::Source => {
+                let src = source?;
+                let pts = if src.points.len() == n {
+                    src.points.clone()
+                } else {
+                    polyline::resample_uniform(&src.points, n)
+                };
+                let len = polyline::length(&pts);
+                if len.is_nan() || len <= 0.0 {
+                    return None;
+                }
+                Some(CanonicalCurve {
+                    points: scaled_about_start(&pts, length / len),
+                    start_normal: src.start_normal,
+                })
+            }
+            ResolvedTarget::Geodesic {
+                from,
+                to,
+                t,
+                method,
+                align,
+            } => {
+                let a = standardized(&from.canonical(length, n, source)?);
+                let b = standardized(&to.canonical(length, n, source)?);
+                let (points, to_rotation) = match method {
+                    GeodesicMethod::Srvf => {
+                        let path = geodesic::srvf_path(&a, &b, *t, *align);
+                        (
+                            geodesic::respace_between(&path.points, &a, &b, *t),
+                            path.to_rotation,
+                        )
+                    }
+                    GeodesicMethod::Bishop => {
+                        let path = geodesic::bishop_path(&a, &b, *t, *align);
+                        (path.points, path.to_rotation)
+                    }
+                };
+                // The ends' sampled (polyline) lengths, interpolated: exactly
+                // `from` at t = 0 and `to` at t = 1 (both `length` up to chord sampling error).
+                let want = (1.0 - t) * polyline::length(&a) + t * polyline::length(&b);
+                let len = polyline::length(&points);
+                if len.is_nan() || len <= 0.0 {
+                    return None;
+                }
+                Some(CanonicalCurve {
+                    points: scaled_about_start(&points, want / len),
+                    start_normal: UnitQuaternion::from_rotation_matrix(&to_rotation).powf(*t)
+                        * Vector3::y(),
+                })
+            }
             ResolvedTarget::Analytic(Target::Line()) => Some(CanonicalCurve {
                 points: (0..n).map(|i| Point3::new(s_at(i), 0.0, 0.0)).collect(),
                 start_normal: Vector3::y(),
@@ -269,7 +419,10 @@ impl ResolvedTarget {
                 })
             }
             ResolvedTarget::Analytic(
-                Target::Spline { .. } | Target::Polyline { .. } | Target::Source,
+                Target::Spline { .. }
+                | Target::Polyline { .. }
+                | Target::Source
+                | Target::Geodesic { .. },
             ) => None,
         }
     }
@@ -299,6 +452,57 @@ pub fn place(
         .points
         .iter()
         .map(|p| start + to_from_canonical * (p - origin))
+        .collect()
+}
+
+/// The inverse of [`place`]: express world `points` (`#N`, e.g. the source
+/// centerline) in canonical space, starting at the origin with its start
+/// tangent `start_tangent` on +x and `reference_normal` (projected
+/// orthogonal to it) on +y. The result's `start_normal` is +y, so `place`
+/// with the same `points[0]`, `start_tangent` and `reference_normal` gives
+/// `points` back (to rounding when `start_tangent` is the discrete tangent
+/// of `points`, as the skeleton's tangents are).
+pub fn canonical_from_world(
+    points: &[Point3<f64>],
+    start_tangent: Vector3<f64>,
+    reference_normal: Vector3<f64>,
+) -> CanonicalCurve {
+    let world_from_canonical = super::frames::Frame::from_tangent_normal(
+        start_tangent,
+        orthogonal_or_any(&start_tangent, reference_normal),
+    )
+    .matrix();
+    let canonical_from_world = world_from_canonical.transpose();
+    let origin = points.first().copied().unwrap_or_else(Point3::origin);
+    CanonicalCurve {
+        points: points
+            .iter()
+            .map(|p| Point3::from(canonical_from_world * (p - origin)))
+            .collect(),
+        start_normal: Vector3::y(),
+    }
+}
+
+/// Canonical points turned about the origin so that their start frame (discrete
+/// start tangent, `start_normal`) is exactly (+x, +y).
+fn standardized(curve: &CanonicalCurve) -> Vec<Point3<f64>> {
+    let tc = polyline::tangents(&curve.points)[0];
+    let frame =
+        super::frames::Frame::from_tangent_normal(tc, orthogonal_or_any(&tc, curve.start_normal));
+    let canonical_from_curve = frame.matrix().transpose();
+    let origin = curve.points[0];
+    curve
+        .points
+        .iter()
+        .map(|p| Point3::from(canonical_from_curve * (p - origin)))
+        .collect()
+}
+
+fn scaled_about_start(points: &[Point3<f64>], scale: f64) -> Vec<Point3<f64>> {
+    let origin = points[0];
+    points
+        .iter()
+        .map(|p| Point3::from((p - origin) * scale))
         .collect()
 }
 
@@ -399,7 +603,7 @@ mod tests {
             let c = t
                 .load_files(Path::new("."))
                 .unwrap()
-                .canonical(10.0, 201)
+                .canonical(10.0, 201, None)
                 .unwrap();
             assert_eq!(c.points.len(), 201);
             let total = polyline::length(&c.points);
@@ -420,7 +624,7 @@ mod tests {
         let c = Target::Arc { radius: 3.0 }
             .load_files(Path::new("."))
             .unwrap()
-            .canonical(5.0, 101)
+            .canonical(5.0, 101, None)
             .unwrap();
         let start = Point3::new(1.0, 2.0, 3.0);
         let t = Vector3::new(0.0, 0.0, 1.0);
@@ -434,5 +638,74 @@ mod tests {
         for q in &p {
             assert!(((q - centre).norm() - 3.0).abs() < 1e-3);
         }
+    }
+
+    #[test]
+    fn canonical_from_world_inverts_place() {
+        let world: Vec<Point3<f64>> = (0..120)
+            .map(|i| {
+                let a = i as f64 * 0.05;
+                Point3::new(1.0 + a.cos() * 2.0, -3.0 + a * 0.7, 0.5 + (2.0 * a).sin())
+            })
+            .collect();
+        let t0 = polyline::tangents(&world)[0];
+        let reference = Vector3::new(0.3, 0.2, 1.0);
+        let c = canonical_from_world(&world, t0, reference);
+        assert_eq!(c.points[0], Point3::origin());
+        assert!((polyline::tangents(&c.points)[0] - Vector3::x()).norm() < 1e-12);
+        let back = place(&c, world[0], t0, reference);
+        for (p, q) in back.iter().zip(&world) {
+            assert!((p - q).norm() < 1e-12);
+        }
+        // Source returns it (scaled to the requested length); it needs it.
+        let len = polyline::length(&world);
+        let s = ResolvedTarget::Source
+            .canonical(2.0 * len, world.len(), Some(&c))
+            .unwrap();
+        assert!((polyline::length(&s.points) - 2.0 * len).abs() < 1e-12 * len);
+        assert!(ResolvedTarget::Source.canonical(len, 10, None).is_none());
+    }
+
+    #[test]
+    fn geodesic_targets_parse_validate_and_resolve() {
+        let t = Target::parse("Geodesic(from: Source, to: Helix(radius: 3.0, pitch: 4.0), t: 0.5)")
+            .unwrap();
+        let Target::Geodesic { method, align, .. } = &t else {
+            panic!("{t:?}")
+        };
+        assert_eq!((*method, *align), (GeodesicMethod::Srvf, true));
+        let r = t.load_files(Path::new(".")).unwrap();
+        assert!(r.uses_source());
+        assert!(matches!(
+            r,
+            ResolvedTarget::Geodesic { ref from, ref to, t: 0.5, .. }
+                if **from == ResolvedTarget::Source
+                    && matches!(**to, ResolvedTarget::Analytic(Target::Helix { .. }))
+        ));
+        let e = Target::parse("Geodesic(from: Source, to: Line(), t: 2.0)").unwrap_err();
+        assert!(e.contains("[0, 1]") && e.contains('2'), "{e}");
+        let e = Target::parse(
+            "Geodesic(from: Sine(amplitude: 1.0, wavelength: 0.0), to: Line(), t: 0.5)",
+        )
+        .unwrap_err();
+        assert!(e.contains("'from'") && e.contains("wavelength"), "{e}");
+        // A Polyline end is read relative to the base directory like any other.
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(dir.path().join("c.txt"), "0 0 0\n1 0 0\n2 1 0\n").unwrap();
+        let g = Target::parse(
+            "Geodesic(from: Line(), to: Polyline(file: \"c.txt\"), t: 0.5, method: Bishop)",
+        )
+        .unwrap()
+        .load_files(dir.path())
+        .unwrap();
+        let c = g.canonical(3.0, 31, None).unwrap();
+        assert_eq!(c.points.len(), 31);
+        assert!(Target::parse(
+            "Geodesic(from: Line(), to: Polyline(file: \"missing.txt\"), t: 0.5)"
+        )
+        .unwrap()
+        .load_files(dir.path())
+        .unwrap_err()
+        .contains("missing.txt"));
     }
 }
