@@ -666,7 +666,7 @@ fn sources_table(path: &Path) -> Vec<SourceRow> {
 #[test]
 fn bundled_meshes_match_sources() {
     let table = sources_table(&Path::new(DATA).join("meshes/SOURCES.md"));
-    assert_eq!(table.len(), 5);
+    assert_eq!(table.len(), 7);
     for row in table {
         let name = &row.file;
         let path = Path::new(DATA).join("meshes").join(name);

@@ -843,3 +843,329 @@ fn every_example_scene_parses_and_renders() {
         }
     }
 }
+
+// ---- unfolding in scenes (issue 6, part 1) ----
+
+struct UnfoldRenders {
+    _dir: tempfile::TempDir,
+    one: PathBuf,
+    two: PathBuf,
+    shard: PathBuf,
+}
+
+/// `unfold_small.ron` rendered with 1 and 2 threads, and frames 5..8 alone.
+fn unfold_renders() -> &'static UnfoldRenders {
+    static R: std::sync::OnceLock<UnfoldRenders> = std::sync::OnceLock::new();
+    R.get_or_init(|| {
+        let dir = tempfile::tempdir().unwrap();
+        let scene = scenes_dir().join("unfold_small.ron");
+        let scene = scene.to_str().unwrap();
+        let one = dir.path().join("one");
+        let two = dir.path().join("two");
+        let shard = dir.path().join("shard");
+        for (out, threads, extra) in [
+            (&one, "1", &[][..]),
+            (&two, "2", &[][..]),
+            (&shard, "2", &["--frames", "5..8"][..]),
+        ] {
+            let mut args = vec!["render", scene, "--out", out.to_str().unwrap(), "--quiet"];
+            args.extend_from_slice(extra);
+            let o = tubemorph(&args, dir.path(), &[("RAYON_NUM_THREADS", threads)]);
+            assert!(o.status.success(), "{}", stderr(&o));
+        }
+        UnfoldRenders {
+            _dir: dir,
+            one,
+            two,
+            shard,
+        }
+    })
+}
+
+fn unfold_prepared() -> &'static tubemorph::sequence::Prepared {
+    static P: std::sync::OnceLock<tubemorph::sequence::Prepared> = std::sync::OnceLock::new();
+    P.get_or_init(|| {
+        let scene = Scene::load(&scenes_dir().join("unfold_small.ron")).unwrap();
+        tubemorph::sequence::prepare(scene).unwrap()
+    })
+}
+
+/// Largest distance between two point lists of the same length.
+fn max_deviation(a: &[Point3<f64>], b: &[Point3<f64>]) -> f64 {
+    assert_eq!(a.len(), b.len());
+    a.iter()
+        .zip(b)
+        .map(|(p, q)| (p - q).norm())
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn issue_6_unfolding_scene_writes_one_vertex_count_everywhere() {
+    let r = unfold_renders();
+    let p = unfold_prepared();
+    let slit = p.slit.as_ref().expect("the scene unfolds");
+    let v_in = p.mesh.positions.len();
+    let v_out = slit.output_vertex_count();
+    assert!(slit.duplicated_vertices() > 0 && v_out == v_in + slit.duplicated_vertices());
+
+    let report = json(&r.one.join("report.json"));
+    assert_eq!(report["vertices"], v_in);
+    assert_eq!(report["output_vertices"], v_out);
+    assert_eq!(report["unfold"]["vertices_in"], v_in);
+    assert_eq!(report["unfold"]["vertices_out"], v_out);
+    assert_eq!(report["unfold"]["index_map"], "unfold_small_index_map.json");
+    assert_eq!(report["refused_frames"], serde_json::json!([]));
+    assert_eq!(report["frames"][0]["opening"], 0.0);
+    assert_eq!(report["frames"][11]["opening"], 1.0);
+
+    // Frame files, PC2, rest and morph GLB: all in the cut topology.
+    let rest = read_glb_positions(&r.one.join("unfold_small_rest.glb")).unwrap();
+    assert_eq!(rest.len(), v_out);
+    let pc2 = read_pc2(&r.one.join("unfold_small.pc2")).unwrap();
+    assert_eq!((pc2.vertex_count, pc2.frames.len()), (v_out, 12));
+    let morph = read_glb_morph_frames(&r.one.join("unfold_small.glb")).unwrap();
+    assert_eq!(morph.len(), 12);
+    for k in 1..=12 {
+        let frame =
+            read_glb_positions(&r.one.join(format!("mesh/unfold_small.{k:04}.glb"))).unwrap();
+        assert_eq!(frame.len(), v_out, "frame {k}");
+        assert_eq!(
+            report["frames"][k - 1]["checksum"].as_str().unwrap(),
+            fnv(&frame)
+        );
+        let expect: Vec<[f32; 3]> = frame.iter().map(yup_to_blender).collect();
+        assert_eq!(pc2.frames[k - 1], expect, "PC2 sample {}", k - 1);
+        assert_eq!(morph[k - 1].positions.len(), v_out);
+        assert!(
+            max_deviation(&morph[k - 1].positions, &frame) < 1e-4,
+            "morph frame {k}"
+        );
+    }
+
+    // The index map: every input vertex first maps to itself, duplicates follow in order.
+    let map = json(&r.one.join("unfold_small_index_map.json"));
+    assert_eq!(map["vertices_in"], v_in);
+    assert_eq!(map["vertices_out"], v_out);
+    let entries = map["index_map"].as_array().unwrap();
+    assert_eq!(entries.len(), v_in);
+    for (v, e) in entries.iter().enumerate() {
+        assert_eq!(e[0], v);
+    }
+    let dups = map["duplicates"].as_array().unwrap();
+    assert_eq!(dups.len(), slit.duplicated_vertices());
+    for (i, d) in dups.iter().enumerate() {
+        assert_eq!(d[1], v_in + i);
+    }
+}
+
+#[test]
+fn issue_6_opening_0_is_the_straightened_tube_and_1_the_half_cylinder() {
+    use tubemorph::deform::unfold::unfold_positions;
+    let p = unfold_prepared();
+    let slit = p.slit.as_ref().unwrap();
+    let line = tubemorph::curve::Target::Line()
+        .load_files(Path::new("."))
+        .unwrap();
+    let straight = p.rig.deform(&line, &|_| 0.0, 1.0).unwrap();
+    let with_duplicates: Vec<Point3<f64>> = slit
+        .source_vertices()
+        .iter()
+        .map(|&v| straight.positions[v as usize])
+        .collect();
+    // Frame 6: straight, opening 0.
+    let (params, f6) = p.deform_frame(6).unwrap();
+    assert_eq!(params.opening, Some(0.0));
+    assert_eq!(f6.positions, with_duplicates);
+    assert_eq!(f6.positions, unfold_positions(slit, 0.0));
+    // Frame 12: opening 1.
+    let (params, f12) = p.deform_frame(12).unwrap();
+    assert_eq!(params.opening, Some(1.0));
+    assert_eq!(f12.positions, unfold_positions(slit, 1.0));
+    // Frame 9: half open.
+    assert_eq!(
+        p.deform_frame(9).unwrap().1.positions,
+        unfold_positions(slit, 0.5)
+    );
+    // Frame 1: the rest pose, duplicates on their originals.
+    let (_, f1) = p.deform_frame(1).unwrap();
+    let diag = p.mesh.diagonal();
+    assert!(max_deviation(&f1.positions, p.output_rest()) < 1e-6 * diag);
+    for (j, &v) in slit.source_vertices().iter().enumerate() {
+        assert_eq!(f1.positions[j], f1.positions[v as usize]);
+    }
+    // The files hold the same, to f32 rounding.
+    let r = unfold_renders();
+    let scale = with_duplicates
+        .iter()
+        .map(|q| q.coords.amax())
+        .fold(1.0, f64::max);
+    for (k, expect) in [(6, &f6.positions), (12, &f12.positions)] {
+        let file =
+            read_glb_positions(&r.one.join(format!("mesh/unfold_small.{k:04}.glb"))).unwrap();
+        assert!(max_deviation(&file, expect) < 1e-6 * scale, "frame {k}");
+    }
+    // Opened: the wall lies on the half-cylinder within its relief.
+    let (c, radius) = slit.half_cylinder(1.0);
+    let t = slit.axis_direction();
+    let relief = slit.relief();
+    let push = slit.radial_push();
+    for (q, &v) in f12.positions.iter().zip(slit.source_vertices()) {
+        let v = v as usize;
+        if push[v] < 1.0 {
+            continue;
+        }
+        let d = q - c;
+        let off = ((d - t * d.dot(&t)).norm() - radius).abs();
+        assert!(off <= relief[v].abs() + 1e-9 * radius, "vertex {v}: {off}");
+    }
+}
+
+#[test]
+fn issue_6_unfolding_shards_and_threads_write_the_same_bytes() {
+    let r = unfold_renders();
+    let files = |dir: &Path, k: usize| {
+        vec![
+            dir.join(format!("mesh/unfold_small.{k:04}.glb")),
+            dir.join(format!("frames/unfold_small.{k:04}.exr")),
+            dir.join(format!("frames/unfold_small.{k:04}.png")),
+        ]
+    };
+    for k in 1..=12 {
+        for ((a, b), c) in files(&r.one, k)
+            .iter()
+            .zip(files(&r.two, k))
+            .zip(files(&r.shard, k))
+        {
+            assert_eq!(read(a), read(&b), "{}", b.display());
+            if (5..=8).contains(&k) {
+                assert_eq!(read(a), read(&c), "{}", c.display());
+            } else {
+                assert!(!c.exists(), "{} written by the 5..8 shard", c.display());
+            }
+        }
+    }
+    for f in [
+        "unfold_small.glb",
+        "unfold_small.pc2",
+        "unfold_small_rest.glb",
+        "unfold_small_contact.png",
+    ] {
+        assert_eq!(read(&r.one.join(f)), read(&r.two.join(f)), "{f}");
+        assert!(!r.shard.join(f).exists(), "{f} in the shard");
+    }
+    // Every render writes the index map (a shard's frame files need it too).
+    let map = "unfold_small_index_map.json";
+    assert_eq!(read(&r.one.join(map)), read(&r.shard.join(map)));
+    assert_eq!(read(&r.one.join(map)), read(&r.two.join(map)));
+    let shard = json(&r.shard.join("report.0005-0008.json"));
+    assert_eq!(
+        shard["output_vertices"],
+        json(&r.one.join("report.json"))["output_vertices"]
+    );
+    // The opened frames are rendered (the Unfold view frames them).
+    for k in [1, 12] {
+        let img = image::open(r.one.join(format!("frames/unfold_small.{k:04}.png")))
+            .unwrap()
+            .to_rgba8();
+        let bg = *img.get_pixel(0, 0);
+        let covered = img.pixels().filter(|p| **p != bg).count();
+        assert!(
+            covered * 50 > (img.width() * img.height()) as usize,
+            "frame {k}"
+        );
+    }
+}
+
+#[test]
+fn issue_6_unfolding_needs_a_straight_tube_where_it_opens() {
+    let base = "Scene(\n    mesh: Colon(rings: 60),\n    frames: 10,\n";
+    // (rest of the scene, line, column, part of the message)
+    let cases = [
+        (
+            "    target: Helix(radius: 5.0, pitch: 4.0),\n    unfold: (opening: 1.0),\n)",
+            4,
+            5,
+            "frame 1: unfold opens the tube there (opening 1), so it must be straight: the target must be Line()",
+        ),
+        (
+            "    target: Morph(from: Source, to: Line(), amount: Keys([(1, 0.0), (8, 1.0)])),\n    unfold: (opening: Keys([(6, 0.0), (10, 1.0)])),\n)",
+            4,
+            5,
+            "frame 7: unfold opens the tube there (opening 0.25), so it must be straight: the Morph amount is",
+        ),
+        (
+            "    target: Morph(from: Source, to: Arc(radius: 9.0), amount: 1.0),\n    unfold: (opening: 0.5),\n)",
+            4,
+            5,
+            "neither end of the Morph is Line()",
+        ),
+        (
+            "    target: Line(),\n    twist: Keys([(1, 0.0), (5, 90.0)]),\n    unfold: (opening: Keys([(5, 0.0), (10, 1.0)])),\n)",
+            5,
+            5,
+            "frame 6: unfold opens the tube there (opening 0.2), so it must be straight: twist is 90°",
+        ),
+        (
+            "    target: Line(),\n    unfold: (opening: 1.0),\n    stretch: 1.2,\n)",
+            6,
+            5,
+            "stretch is 1.2, not 1",
+        ),
+        (
+            "    target: Line(),\n    camera: Auto(view: Unfold),\n)",
+            5,
+            24,
+            "view: Unfold looks into the opened tube",
+        ),
+        (
+            "    target: Line(),\n    unfold: (opening: Keys([(1, 0.0), (10, 1.5)])),\n)",
+            5,
+            49,
+            "expected a value in [0, 1], got 1.5",
+        ),
+        (
+            "    target: Line(),\n    unfold: (opening: 1.0, slit: Widest),\n)",
+            5,
+            34,
+            "Widest",
+        ),
+        (
+            "    target: Line(),\n    unfold: (opening: 1.0, angle: 3.0),\n)",
+            5,
+            28,
+            "Unexpected field named `angle`",
+        ),
+        (
+            "    target: Line(),\n    unfold: (slit: Degrees(30.0)),\n)",
+            5,
+            33,
+            "missing field named `opening`",
+        ),
+    ];
+    for (rest, line, column, part) in cases {
+        let text = format!("{base}{rest}");
+        let err = Scene::parse(&text, Path::new("u.ron")).unwrap_err();
+        let msg = err.to_string();
+        assert!(
+            msg.starts_with(&format!("u.ron:{line}:{column}: ")),
+            "{text}\n→ {msg}"
+        );
+        assert!(msg.contains(part), "{text}\n→ {msg}");
+    }
+    // Straight where it opens: Line(); a Morph that has arrived; from: Line() at amount 0.
+    for rest in [
+        "    target: Line(),\n    unfold: (opening: 1.0, slit: Degrees(-30.0)),\n)",
+        "    target: Morph(from: Source, to: Line(), amount: Keys([(1, 0.0), (5, 1.0)])),\n    unfold: (opening: Keys([(5, 0.0), (10, 1.0)])),\n)",
+        "    target: Morph(from: Line(), to: Source, amount: Keys([(5, 0.0), (10, 1.0)])),\n    unfold: (opening: Keys([(1, 1.0), (5, 0.0)])),\n    twist: Keys([(5, 0.0), (10, 90.0)]),\n)",
+    ] {
+        let text = format!("{base}{rest}");
+        let s = Scene::parse(&text, Path::new("u.ron")).unwrap_or_else(|e| panic!("{text}\n→ {e}"));
+        assert!(s.unfold.is_some());
+    }
+    // The name of a scene or a comment may say "unfold" without confusing the error's position.
+    let text = "// unfold: this comment\nScene(\n    name: \"unfold\",\n    mesh: Colon(rings: 60),\n    frames: 2,\n    target: Sine(amplitude: 1.0, wavelength: 9.0),\n    unfold: (opening: 1.0),\n)";
+    let msg = Scene::parse(text, Path::new("u.ron"))
+        .unwrap_err()
+        .to_string();
+    assert!(msg.starts_with("u.ron:6:5: "), "{msg}");
+}

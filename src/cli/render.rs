@@ -128,6 +128,16 @@ fn render_scene(
     for note in &prepared.mesh_notes {
         eprintln!("tubemorph: {}: {note}", prepared.mesh_name);
     }
+    if let (Some(slit), false) = (&prepared.slit, quiet) {
+        eprintln!(
+            "tubemorph: {name}: unfolding: slit at {:.1}°, {} vertices duplicated, so every frame has {} vertices ({} in); index map {}",
+            slit.slit_angle_degrees(),
+            slit.duplicated_vertices(),
+            slit.output_vertex_count(),
+            slit.input_vertex_count(),
+            out.join(format!("{name}_index_map.json")).display()
+        );
+    }
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     if prepared.scene.outputs.skeleton {
         let path = out.join(format!("{name}_skeleton.glb"));

@@ -280,23 +280,9 @@ fn wall_deviation(
     )
 }
 
-/// `{vertices_in, vertices_out, duplicated_vertices, index_map: [[v], [v, dup], …], duplicates: [[v, dup], …]}`.
+/// The index map as JSON (see [`tubemorph::sequence::index_map_json`]).
 fn write_index_map(path: &Path, slit: &Slit) -> anyhow::Result<()> {
-    let duplicates: Vec<[u32; 2]> = slit
-        .index_map()
-        .iter()
-        .enumerate()
-        .filter(|(_, m)| m.len() > 1)
-        .map(|(v, m)| [v as u32, m[1]])
-        .collect();
-    let value = json!({
-        "vertices_in": slit.input_vertex_count(),
-        "vertices_out": slit.output_vertex_count(),
-        "duplicated_vertices": slit.duplicated_vertices(),
-        "index_map": slit.index_map(),
-        "duplicates": duplicates,
-    });
-    let text = serde_json::to_string(&value)?;
+    let text = serde_json::to_string(&tubemorph::sequence::index_map_json(slit))?;
     tubemorph::output::atomic::write_atomic(path, text.as_bytes())
         .with_context(|| format!("writing index map {}", path.display()))
 }

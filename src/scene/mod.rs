@@ -24,13 +24,14 @@
 //! | `twist` | T: total degrees from the first to the last section, linear in arc length (0) |
 //! | `stretch` | T: target length / source length (1) |
 //! | `allow_folding` | write frames that violate the RCC instead of refusing them (false) |
-//! | `camera` | `Auto(view: Iso \| Front \| … \| Plane \| Direction(x,y,z), up: (x,y,z), orbit: T, elevation: T, roll: T, fov: T, margin: T, framing: Sequence \| Frame)` or `LookAt(eye: (T,T,T), target: (T,T,T), up: (x,y,z), fov: T)` (`Auto()`) |
+//! | `camera` | `Auto(view: Iso \| Front \| … \| Plane \| Unfold \| Direction(x,y,z), up: (x,y,z), orbit: T, elevation: T, roll: T, fov: T, margin: T, framing: Sequence \| Frame)` or `LookAt(eye: (T,T,T), target: (T,T,T), up: (x,y,z), fov: T)` (`Auto()`) |
 //! | `lights` | `KeyFillRim`, `Ambient(level)`, `Custom(lights: [(direction: (x,y,z), color: (r,g,b), intensity: T, space: Camera \| World)], sky: (r,g,b), ground: (r,g,b))` |
 //! | `color` | `Clay`, `Rgb(r, g, b)`, `Curvature()` (range fixed from the rest mesh) or `Curvature(range: (lo, hi))`, `Normals` |
 //! | `material` | `(roughness: 0.45, specular: 0.04, back_face: 0.7)` |
 //! | `image` | `(width: 640, height: 360, samples: 4, filter: Box \| Tent, background: (r,g,b,a), two_sided: true)` |
 //! | `overlay` | `(centerline: false, sections: 0, width: 1.5)`: draw the deformed centerline / every n-th section loop |
 //! | `outputs` | `(frame_meshes, morph, morph_normals, pc2, skeleton, images, exr, png, contact_sheet: true, self_intersections: false)` |
+//! | `unfold` | `(opening: T, slit: LeastCurvature \| Degrees(a))`: slit the straightened tube open and unroll it (below; off) |
 //!
 //! A track is a number or `Keys([(frame, value), …], Step | Linear | Smooth | EaseInOut)`
 //! ([`track`]); `Some(…)` may be left out around optional values, and a
@@ -51,6 +52,44 @@
 //! let err = Scene::parse("Scene(mesh: Cuboid(), frames: 0, target: Line())", "bad.ron".as_ref());
 //! assert!(err.unwrap_err().to_string().starts_with("bad.ron:1:"));
 //! ```
+//!
+//! ## Unfolding
+//!
+//! `unfold: (opening: Keys([(18, 0.0), (36, 1.0)]), slit: LeastCurvature)`
+//! opens the tube as in a virtual dissection of a colon ([`crate::deform::unfold`]):
+//!
+//! - The slit is cut once, in the tube straightened onto `Line()` (no
+//!   twist, stretch 1): along the longitudinal line that crosses the least
+//!   mean curvature (`LeastCurvature`, the default), or at `Degrees(a)` in
+//!   the first cross section's frame.
+//! - `opening` is a track in [0, 1]. Where it is 0, the frame is deformed
+//!   as the scene says. Where it is above 0, the frame is the straightened
+//!   tube opened by that much; at 1 the wall lies on a half-cylinder of
+//!   twice the tube's median radius.
+//! - So the tube must be straight wherever `opening > 0`: the target is
+//!   `Line()`, or a `Morph` whose `to` is `Line()` with `amount` 1 there
+//!   (or whose `from` is `Line()` with `amount` 0), `twist` is 0 and
+//!   `stretch` is 1 there. Anything else is an error that names the frame
+//!   and points at the field.
+//! - `camera: Auto(view: Unfold)` looks into the opened sheet: along the
+//!   slit's view direction (from the straightened axis toward the line
+//!   opposite the slit), the axis pointing right. It needs `unfold`.
+//! - Every frame has the cut topology, so the frame meshes, the
+//!   morph-target GLB and the PC2 share one vertex count: the input's
+//!   vertices in their order, then duplicates of the vertices on the slit,
+//!   which sit on their originals while `opening` is 0.
+//!   `<scene>_index_map.json`, written beside the frames, says which
+//!   output vertices copy which input vertex. Section overlays are not
+//!   drawn on opened frames; `<scene>_skeleton.glb` keeps the input mesh.
+//!
+//! ```
+//! use tubemorph::scene::Scene;
+//! let ok = "Scene(mesh: Colon(rings: 60), frames: 10, target: Line(), unfold: (opening: Keys([(1, 0.0), (10, 1.0)])))";
+//! assert!(Scene::parse(ok, "u.ron".as_ref()).unwrap().unfold.is_some());
+//! let bent = "Scene(mesh: Colon(rings: 60), frames: 10, target: Arc(radius: 50.0), unfold: (opening: 1.0))";
+//! let err = Scene::parse(bent, "u.ron".as_ref()).unwrap_err().to_string();
+//! assert!(err.starts_with("u.ron:1:43: frame 1: unfold opens the tube there"), "{err}");
+//! ```
 
 pub mod builtin;
 pub mod raw;
@@ -60,6 +99,7 @@ use crate::curve::frames::{rotation_minimizing_frames, Frame};
 use crate::curve::polyline;
 use crate::curve::target::{read_polyline_file, ResolvedTarget};
 use crate::curve::Target;
+use crate::deform::unfold::SlitChoice;
 use crate::deform::{safety, DeformError, Deformed, Rig, RigSettings};
 use crate::mesh::{LoadedMesh, MeshError};
 use crate::render::{self, Camera, ColorMode, LightRig, RenderSettings};
@@ -161,6 +201,15 @@ pub enum SceneTarget {
     },
 }
 
+/// Colon unfolding of a scene (see the module docs, *Unfolding*).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Unfold {
+    /// Opening per frame, in [0, 1].
+    pub opening: Track,
+    /// Where the straightened tube is slit.
+    pub slit: SlitChoice,
+}
+
 /// A validated scene. Paths are resolved; tracks are ready to evaluate.
 #[derive(Clone, Debug)]
 pub struct Scene {
@@ -184,6 +233,8 @@ pub struct Scene {
     pub image: RawImage,
     pub overlay: RawOverlay,
     pub outputs: RawOutputs,
+    /// Slit open and unroll the straightened tube (`None`: no unfolding).
+    pub unfold: Option<Unfold>,
 }
 
 /// The evaluated target of one frame.
@@ -205,6 +256,8 @@ pub struct FrameParams {
     pub target: FrameTarget,
     pub twist_degrees: f64,
     pub stretch: f64,
+    /// The unfolding opening in [0, 1] (`None` when the scene does not unfold).
+    pub opening: Option<f64>,
 }
 
 impl FrameParams {
@@ -394,6 +447,37 @@ impl Scene {
             },
             other => SceneTarget::Plain(plain(other)?),
         };
+        let unfold = match &raw.unfold {
+            Some(u) => {
+                let field = |name: &str| raw::find_identifier(text, name, Some(1), true);
+                check_straight_when_open(&raw, &target, &u.opening).map_err(
+                    |(name, message)| {
+                        at(
+                            field(name).or_else(|| field("unfold")).unwrap_or(0),
+                            message,
+                        )
+                    },
+                )?;
+                Some(Unfold {
+                    opening: u.opening.clone(),
+                    slit: match u.slit {
+                        raw::RawSlit::LeastCurvature => SlitChoice::LeastCurvature,
+                        raw::RawSlit::Degrees(d) => SlitChoice::Degrees(d),
+                    },
+                })
+            }
+            None => None,
+        };
+        if unfold.is_none() {
+            if let RawCamera::Auto(a) = &raw.camera {
+                if a.view == raw::RawView::Unfold {
+                    return Err(at(
+                        raw::find_identifier(text, "Unfold", None, false).unwrap_or(0),
+                        "view: Unfold looks into the opened tube of an unfolding scene; add unfold: (opening: …) or choose another view".into(),
+                    ));
+                }
+            }
+        }
 
         let m = &raw.material;
         let material = render::Material {
@@ -419,6 +503,7 @@ impl Scene {
             image: raw.image,
             overlay: raw.overlay,
             outputs: raw.outputs,
+            unfold,
         };
         scene.render_settings(None).validate().map_err(|e| {
             at(
@@ -466,6 +551,7 @@ impl Scene {
             target,
             twist_degrees: self.twist.value_at(f),
             stretch: self.stretch.value_at(f),
+            opening: self.unfold.as_ref().map(|u| u.opening.value_at(f)),
         }
     }
 
@@ -615,13 +701,17 @@ impl Scene {
     /// ones) as tightly as its view allows: the box is taken in the view's
     /// own axes, so a diagonal tube fills the frame.
     ///
-    /// `plane` is the `(view direction, up)` of [`raw::RawView::Plane`],
-    /// from [`plane_view`] over the sequence's centerlines (ignored by other views).
+    /// `derived` is the `(view direction, up)` of a view that depends on the
+    /// render: for [`raw::RawView::Plane`] from [`plane_view`] over the
+    /// sequence's centerlines, for [`raw::RawView::Unfold`] the slit's
+    /// [`view_direction`](crate::deform::unfold::Slit::view_direction) and
+    /// [`across_direction`](crate::deform::unfold::Slit::across_direction)
+    /// (ignored by other views; `None` falls back to `Iso`).
     pub fn camera(
         &self,
         frame: usize,
         spheres: &[(Point3<f64>, f64)],
-        plane: Option<(Vector3<f64>, Vector3<f64>)>,
+        derived: Option<(Vector3<f64>, Vector3<f64>)>,
     ) -> Camera {
         let f = frame as f64;
         let aspect = f64::from(self.image.width) / f64::from(self.image.height);
@@ -629,8 +719,8 @@ impl Scene {
             RawCamera::Auto(a) => {
                 let (dir, view_up) = match a.view {
                     raw::RawView::Direction(x, y, z) => (Vector3::new(x, y, z), Vector3::y()),
-                    raw::RawView::Plane => {
-                        plane.unwrap_or_else(|| render::View::Iso.direction_and_up())
+                    raw::RawView::Plane | raw::RawView::Unfold => {
+                        derived.unwrap_or_else(|| render::View::Iso.direction_and_up())
                     }
                     named => view_of(named).direction_and_up(),
                 };
@@ -695,6 +785,61 @@ impl Scene {
     }
 }
 
+/// Frames where `opening > 0` must show the tube straightened onto `Line()`
+/// with no twist and stretch 1 (the tube the slit was cut in). `Err((field, message))`.
+fn check_straight_when_open(
+    raw: &RawScene,
+    target: &SceneTarget,
+    opening: &Track,
+) -> Result<(), (&'static str, String)> {
+    const TOL: f64 = 1e-9;
+    for k in 1..=raw.frames {
+        let f = k as f64;
+        let o = opening.value_at(f);
+        if o <= 0.0 {
+            continue;
+        }
+        let why = |what: String| {
+            format!(
+                "frame {k}: unfold opens the tube there (opening {o}), so it must be straight: {what}"
+            )
+        };
+        match target {
+            SceneTarget::Plain(TargetTrack::Line) => {}
+            SceneTarget::Plain(_) => {
+                return Err((
+                    "target",
+                    why("the target must be Line(), or a Morph(…, to: Line(), amount: …) that reaches 1 where opening > 0".into()),
+                ))
+            }
+            SceneTarget::Morph { from, to, amount } => {
+                let a = amount.value_at(f);
+                let to_line = *to == TargetTrack::Line && a >= 1.0 - TOL;
+                let from_line = *from == TargetTrack::Line && a <= TOL;
+                if !(to_line || from_line) {
+                    let what = if *to == TargetTrack::Line {
+                        format!("the Morph amount is {a}, not 1")
+                    } else if *from == TargetTrack::Line {
+                        format!("the Morph amount is {a}, not 0 (its from is Line())")
+                    } else {
+                        "neither end of the Morph is Line()".into()
+                    };
+                    return Err(("target", why(what)));
+                }
+            }
+        }
+        let twist = raw.twist.value_at(f);
+        if twist.abs() > TOL {
+            return Err(("twist", why(format!("twist is {twist}°, not 0"))));
+        }
+        let stretch = raw.stretch.value_at(f);
+        if (stretch - 1.0).abs() > TOL {
+            return Err(("stretch", why(format!("stretch is {stretch}, not 1"))));
+        }
+    }
+    Ok(())
+}
+
 fn view_of(v: raw::RawView) -> render::View {
     use raw::RawView as R;
     use render::View as V;
@@ -705,7 +850,7 @@ fn view_of(v: raw::RawView) -> render::View {
         R::Right => V::Right,
         R::Top => V::Top,
         R::Bottom => V::Bottom,
-        R::Iso | R::Plane | R::Direction(..) => V::Iso,
+        R::Iso | R::Plane | R::Unfold | R::Direction(..) => V::Iso,
     }
 }
 

@@ -53,6 +53,32 @@ pub struct RawScene {
     pub overlay: RawOverlay,
     #[serde(default)]
     pub outputs: RawOutputs,
+    /// Slit the straightened tube open and unroll it toward a half-cylinder.
+    #[serde(default)]
+    pub unfold: Option<RawUnfold>,
+}
+
+/// `unfold: (opening: T, slit: LeastCurvature | Degrees(a))`: colon
+/// unfolding (see [`crate::deform::unfold`]). `opening` 0 is the tube as the
+/// frame deforms it, 1 the half-cylinder.
+#[derive(Clone, Debug, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawUnfold {
+    #[serde(deserialize_with = "unit_interval_track")]
+    pub opening: Track,
+    #[serde(default)]
+    pub slit: RawSlit,
+}
+
+/// Where the tube is slit (see [`crate::deform::unfold::SlitChoice`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum RawSlit {
+    /// The longitudinal line that crosses the least excess mean curvature.
+    #[default]
+    LeastCurvature,
+    /// This angle in degrees, in the first cross section's frame (from u toward v).
+    Degrees(#[serde(deserialize_with = "finite_f64")] f64),
 }
 
 /// The mesh: a file (relative to the scene file) or a built-in tube.
@@ -211,6 +237,10 @@ pub enum RawView {
     /// sequence, their long axis across the frame (a planar target seen flat).
     Plane,
     Direction(f64, f64, f64),
+    /// Look into the opened sheet of an unfolding scene: along the slit's
+    /// view direction (from the straightened axis toward the line opposite
+    /// the slit), the axis pointing right. Needs `unfold`.
+    Unfold,
 }
 
 /// `LookAt(eye: (x, y, z), target: (x, y, z), up: (0, 1, 0), fov: 35.0)`; each coordinate a track.
@@ -454,6 +484,17 @@ pub(crate) fn positive_f64<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Er
     }
 }
 
+fn finite_f64<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    let v = f64::deserialize(d)?;
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(D::Error::custom(format!(
+            "expected a finite number, got {v}"
+        )))
+    }
+}
+
 pub(crate) fn non_negative_f64<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
     let v = f64::deserialize(d)?;
     if v.is_finite() && v >= 0.0 {
@@ -647,6 +688,7 @@ const KNOWN_CALLS: &[&str] = &[
     "Custom",
     "Rgb",
     "Curvature",
+    "Degrees",
 ];
 
 /// The first `Name(` in `text` (outside strings and comments) whose name is
@@ -687,6 +729,68 @@ pub(crate) fn check_call_names(text: &str) -> Option<(usize, String)> {
             }
             if b.get(j) == Some(&b'(') && !KNOWN_CALLS.contains(&name) {
                 return Some((start, name.to_owned()));
+            }
+        } else {
+            i += 1;
+        }
+    }
+    None
+}
+
+/// Where identifier `name` first occurs in `text` outside strings and
+/// comments: at bracket depth `depth` (1 = a field of `Scene(…)`) when
+/// given, and followed by `:` (a field name) when `field`. A byte offset,
+/// for placing errors found after parsing.
+pub(crate) fn find_identifier(
+    text: &str,
+    name: &str,
+    depth: Option<usize>,
+    field: bool,
+) -> Option<usize> {
+    let b = text.as_bytes();
+    let mut level = 0usize;
+    let mut i = 0;
+    while i < b.len() {
+        let c = b[i];
+        if c == b'/' && b.get(i + 1) == Some(&b'/') {
+            while i < b.len() && b[i] != b'\n' {
+                i += 1;
+            }
+        } else if c == b'/' && b.get(i + 1) == Some(&b'*') {
+            i += 2;
+            while i + 1 < b.len() && !(b[i] == b'*' && b[i + 1] == b'/') {
+                i += 1;
+            }
+            i += 2;
+        } else if c == b'"' {
+            i += 1;
+            while i < b.len() && b[i] != b'"' {
+                if b[i] == b'\\' {
+                    i += 1;
+                }
+                i += 1;
+            }
+            i += 1;
+        } else if matches!(c, b'(' | b'[' | b'{') {
+            level += 1;
+            i += 1;
+        } else if matches!(c, b')' | b']' | b'}') {
+            level = level.saturating_sub(1);
+            i += 1;
+        } else if c.is_ascii_alphabetic() || c == b'_' {
+            let start = i;
+            while i < b.len() && (b[i].is_ascii_alphanumeric() || b[i] == b'_') {
+                i += 1;
+            }
+            let mut j = i;
+            while j < b.len() && b[j].is_ascii_whitespace() {
+                j += 1;
+            }
+            if &text[start..i] == name
+                && depth.is_none_or(|d| d == level)
+                && (!field || b.get(j) == Some(&b':'))
+            {
+                return Some(start);
             }
         } else {
             i += 1;

@@ -21,6 +21,19 @@
 //! | `<scene>.pc2`, `<scene>_rest.glb` | PC2 point cache (Blender Z-up axes) and its rest mesh |
 //! | `<scene>_contact.png` | contact sheet of the previews |
 //! | `report.json` | per-frame parameters, RCC status, checksums, timings |
+//! | `<scene>_index_map.json` | unfolding scenes only: input vertex → output vertices |
+//!
+//! An unfolding scene (`unfold: (…)`, see the `scene` module) slits the
+//! straightened tube once, in [`prepare`]; every frame then has the cut
+//! topology (`#V_out` = the input's vertices, then the slit's duplicates),
+//! whether its opening is 0 (the deformed positions, duplicates on their
+//! originals) or more ([`unfold_positions`]). The frame meshes, the
+//! morph-target GLB, the PC2 and its rest mesh all have `#V_out` vertices and
+//! the slit's triangles; `<scene>_skeleton.glb` keeps the input mesh. The
+//! index map (`{vertices_in, vertices_out, duplicated_vertices, index_map:
+//! [[v], [v, dup], …], duplicates: [[v, dup], …]}`) is written by every
+//! render, shards included, since every frame file needs it. Section
+//! overlays are drawn only at opening 0.
 //!
 //! A sub-range (`--frames A..B`, a shard of a render farm) writes the
 //! per-frame files with the same numbering and bytes as a full render, and
@@ -51,6 +64,9 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+use crate::curve::target::ResolvedTarget;
+use crate::curve::Target;
+use crate::deform::unfold::{unfold_positions, Slit, SlitChoice, UnfoldError};
 use crate::deform::{DeformError, Deformed, Rig};
 use crate::mesh::{intersect, MeshError, TriMesh};
 use crate::output::atomic::{write_atomic, write_atomic_with};
@@ -75,6 +91,9 @@ pub enum SequenceError {
     Mesh(#[from] MeshError),
     #[error("building the rig of {mesh}: {error}")]
     Rig { mesh: String, error: DeformError },
+    /// The straightened tube of an unfolding scene cannot be slit.
+    #[error("slitting {mesh} for unfolding: {error}")]
+    Unfold { mesh: String, error: UnfoldError },
     #[error("frame {frame}: {error}")]
     Deform { frame: usize, error: DeformError },
     #[error("frame {frame}: {error}")]
@@ -120,8 +139,16 @@ pub struct Prepared {
     section_radii: Vec<f64>,
     /// Fixed colour range for `Curvature()` without a range.
     rest_curvature: Option<(f32, f32)>,
-    /// Which rest faces already self-intersect (when the scene audits frames).
+    /// Which rest faces already self-intersect (when the scene audits frames), `#F`.
     rest_intersections: Option<Vec<bool>>,
+    /// The slit of an unfolding scene, cut once in the rig's `Line()` straightening.
+    pub slit: Option<Slit>,
+    /// Milliseconds spent straightening and slitting (0 without unfolding).
+    pub slit_ms: f64,
+    /// Rest positions of the output topology, `#V_out` (the input's, plus the slit's duplicates).
+    out_rest: Vec<Point3<f64>>,
+    /// Per output vertex, the straight section its arc length falls on (unfolding only).
+    unfold_sections: Vec<usize>,
 }
 
 /// Load the scene's mesh and build its rig (skeleton, fixed vertices, factorizations).
@@ -140,17 +167,32 @@ pub fn prepare(scene: Scene) -> Result<Prepared, SequenceError> {
         error,
     })?;
     let rig_ms = ms(t);
+    let t = Instant::now();
+    let slit = match &scene.unfold {
+        Some(u) => Some(cut_slit(&rig, u.slit, &mesh_name)?),
+        None => None,
+    };
+    let slit_ms = if slit.is_some() { ms(t) } else { 0.0 };
     let mesh = loaded.mesh;
+    let out_rest = match &slit {
+        Some(s) => duplicate(&mesh.positions, s),
+        None => mesh.positions.clone(),
+    };
+    let unfold_sections = slit
+        .as_ref()
+        .map(|s| straight_sections(s, rig.skeleton.centerline.len()))
+        .unwrap_or_default();
     let section_radii = section_radii(&rig, &mesh.positions);
     let rest_curvature =
         matches!(&scene.color, crate::scene::raw::RawColor::Curvature(c) if c.range.is_none())
             .then(|| {
                 render::curvature_range(&render::mean_curvature(&mesh.positions, &mesh.triangles))
             });
+    let out_triangles = slit.as_ref().map_or(&mesh.triangles[..], |s| s.triangles());
     let rest_intersections = scene
         .outputs
         .self_intersections
-        .then(|| intersect::self_intersecting_faces(&mesh.positions, &mesh.triangles));
+        .then(|| intersect::self_intersecting_faces(&out_rest, out_triangles));
     Ok(Prepared {
         scene,
         mesh,
@@ -162,7 +204,55 @@ pub fn prepare(scene: Scene) -> Result<Prepared, SequenceError> {
         section_radii,
         rest_curvature,
         rest_intersections,
+        slit,
+        slit_ms,
+        out_rest,
+        unfold_sections,
     })
+}
+
+/// Straighten the rig onto `Line()` (no twist, stretch 1) and slit it.
+fn cut_slit(rig: &Rig, choice: SlitChoice, mesh: &str) -> Result<Slit, SequenceError> {
+    let line = ResolvedTarget::Analytic(Target::Line());
+    let straight = rig
+        .deform(&line, &|_| 0.0, 1.0)
+        .map_err(|error| SequenceError::Rig {
+            mesh: mesh.to_owned(),
+            error,
+        })?;
+    Slit::from_deformed(&straight, rig.triangles(), choice).map_err(|error| SequenceError::Unfold {
+        mesh: mesh.to_owned(),
+        error,
+    })
+}
+
+/// `positions` (`#V`) in the slit's output topology (`#V_out`): each
+/// duplicate at its original's place.
+fn duplicate(positions: &[Point3<f64>], slit: &Slit) -> Vec<Point3<f64>> {
+    slit.source_vertices()
+        .iter()
+        .map(|&v| positions[v as usize])
+        .collect()
+}
+
+/// For each output vertex, the section of the straight centerline (`n`
+/// points, evenly spaced) nearest its arc length, caps clamped to the ends.
+fn straight_sections(slit: &Slit, n: usize) -> Vec<usize> {
+    let (_, length) = slit.axis_span();
+    let last = n.saturating_sub(1);
+    let spacing = length / last.max(1) as f64;
+    let coords = slit.coordinates();
+    slit.source_vertices()
+        .iter()
+        .map(|&v| {
+            let s = coords[v as usize].s / spacing;
+            if s.is_finite() {
+                (s.round().max(0.0) as usize).min(last)
+            } else {
+                0
+            }
+        })
+        .collect()
 }
 
 fn section_radii(rig: &Rig, positions: &[Point3<f64>]) -> Vec<f64> {
@@ -205,6 +295,9 @@ pub struct FrameRecord {
     pub target: Value,
     pub twist_degrees: f64,
     pub stretch: f64,
+    /// The unfolding opening (unfolding scenes only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub opening: Option<f64>,
     /// `"ok"` or `"violated"`: the relative curvature condition on the deformed skeleton.
     pub rcc: &'static str,
     pub worst_rcc: f64,
@@ -284,7 +377,8 @@ struct Job<'a> {
     keep_positions: bool,
     thumb_width: Option<u32>,
     sequence_spheres: Option<Vec<(Point3<f64>, f64)>>,
-    plane: Option<(Vector3<f64>, Vector3<f64>)>,
+    /// `(view direction, up)` of a `Plane` or `Unfold` view.
+    view: Option<(Vector3<f64>, Vector3<f64>)>,
 }
 
 impl Prepared {
@@ -304,6 +398,113 @@ impl Prepared {
                 (centerline[i], r * 1.02)
             })
             .collect()
+    }
+
+    /// Bounding spheres of an opened frame (`positions` in the output
+    /// topology, `opening > 0`): the vertices are grouped by `step`
+    /// sections of the straight centerline (by arc length) and by twelfths
+    /// of the angle about the half-cylinder's axis, and each group gets the
+    /// sphere about its bounding box's centre that holds it. Tight, so
+    /// that the open sheet fills the frame (a sphere per section about the
+    /// axis would also bound the empty half in front of it).
+    fn unfolded_spheres(
+        &self,
+        slit: &Slit,
+        positions: &[Point3<f64>],
+        opening: f64,
+        step: usize,
+    ) -> Vec<(Point3<f64>, f64)> {
+        const BINS: usize = 12;
+        let step = step.max(1);
+        let n = self.rig.skeleton.centerline.len();
+        let (c0, _) = slit.half_cylinder(opening);
+        let (d, e) = (slit.view_direction(), slit.across_direction());
+        let groups = n.div_ceil(step) * BINS;
+        let group = |p: &Point3<f64>, sec: usize| {
+            let r = p - c0;
+            let a = r.dot(&e).atan2(r.dot(&d)); // (−π, π]
+            let bin = (((a + std::f64::consts::PI) / std::f64::consts::TAU * BINS as f64) as usize)
+                .min(BINS - 1);
+            (sec / step) * BINS + bin
+        };
+        let mut lo = vec![Point3::from(Vector3::repeat(f64::INFINITY)); groups];
+        let mut hi = vec![Point3::from(Vector3::repeat(f64::NEG_INFINITY)); groups];
+        for (p, &sec) in positions.iter().zip(&self.unfold_sections) {
+            let g = group(p, sec);
+            lo[g] = lo[g].inf(p);
+            hi[g] = hi[g].sup(p);
+        }
+        let centre: Vec<Point3<f64>> = lo
+            .iter()
+            .zip(&hi)
+            .map(|(a, b)| nalgebra::center(a, b))
+            .collect();
+        let mut radius = vec![f64::NEG_INFINITY; groups];
+        for (p, &sec) in positions.iter().zip(&self.unfold_sections) {
+            let g = group(p, sec);
+            radius[g] = radius[g].max((p - centre[g]).norm());
+        }
+        radius
+            .iter()
+            .zip(&centre)
+            .filter(|(r, _)| r.is_finite())
+            .map(|(r, c)| (*c, r * 1.02))
+            .collect()
+    }
+
+    /// The opening of `params` when the frame is opened (unfolding, opening > 0).
+    fn opened(&self, params: &FrameParams) -> Option<(&Slit, f64)> {
+        match (&self.slit, params.opening) {
+            (Some(s), Some(o)) if o > 0.0 => Some((s, o)),
+            _ => None,
+        }
+    }
+
+    /// The output topology's triangles, `#F`: the slit's for an unfolding scene, else the input's.
+    pub fn output_triangles(&self) -> &[[u32; 3]] {
+        self.slit
+            .as_ref()
+            .map_or(&self.mesh.triangles[..], |s| s.triangles())
+    }
+
+    /// The output topology's rest positions, `#V_out` (the input's, then
+    /// the slit's duplicates on their originals).
+    pub fn output_rest(&self) -> &[Point3<f64>] {
+        &self.out_rest
+    }
+
+    /// Deform frame `k` as the scene says and, for an unfolding scene, put
+    /// it in the output topology: `positions` has `#V_out` entries, the
+    /// deformed positions with duplicates on their originals at opening 0,
+    /// [`unfold_positions`] of the straightened tube where the opening is
+    /// above 0. The centerline, frames and fold check are the frame's own.
+    ///
+    /// # Errors
+    /// [`SequenceError::Deform`] for a target that cannot be sampled or a
+    /// non-finite position.
+    pub fn deform_frame(&self, k: usize) -> Result<(FrameParams, Deformed), SequenceError> {
+        let params = self.scene.frame(k);
+        let mut d = self
+            .scene
+            .deform(&self.rig, &params)
+            .map_err(|error| SequenceError::Deform { frame: k, error })?;
+        if let Some(v) = d
+            .positions
+            .iter()
+            .position(|p| !p.coords.iter().all(|x| x.is_finite()))
+        {
+            return Err(SequenceError::Deform {
+                frame: k,
+                error: DeformError::Internal(format!("vertex {v} has a non-finite position")),
+            });
+        }
+        if let Some(slit) = &self.slit {
+            d.positions = match self.opened(&params) {
+                Some((_, o)) => unfold_positions(slit, o),
+                None => duplicate(&d.positions, slit),
+            };
+        }
+        Ok((params, d))
     }
 
     /// Bounding spheres over every frame of the scene (all of them, whatever
@@ -331,8 +532,14 @@ impl Prepared {
                     .scene
                     .target_skeleton(&self.rig, &params)
                     .map_err(|error| SequenceError::Deform { frame: k, error })?;
+                let spheres = match self.opened(&params) {
+                    Some((slit, o)) => {
+                        self.unfolded_spheres(slit, &unfold_positions(slit, o), o, step)
+                    }
+                    None => self.frame_spheres(&c, step),
+                };
                 Ok((
-                    self.frame_spheres(&c, step),
+                    spheres,
                     crate::scene::point_moments(&c),
                     c[0],
                     c[c.len() - 1],
@@ -348,11 +555,11 @@ impl Prepared {
         Ok((spheres, crate::scene::plane_view(&m, &first, &last)))
     }
 
-    /// The overlay lines of a deformed frame.
-    fn overlay(&self, d: &Deformed) -> Vec<Polyline> {
+    /// The overlay lines of a deformed frame (no section loops on an opened frame).
+    fn overlay(&self, d: &Deformed, opened: bool) -> Vec<Polyline> {
         let o = &self.scene.overlay;
         let mut lines = Vec::new();
-        if o.sections > 0 {
+        if o.sections > 0 && !opened {
             let sk = &self.rig.skeleton;
             for i in (0..d.centerline.len()).step_by(o.sections) {
                 let s = &sk.sections[i];
@@ -377,21 +584,10 @@ impl Prepared {
     /// Evaluate, check, write and render one frame.
     fn frame(&self, k: usize, job: &Job) -> Result<FrameOut, SequenceError> {
         let scene = &self.scene;
-        let params: FrameParams = scene.frame(k);
         let t = Instant::now();
-        let d = scene
-            .deform(&self.rig, &params)
-            .map_err(|error| SequenceError::Deform { frame: k, error })?;
-        if let Some(v) = d
-            .positions
-            .iter()
-            .position(|p| !p.coords.iter().all(|x| x.is_finite()))
-        {
-            return Err(SequenceError::Deform {
-                frame: k,
-                error: DeformError::Internal(format!("vertex {v} has a non-finite position")),
-            });
-        }
+        let (params, d) = self.deform_frame(k)?;
+        let opened = self.opened(&params);
+        let triangles = self.output_triangles();
         let mut timings = FrameTimings {
             deform: ms(t),
             ..FrameTimings::default()
@@ -413,7 +609,7 @@ impl Prepared {
         } else {
             let t = Instant::now();
             if scene.outputs.frame_meshes {
-                let bytes = mesh_glb_bytes(&d.positions, &self.mesh.triangles);
+                let bytes = mesh_glb_bytes(&d.positions, triangles);
                 write_atomic(&mesh_path, &bytes).map_err(io_err(&mesh_path))?;
             }
             timings.write = ms(t);
@@ -422,7 +618,7 @@ impl Prepared {
                 new_faces = Some(intersect::new_self_intersecting_faces_from(
                     rest,
                     &d.positions,
-                    &self.mesh.triangles,
+                    triangles,
                 ));
                 timings.self_intersection_audit = ms(t);
             }
@@ -432,17 +628,20 @@ impl Prepared {
                 let spheres = match &job.sequence_spheres {
                     Some(s) => s,
                     None => {
-                        own = self.frame_spheres(&d.centerline, 1);
+                        own = match opened {
+                            Some((slit, o)) => self.unfolded_spheres(slit, &d.positions, o, 1),
+                            None => self.frame_spheres(&d.centerline, 1),
+                        };
                         &own
                     }
                 };
-                let camera = scene.camera(k, spheres, job.plane);
+                let camera = scene.camera(k, spheres, job.view);
                 let settings = scene.render_settings_at(k, self.rest_curvature);
                 let image = render::render(
                     &d.positions,
-                    &self.mesh.triangles,
+                    triangles,
                     None,
-                    &self.overlay(&d),
+                    &self.overlay(&d, opened.is_some()),
                     &camera,
                     &settings,
                 )
@@ -479,6 +678,7 @@ impl Prepared {
             target: params.target_json(),
             twist_degrees: params.twist_degrees,
             stretch: params.stretch,
+            opening: params.opening,
             rcc: if violates { "violated" } else { "ok" },
             worst_rcc: s.worst_rcc,
             worst_rcc_at: s.worst_at,
@@ -536,9 +736,14 @@ impl Prepared {
         }
         let name = &scene.name;
         let o = &scene.outputs;
-        let rest = &self.mesh.positions;
-        let triangles = &self.mesh.triangles;
+        let rest = self.output_rest();
+        let triangles = self.output_triangles();
         let mut sequence_files = Vec::new();
+        if let Some(slit) = &self.slit {
+            let path = out.join(format!("{name}_index_map.json"));
+            let text = serde_json::to_string(&index_map_json(slit)).expect("plain JSON");
+            write_atomic(&path, text.as_bytes()).map_err(io_err(&path))?;
+        }
 
         // Single-file outputs: only for a full render.
         let morph_path = out.join(format!("{name}.glb"));
@@ -556,9 +761,15 @@ impl Prepared {
         let contact = full && images && o.contact_sheet;
         let thumb_width = contact.then_some(if n <= 64 { 320 } else { 160 });
 
-        let (sequence_spheres, plane) = if images {
+        let (sequence_spheres, view) = if images {
             let (s, plane) = self.sequence_framing()?;
-            ((!scene.frames_each_frame()).then_some(s), plane)
+            let unfold_view = matches!(&scene.camera,
+                crate::scene::raw::RawCamera::Auto(a) if a.view == crate::scene::raw::RawView::Unfold);
+            let view = match &self.slit {
+                Some(slit) if unfold_view => Some((slit.view_direction(), slit.across_direction())),
+                _ => plane,
+            };
+            ((!scene.frames_each_frame()).then_some(s), view)
         } else {
             (None, None)
         };
@@ -568,7 +779,7 @@ impl Prepared {
             keep_positions: morph.is_some() || pc2.is_some(),
             thumb_width,
             sequence_spheres,
-            plane,
+            view,
         };
 
         let t_frames = Instant::now();
@@ -684,6 +895,22 @@ impl Prepared {
             "mesh": self.mesh_name,
             "vertices": self.mesh.positions.len(),
             "faces": self.mesh.triangles.len(),
+            "output_vertices": self.out_rest.len(),
+            "unfold": self.slit.as_ref().map(|slit| json!({
+                "vertices_in": slit.input_vertex_count(),
+                "vertices_out": slit.output_vertex_count(),
+                "duplicated_vertices": slit.duplicated_vertices(),
+                "slit_faces": slit.slit_faces().iter().filter(|&&f| f).count(),
+                "slit_choice": match scene.unfold.as_ref().map(|u| u.slit) {
+                    Some(SlitChoice::Degrees(_)) => "angle",
+                    _ => "least-curvature",
+                },
+                "slit_angle_degrees": (slit.slit_angle_degrees() * 1e3).round() / 1e3,
+                "mean_radius": slit.mean_radius(),
+                "view_direction": slit.view_direction().as_slice(),
+                "across_direction": slit.across_direction().as_slice(),
+                "index_map": format!("{}_index_map.json", scene.name),
+            })),
             "frame_count": scene.frames,
             "fps": scene.fps,
             "range": [range.start(), range.end()],
@@ -717,13 +944,14 @@ impl Prepared {
             "timings_ms": {
                 "load": self.load_ms,
                 "rig": self.rig_ms,
+                "slit": self.slit_ms,
                 "frames_wall": s.frames_ms,
                 "deform_sum": sum(&|t| t.deform),
                 "render_sum": sum(&|t| t.render),
                 "write_sum": sum(&|t| t.write),
                 "self_intersection_audit_sum": sum(&|t| t.self_intersection_audit),
                 "sequence_files": s.finish_ms,
-                "total": s.total_ms + self.load_ms + self.rig_ms,
+                "total": s.total_ms + self.load_ms + self.rig_ms + self.slit_ms,
             },
             "frames": s.records,
         })
@@ -743,4 +971,24 @@ fn write_png_rgba8(path: &Path, img: &RgbaImage) -> Result<(), SequenceError> {
             .map_err(std::io::Error::other)
     })
     .map_err(io_err(path))
+}
+
+/// The index map of a slit as written to `<scene>_index_map.json` (and by
+/// `tubemorph unfold --index-map`): `{vertices_in, vertices_out,
+/// duplicated_vertices, index_map: [[v], [v, dup], …], duplicates: [[v, dup], …]}`.
+pub fn index_map_json(slit: &Slit) -> Value {
+    let duplicates: Vec<[u32; 2]> = slit
+        .index_map()
+        .iter()
+        .enumerate()
+        .filter(|(_, m)| m.len() > 1)
+        .map(|(v, m)| [v as u32, m[1]])
+        .collect();
+    json!({
+        "vertices_in": slit.input_vertex_count(),
+        "vertices_out": slit.output_vertex_count(),
+        "duplicated_vertices": slit.duplicated_vertices(),
+        "index_map": slit.index_map(),
+        "duplicates": duplicates,
+    })
 }
