@@ -1169,3 +1169,56 @@ fn issue_6_unfolding_needs_a_straight_tube_where_it_opens() {
         .to_string();
     assert!(msg.starts_with("u.ron:6:5: "), "{msg}");
 }
+
+/// Issue 6: `Geodesic` and `Path` targets in scenes, with keyframed t.
+#[test]
+fn issue_6_geodesic_path_targets_in_scenes() {
+    use tubemorph::curve::Target;
+    use tubemorph::scene::{FrameTarget, Scene};
+    let text = r#"Scene(
+        mesh: Cuboid(rings: 40),
+        frames: 21,
+        target: Path(through: [Source, Line(), Arc(radius: 30.0)], t: Keys([(1, 0.0), (21, 2.0)], Linear), method: Bishop),
+    )"#;
+    let scene = Scene::parse(text, std::path::Path::new("path.ron")).unwrap();
+    let geodesic = |k: usize| match scene.frame(k).target {
+        FrameTarget::Plain(Target::Geodesic { from, to, t, .. }, _) => (*from, *to, t),
+        other => panic!("frame {k}: {other:?}"),
+    };
+    let (from, to, t) = geodesic(1);
+    assert_eq!((from, to, t), (Target::Source, Target::Line(), 0.0));
+    let (from, to, t) = geodesic(6);
+    assert_eq!((from, to), (Target::Source, Target::Line()));
+    assert!((t - 0.5).abs() < 1e-12);
+    let (from, to, t) = geodesic(16);
+    assert_eq!((from, to), (Target::Line(), Target::Arc { radius: 30.0 }));
+    assert!((t - 0.5).abs() < 1e-12);
+    let (_, to, t) = geodesic(21);
+    assert_eq!((to, t), (Target::Arc { radius: 30.0 }, 1.0));
+
+    let single = r#"Scene(mesh: Cuboid(rings: 40), frames: 5, target: Geodesic(from: Source, to: Line(), t: Keys([(1, 0.0), (5, 1.0)], Linear)))"#;
+    let scene = Scene::parse(single, std::path::Path::new("g.ron")).unwrap();
+    assert!(
+        matches!(scene.frame(3).target, FrameTarget::Plain(Target::Geodesic { t, .. }, _) if (t - 0.5).abs() < 1e-12)
+    );
+
+    for (bad, needle) in [
+        (
+            r#"Scene(mesh: Cuboid(), frames: 5, target: Path(through: [Line(), Source], t: 1.5))"#,
+            "[0, 1]",
+        ),
+        (
+            r#"Scene(mesh: Cuboid(), frames: 5, target: Path(through: [Line()], t: 0.0))"#,
+            "at least 2",
+        ),
+        (
+            r#"Scene(mesh: Cuboid(), frames: 5, target: Geodesic(from: Line(), to: Source, t: 2.0))"#,
+            "[0, 1]",
+        ),
+    ] {
+        let e = Scene::parse(bad, std::path::Path::new("bad.ron"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("bad.ron:1:") && e.contains(needle), "{e}");
+    }
+}

@@ -20,7 +20,7 @@
 //! | `mesh` | `File("path/relative/to/scene.obj")`, or a built-in: `Snake(..)`, `Colon(..)`, `Cuboid(..)`, `Hose(..)` (see [`builtin`]; every parameter optional) |
 //! | `skeleton` | `(sections: N, ends: ((x,y,z), (x,y,z)), centerline: "file.txt", max_iterations: N, epsilon_factor: 0.1)` (automatic) |
 //! | `frames`, `fps` | frame count, numbered from 1; frames per second (24) |
-//! | `target` | `Line()`, `Arc(radius: T)`, `Helix(radius: T, pitch: T)`, `Sine(amplitude: T, wavelength: T)`, `Spline(points: [(x,y,z), …])`, `Polyline(file: "c.txt")`, `Source`, or `Morph(from: …, to: …, amount: T)` (a length-preserving shape-space path between two of those, [`morph_curves`]) |
+//! | `target` | `Line()`, `Arc(radius: T)`, `Helix(radius: T, pitch: T)`, `Sine(amplitude: T, wavelength: T)`, `Spline(points: [(x,y,z), …])`, `Polyline(file: "c.txt")`, `Source`, `Morph(from: …, to: …, amount: T)` (a length-preserving shape-space path between two of those, [`morph_curves`]), `Geodesic(from: …, to: …, t: T, method: Srvf \| Bishop, align: true)` ([`crate::curve::geodesic`]), or `Path(through: [A, B, C, …], t: T, method, align)` (geodesics through the targets in turn, `t` from 0 to n − 1) |
 //! | `twist` | T: total degrees from the first to the last section, linear in arc length (0) |
 //! | `stretch` | T: target length / source length (1) |
 //! | `allow_folding` | write frames that violate the RCC instead of refusing them (false) |
@@ -193,6 +193,13 @@ impl TargetTrack {
 #[derive(Clone, Debug, PartialEq)]
 pub enum SceneTarget {
     Plain(TargetTrack),
+    /// Shape-space geodesics through `through` in turn; `t` from 0 to n − 1.
+    Path {
+        through: Vec<TargetTrack>,
+        t: Track,
+        method: crate::curve::target::GeodesicMethod,
+        align: bool,
+    },
     /// A length-preserving path from `from` (amount 0) to `to` (amount 1).
     Morph {
         from: TargetTrack,
@@ -436,7 +443,9 @@ impl Scene {
                     target: Target::Source,
                     resolved: ResolvedTarget::Source,
                 },
-                RawTarget::Morph { .. } => unreachable!("nested Morph is rejected while parsing"),
+                RawTarget::Morph { .. } | RawTarget::Geodesic { .. } | RawTarget::Path { .. } => {
+                    unreachable!("nested Morph, Geodesic or Path is rejected while parsing")
+                }
             })
         };
         let target = match &raw.target {
@@ -445,6 +454,41 @@ impl Scene {
                 to: plain(to)?,
                 amount: amount.clone(),
             },
+            RawTarget::Geodesic {
+                from,
+                to,
+                t,
+                method,
+                align,
+            } => SceneTarget::Path {
+                through: vec![plain(from)?, plain(to)?],
+                t: t.clone(),
+                method: *method,
+                align: *align,
+            },
+            RawTarget::Path {
+                through,
+                t,
+                method,
+                align,
+            } => {
+                let n = through.len() as f64 - 1.0;
+                let (lo, hi) = t.range();
+                if lo < 0.0 || hi > n {
+                    return Err(at(
+                        raw::find_identifier(text, "Path", None, false).unwrap_or(0),
+                        format!(
+                            "Path t must stay in [0, {n}] (0 is the first target, {n} the last)"
+                        ),
+                    ));
+                }
+                SceneTarget::Path {
+                    through: through.iter().map(&plain).collect::<Result<_, _>>()?,
+                    t: t.clone(),
+                    method: *method,
+                    align: *align,
+                }
+            }
             other => SceneTarget::Plain(plain(other)?),
         };
         let unfold = match &raw.unfold {
@@ -545,6 +589,32 @@ impl Scene {
                 to: to.at(f),
                 amount: amount.value_at(f),
             },
+            SceneTarget::Path {
+                through,
+                t,
+                method,
+                align,
+            } => {
+                let n = through.len() - 1;
+                let tv = t.value_at(f).clamp(0.0, n as f64);
+                let k = (tv.floor() as usize).min(n - 1);
+                let (from, to) = (through[k].at(f), through[k + 1].at(f));
+                let target = Target::Geodesic {
+                    from: Box::new(from.0),
+                    to: Box::new(to.0),
+                    t: tv - k as f64,
+                    method: *method,
+                    align: *align,
+                };
+                let resolved = ResolvedTarget::Geodesic {
+                    from: Box::new(from.1),
+                    to: Box::new(to.1),
+                    t: tv - k as f64,
+                    method: *method,
+                    align: *align,
+                };
+                FrameTarget::Plain(target, resolved)
+            }
         };
         FrameParams {
             frame,
@@ -810,6 +880,12 @@ fn check_straight_when_open(
                 return Err((
                     "target",
                     why("the target must be Line(), or a Morph(…, to: Line(), amount: …) that reaches 1 where opening > 0".into()),
+                ))
+            }
+            SceneTarget::Path { .. } => {
+                return Err((
+                    "target",
+                    why("a Geodesic or Path target is not straight; use Line() or a Morph(…, to: Line(), …) where the tube opens".into()),
                 ))
             }
             SceneTarget::Morph { from, to, amount } => {

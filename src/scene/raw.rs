@@ -157,6 +157,35 @@ pub enum RawTarget {
         #[serde(deserialize_with = "unit_interval_track")]
         amount: Track,
     },
+    /// A point on the shape-space geodesic from `from` (t = 0) to `to`
+    /// (t = 1), see [`crate::curve::geodesic`].
+    Geodesic {
+        #[serde(deserialize_with = "basic_target")]
+        from: Box<RawTarget>,
+        #[serde(deserialize_with = "basic_target")]
+        to: Box<RawTarget>,
+        #[serde(deserialize_with = "unit_interval_track")]
+        t: Track,
+        #[serde(default)]
+        method: crate::curve::target::GeodesicMethod,
+        #[serde(default = "yes")]
+        align: bool,
+    },
+    /// Geodesics through several targets in turn: `t` runs from 0 (the
+    /// first) to n − 1 (the last), e.g. `Path(through: [Source, Line(), Sine(..)], t: ..)`.
+    Path {
+        #[serde(deserialize_with = "basic_targets")]
+        through: Vec<RawTarget>,
+        t: Track,
+        #[serde(default)]
+        method: crate::curve::target::GeodesicMethod,
+        #[serde(default = "yes")]
+        align: bool,
+    },
+}
+
+fn yes() -> bool {
+    true
 }
 
 /// The camera.
@@ -654,12 +683,38 @@ fn spline_points<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<Vec3>, D::Error>
 
 fn basic_target<'de, D: Deserializer<'de>>(d: D) -> Result<Box<RawTarget>, D::Error> {
     let t = RawTarget::deserialize(d)?;
-    if matches!(t, RawTarget::Morph { .. }) {
+    if !t.is_basic() {
         return Err(D::Error::custom(
-            "the ends of a Morph must be plain targets (Line(), Arc, Helix, Sine, Spline, Polyline, Source), not another Morph",
+            "the ends of a Morph, Geodesic or Path must be plain targets (Line(), Arc, Helix, Sine, Spline, Polyline, Source)",
         ));
     }
     Ok(Box::new(t))
+}
+
+fn basic_targets<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<RawTarget>, D::Error> {
+    let v = Vec::<RawTarget>::deserialize(d)?;
+    if v.len() < 2 {
+        return Err(D::Error::custom(format!(
+            "a Path needs at least 2 targets to pass through, got {}",
+            v.len()
+        )));
+    }
+    if v.iter().any(|t| !t.is_basic()) {
+        return Err(D::Error::custom(
+            "a Path passes through plain targets (Line(), Arc, Helix, Sine, Spline, Polyline, Source)",
+        ));
+    }
+    Ok(v)
+}
+
+impl RawTarget {
+    /// Not a Morph, Geodesic or Path.
+    fn is_basic(&self) -> bool {
+        !matches!(
+            self,
+            RawTarget::Morph { .. } | RawTarget::Geodesic { .. } | RawTarget::Path { .. }
+        )
+    }
 }
 
 /// Identifiers that may precede `(` in a scene. RON reads a track's
@@ -667,6 +722,8 @@ fn basic_target<'de, D: Deserializer<'de>>(d: D) -> Result<Box<RawTarget>, D::Er
 /// any other name written before a parenthesis.
 const KNOWN_CALLS: &[&str] = &[
     "Scene",
+    "Geodesic",
+    "Path",
     "Some",
     "Keys",
     "File",
