@@ -307,3 +307,59 @@ fn rotating_the_mesh_rotates_the_output() {
     let rms = aligned_rms(&a.positions, &b.positions, &all);
     assert!(rms < 1e-3, "rms {rms}");
 }
+
+#[test]
+fn detached_pieces_follow_their_nearest_section_rigidly() {
+    // A bent tube plus a small box floating beside its middle: the box is not
+    // the tube, so it moves rigidly with the nearest cross section.
+    let tube = procedural::arc_tube(1.0, 5.0, 2.0, 32, 200, true);
+    let mut mesh = tube.mesh.clone();
+    let base = mesh.positions.len() as u32;
+    let mid = tube.axis[100];
+    let corners = [
+        (0.0, 0.0, 0.0),
+        (0.3, 0.0, 0.0),
+        (0.3, 0.3, 0.0),
+        (0.0, 0.3, 0.0),
+        (0.0, 0.0, 0.3),
+        (0.3, 0.0, 0.3),
+        (0.3, 0.3, 0.3),
+        (0.0, 0.3, 0.3),
+    ];
+    for (x, y, z) in corners {
+        mesh.positions.push(mid + Vector3::new(x, y, 2.0 + z));
+    }
+    for f in [
+        [0, 2, 1],
+        [0, 3, 2],
+        [4, 5, 6],
+        [4, 6, 7],
+        [0, 1, 5],
+        [0, 5, 4],
+        [1, 2, 6],
+        [1, 6, 5],
+        [2, 3, 7],
+        [2, 7, 6],
+        [3, 0, 4],
+        [3, 4, 7],
+    ] {
+        mesh.triangles.push(f.map(|i: u32| base + i));
+    }
+    let rig = rig(&mesh, None);
+    assert_eq!(rig.stats.rigid_vertices, 8);
+    let out = rig.deform(&target("Line()"), &no_twist, 1.0).unwrap();
+    let b = base as usize;
+    for i in 0..8 {
+        for j in 0..8 {
+            let before = (mesh.positions[b + i] - mesh.positions[b + j]).norm();
+            let after = (out.positions[b + i] - out.positions[b + j]).norm();
+            assert!((before - after).abs() < 1e-9, "box not rigid");
+        }
+    }
+    // It stays beside the straightened tube, at its distance from the centerline.
+    let index = tubemorph::mesh::spatial::PointIndex::new(
+        &tubemorph::curve::polyline::resample_uniform(&out.centerline, 2000),
+    );
+    let d = index.nearest(&out.positions[b]).unwrap().1;
+    assert!((d - 2.0).abs() < 0.1, "distance {d}");
+}
