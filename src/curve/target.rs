@@ -368,7 +368,9 @@ impl ResolvedTarget {
                 let (a, l) = (*amplitude, *wavelength);
                 // Dense sampling in x, then uniform in arc length. Arc length ≥ x,
                 // so x up to `length` always covers it.
-                let dense = (n * 16).max(1024);
+                // At least 64 samples per wavelength (capped), so short wavelengths do not alias.
+                let per_wave = (64.0 * length / l).ceil().min(2.0e6) as usize;
+                let dense = (n * 16).max(1024).max(per_wave);
                 let pts: Vec<Point3<f64>> = (0..=dense)
                     .map(|k| {
                         let x = length * k as f64 / dense as f64;
