@@ -54,6 +54,48 @@ fn main() {
             )
             .mesh,
         ),
+        (
+            "tight arc R1.3 capped",
+            procedural::arc_tube(1.0, 1.3, 2.5, 48, 300, true).mesh,
+        ),
+        (
+            "elliptic arc",
+            procedural::sweep_tube(
+                &procedural::sample_curve(
+                    &|a| Point3::new(6.0 * (a * 2.0).sin(), 6.0 * (1.0 - (a * 2.0).cos()), 0.0),
+                    2000,
+                ),
+                &|_, th| 1.0 / ((th.cos() / 1.5).powi(2) + (th.sin() / 0.7).powi(2)).sqrt(),
+                48,
+                300,
+                true,
+            )
+            .mesh,
+        ),
+        (
+            "square bar straight",
+            procedural::sweep_tube(
+                &[Point3::origin(), Point3::new(12.0, 0.0, 0.0)],
+                &|_, th| 1.0 / th.cos().abs().max(th.sin().abs()),
+                4 * 12,
+                200,
+                true,
+            )
+            .mesh,
+        ),
+        ("jittered helix", {
+            let mut m = procedural::helix_tube(0.5, 2.5, 3.0, 1.5, 40, 500, true).mesh;
+            let mut st = 12345u64;
+            for p in &mut m.positions {
+                for c in 0..3 {
+                    st = st
+                        .wrapping_mul(6364136223846793005)
+                        .wrapping_add(1442695040888963407);
+                    p[c] += ((st >> 33) as f64 / (1u64 << 31) as f64 - 0.5) * 0.02;
+                }
+            }
+            m
+        }),
         ("mm far away arc", {
             let mut m = procedural::arc_tube(12.0, 60.0, 2.0, 48, 300, true).mesh;
             for p in &mut m.positions {
