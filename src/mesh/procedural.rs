@@ -101,7 +101,14 @@ pub fn arc_tube(
     rings: usize,
     capped: bool,
 ) -> ProceduralTube {
-    let axis = sample_curve(
+    let axis = arc_axis(bend_radius, angle, 4000);
+    sweep_tube(&axis, &|_, _| radius, around, rings, capped)
+}
+
+/// `samples` points of a circular arc of `bend_radius` through `angle`
+/// radians, from the origin heading +x and bending toward +y.
+fn arc_axis(bend_radius: f64, angle: f64, samples: usize) -> Vec<Point3<f64>> {
+    sample_curve(
         &|a| {
             let phi = a * angle;
             Point3::new(
@@ -110,9 +117,29 @@ pub fn arc_tube(
                 0.0,
             )
         },
-        4000,
-    );
-    sweep_tube(&axis, &|_, _| radius, around, rings, capped)
+        samples,
+    )
+}
+
+/// A radius profile r(s, θ) = radius · (1 + height · Σ exp(−(Δs/ws)² − (Δθ/wθ)²))
+/// with Gaussian bumps at `(s₀, θ₀)`.
+fn gaussian_bumps(
+    radius: f64,
+    bumps: &'static [(f64, f64)],
+    height: f64,
+    ws: f64,
+    wt: f64,
+) -> impl Fn(f64, f64) -> f64 {
+    move |s: f64, th: f64| {
+        let mut r = radius;
+        for &(s0, th0) in bumps {
+            let ds = (s - s0) / ws;
+            let dt =
+                ((th - th0 + std::f64::consts::PI).rem_euclid(TAU) - std::f64::consts::PI) / wt;
+            r += height * radius * (-(ds * ds + dt * dt)).exp();
+        }
+        r
+    }
 }
 
 /// A circular tube along a helix of `helix_radius` and `pitch` (rise per turn) for `turns` turns.
@@ -148,17 +175,7 @@ pub fn s_bend_bumpy(
     capped: bool,
 ) -> ProceduralTube {
     let angle = std::f64::consts::FRAC_PI_2;
-    let arc1 = sample_curve(
-        &|a| {
-            let phi = a * angle;
-            Point3::new(
-                bend_radius * phi.sin(),
-                bend_radius * (1.0 - phi.cos()),
-                0.0,
-            )
-        },
-        2000,
-    );
+    let arc1 = arc_axis(bend_radius, angle, 2000);
     let end1 = *arc1.last().unwrap();
     let arc2 = sample_curve(
         &|a| {
@@ -173,16 +190,13 @@ pub fn s_bend_bumpy(
     );
     let mut axis = arc1;
     axis.extend(arc2.into_iter().skip(1));
-    let bumps = move |s: f64, th: f64| {
-        let mut r = radius;
-        for (s0, th0) in [(0.2, 0.5), (0.45, 2.5), (0.7, 4.0), (0.85, 1.2)] {
-            let ds = (s - s0) / 0.04;
-            let dt =
-                ((th - th0 + std::f64::consts::PI).rem_euclid(TAU) - std::f64::consts::PI) / 0.35;
-            r += 0.15 * radius * (-(ds * ds + dt * dt)).exp();
-        }
-        r
-    };
+    let bumps = gaussian_bumps(
+        radius,
+        &[(0.2, 0.5), (0.45, 2.5), (0.7, 4.0), (0.85, 1.2)],
+        0.15,
+        0.04,
+        0.35,
+    );
     sweep_tube(&axis, &bumps, around, rings, capped)
 }
 
@@ -195,16 +209,13 @@ pub fn straight_bumpy(
     capped: bool,
 ) -> ProceduralTube {
     let axis = [Point3::origin(), Point3::new(length, 0.0, 0.0)];
-    let bumps = move |s: f64, th: f64| {
-        let mut r = radius;
-        for (s0, th0) in [(0.15, 0.0), (0.5, 2.0), (0.95, 0.0)] {
-            let ds = (s - s0) / 0.03;
-            let dt =
-                ((th - th0 + std::f64::consts::PI).rem_euclid(TAU) - std::f64::consts::PI) / 0.3;
-            r += 0.2 * radius * (-(ds * ds + dt * dt)).exp();
-        }
-        r
-    };
+    let bumps = gaussian_bumps(
+        radius,
+        &[(0.15, 0.0), (0.5, 2.0), (0.95, 0.0)],
+        0.2,
+        0.03,
+        0.3,
+    );
     sweep_tube(&axis, &bumps, around, rings, capped)
 }
 

@@ -126,7 +126,11 @@ pub fn to_rgba8(image: &Image) -> RgbaImage {
     out
 }
 
-fn write_rgba8_png(path: &Path, img: &RgbaImage) -> Result<(), RenderError> {
+/// Write an 8-bit sRGB RGBA image as PNG, atomically.
+///
+/// # Errors
+/// [`RenderError::Output`] naming the file.
+pub fn write_rgba8_png(path: &Path, img: &RgbaImage) -> Result<(), RenderError> {
     write_atomic_with(path, |w| {
         image::codecs::png::PngEncoder::new(w)
             .write_image(

@@ -748,24 +748,22 @@ const KNOWN_CALLS: &[&str] = &[
     "Degrees",
 ];
 
-/// The first `Name(` in `text` (outside strings and comments) whose name is
-/// not one the scene format uses: `(byte offset, name)`.
-pub(crate) fn check_call_names(text: &str) -> Option<(usize, String)> {
-    let b = text.as_bytes();
-    let mut i = 0;
-    while i < b.len() {
-        let c = b[i];
-        if c == b'/' && b.get(i + 1) == Some(&b'/') {
+/// If a comment or string starts at `i`, the index just past it.
+fn skip_comment_or_string(b: &[u8], mut i: usize) -> Option<usize> {
+    match (b[i], b.get(i + 1)) {
+        (b'/', Some(b'/')) => {
             while i < b.len() && b[i] != b'\n' {
                 i += 1;
             }
-        } else if c == b'/' && b.get(i + 1) == Some(&b'*') {
+        }
+        (b'/', Some(b'*')) => {
             i += 2;
             while i + 1 < b.len() && !(b[i] == b'*' && b[i + 1] == b'/') {
                 i += 1;
             }
             i += 2;
-        } else if c == b'"' {
+        }
+        (b'"', _) => {
             i += 1;
             while i < b.len() && b[i] != b'"' {
                 if b[i] == b'\\' {
@@ -774,6 +772,21 @@ pub(crate) fn check_call_names(text: &str) -> Option<(usize, String)> {
                 i += 1;
             }
             i += 1;
+        }
+        _ => return None,
+    }
+    Some(i)
+}
+
+/// The first `Name(` in `text` (outside strings and comments) whose name is
+/// not one the scene format uses: `(byte offset, name)`.
+pub(crate) fn check_call_names(text: &str) -> Option<(usize, String)> {
+    let b = text.as_bytes();
+    let mut i = 0;
+    while i < b.len() {
+        let c = b[i];
+        if let Some(next) = skip_comment_or_string(b, i) {
+            i = next;
         } else if c.is_ascii_alphabetic() || c == b'_' {
             let start = i;
             while i < b.len() && (b[i].is_ascii_alphanumeric() || b[i] == b'_') {
@@ -809,25 +822,8 @@ pub(crate) fn find_identifier(
     let mut i = 0;
     while i < b.len() {
         let c = b[i];
-        if c == b'/' && b.get(i + 1) == Some(&b'/') {
-            while i < b.len() && b[i] != b'\n' {
-                i += 1;
-            }
-        } else if c == b'/' && b.get(i + 1) == Some(&b'*') {
-            i += 2;
-            while i + 1 < b.len() && !(b[i] == b'*' && b[i + 1] == b'/') {
-                i += 1;
-            }
-            i += 2;
-        } else if c == b'"' {
-            i += 1;
-            while i < b.len() && b[i] != b'"' {
-                if b[i] == b'\\' {
-                    i += 1;
-                }
-                i += 1;
-            }
-            i += 1;
+        if let Some(next) = skip_comment_or_string(b, i) {
+            i = next;
         } else if matches!(c, b'(' | b'[' | b'{') {
             level += 1;
             i += 1;

@@ -69,7 +69,7 @@ use crate::curve::Target;
 use crate::deform::unfold::{unfold_positions, Slit, SlitChoice, UnfoldError};
 use crate::deform::{DeformError, Deformed, Rig};
 use crate::mesh::{intersect, MeshError, TriMesh};
-use crate::output::atomic::{write_atomic, write_atomic_with};
+use crate::output::atomic::write_atomic;
 use crate::output::gltf::{mesh_glb_bytes, MorphSequenceWriter};
 use crate::output::image::{contact_sheet, frame_file_name, to_rgba8, write_exr, write_png};
 use crate::output::pc2::{yup_to_blender, Pc2Writer};
@@ -959,18 +959,13 @@ impl Prepared {
 }
 
 fn write_png_rgba8(path: &Path, img: &RgbaImage) -> Result<(), SequenceError> {
-    use image::ImageEncoder;
-    write_atomic_with(path, |w| {
-        image::codecs::png::PngEncoder::new(w)
-            .write_image(
-                img.as_raw(),
-                img.width(),
-                img.height(),
-                image::ExtendedColorType::Rgba8,
-            )
-            .map_err(std::io::Error::other)
+    crate::output::image::write_rgba8_png(path, img).map_err(|e| SequenceError::Io {
+        path: path.to_path_buf(),
+        error: std::io::Error::other(match e {
+            RenderError::Output { detail, .. } => detail,
+            other => other.to_string(),
+        }),
     })
-    .map_err(io_err(path))
 }
 
 /// The index map of a slit as written to `<scene>_index_map.json` (and by
