@@ -33,6 +33,8 @@ pub struct RegionSystem {
     pub unknown: Vec<u32>,
     /// Global ids of the region's fixed vertices, `#F`.
     pub fixed: Vec<u32>,
+    /// Rest positions of the fixed vertices, `#F` (the source of each frame's Kabsch fit).
+    pub rest_fixed: Vec<Point3<f64>>,
     /// `Q_UF` as rows: for each unknown `u`, `(fixed index, value)`.
     q_uf: Vec<Vec<(u32, f64)>>,
     factor: Factor,
@@ -41,12 +43,13 @@ pub struct RegionSystem {
 impl RegionSystem {
     /// Assemble and factorize the region's `Q_UU`, `Q_UF`.
     ///
-    /// `unknown` and `fixed` are global vertex ids; `triangles` the region's
+    /// `rest` are the rest positions (`#V`); `unknown` and `fixed` are global vertex ids; `triangles` the region's
     /// sub-mesh (every triangle touching an unknown) with their `terms`.
     ///
     /// # Errors
     /// `DeformError::Internal` if the factorization fails (the matrix is SPD whenever F is non-empty).
     pub fn new(
+        rest: &[Point3<f64>],
         unknown: Vec<u32>,
         fixed: Vec<u32>,
         triangles: &[[u32; 3]],
@@ -167,9 +170,11 @@ impl RegionSystem {
             })?;
             Factor::Sparse(llt)
         };
+        let rest_fixed = fixed.iter().map(|&v| rest[v as usize]).collect();
         Ok(RegionSystem {
             unknown,
             fixed,
+            rest_fixed,
             q_uf,
             factor,
         })

@@ -272,7 +272,8 @@ impl Rig {
                     tris.iter().map(|&f| &terms[f as usize]).collect();
                 let section =
                     nearest_section(&mut unknown.iter().map(|&v| mesh.positions[v as usize]));
-                RegionSystem::new(unknown, boundary, &tri_list, &term_list).map(|r| (r, section))
+                RegionSystem::new(&mesh.positions, unknown, boundary, &tri_list, &term_list)
+                    .map(|r| (r, section))
             })
             .collect();
         let (regions, region_sections): (Vec<RegionSystem>, Vec<usize>) =
@@ -512,9 +513,9 @@ impl Rig {
             .par_iter()
             .zip(self.region_sections.par_iter())
             .map(|(region, &section)| {
-                let from = region.fixed_positions(&self.rest);
+                let from = &region.rest_fixed;
                 let to = region.fixed_positions(&out);
-                let t = fit_rigid(&from, &to).unwrap_or(rigid_motions[section]);
+                let t = fit_rigid(from, &to).unwrap_or(rigid_motions[section]);
                 let g_fixed: Vec<Vector3<f64>> =
                     from.iter().zip(&to).map(|(a, b)| b - t.apply(a)).collect();
                 let g = region.solve(&g_fixed);
