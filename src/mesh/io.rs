@@ -26,11 +26,14 @@
 //! assert!(err.to_string().contains("tri.obj"));
 //! ```
 
+use super::attributes::Attributes;
+use super::io_attributes::{GltfAttributes, ObjAttributes, PlyLayout};
+use super::surface::Surface;
 use super::{MeshError, TriMesh};
-use nalgebra::{Matrix4, Point3, Vector3};
-use std::collections::HashMap;
-use std::io::Write;
+use nalgebra::{Matrix4, Point3};
 use std::path::{Path, PathBuf};
+
+pub use super::write::write_surface;
 
 /// A mesh as read from a file, with what the loader had to do to it.
 #[derive(Clone, Debug)]
@@ -45,11 +48,14 @@ pub struct LoadedMesh {
     pub welded_from: Option<Vec<u32>>,
     /// Notes for the user (welded vertices, skipped non-triangle data, ...).
     pub notes: Vec<String>,
+    /// Texture coordinates, vertex colours and glTF materials, in the mesh's
+    /// vertex and face order (see [`super::attributes`]).
+    pub attributes: Attributes,
 }
 
 /// The mesh file formats, chosen by extension (case-insensitive).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Format {
+pub(super) enum Format {
     Obj,
     Ply,
     Stl,
@@ -58,7 +64,7 @@ enum Format {
     Glb,
 }
 
-fn format_of(path: &Path) -> Option<Format> {
+pub(super) fn format_of(path: &Path) -> Option<Format> {
     let ext = path.extension()?.to_str()?.to_ascii_lowercase();
     Some(match ext.as_str() {
         "obj" => Format::Obj,
@@ -157,6 +163,7 @@ struct Raw {
     triangles: Vec<[u32; 3]>,
     welded_from: Option<Vec<u32>>,
     notes: Vec<String>,
+    attributes: Attributes,
 }
 
 impl Raw {
@@ -185,6 +192,11 @@ impl Raw {
                 path: ctx.path.to_path_buf(),
             });
         }
+        debug_assert_eq!(
+            self.attributes
+                .check(self.positions.len(), self.triangles.len()),
+            Ok(())
+        );
         Ok(LoadedMesh {
             mesh: TriMesh {
                 positions: self.positions,
@@ -193,6 +205,7 @@ impl Raw {
             path: ctx.path.to_path_buf(),
             welded_from: self.welded_from,
             notes: self.notes,
+            attributes: self.attributes,
         })
     }
 }
@@ -221,7 +234,6 @@ fn parse_f64(token: &str) -> Option<f64> {
 
 /// OBJ statements that carry nothing tubemorph needs.
 const OBJ_IGNORED: &[&str] = &[
-    "vt",
     "vn",
     "vp",
     "mtllib",
@@ -268,6 +280,7 @@ fn read_obj(ctx: &Ctx, bytes: &[u8]) -> Result<Raw, MeshError> {
     let mut skipped_elements = 0usize;
     let mut unknown = 0usize;
     let mut first_unknown: Option<(usize, String)> = None;
+    let mut attributes = ObjAttributes::default();
 
     for (line_index, line) in text.lines().enumerate() {
         let line_no = line_index + 1;
@@ -294,7 +307,11 @@ fn read_obj(ctx: &Ctx, bytes: &[u8]) -> Result<Raw, MeshError> {
                     })?;
                 }
                 raw.positions.push(Point3::from(xyz));
+                attributes.vertex(tokens);
             }
+            "vt" => attributes
+                .texcoord(tokens)
+                .map_err(|e| ctx.at_line(line_no, e))?,
             "f" | "fo" => {
                 polygon.clear();
                 for token in tokens {
@@ -323,6 +340,9 @@ fn read_obj(ctx: &Ctx, bytes: &[u8]) -> Result<Raw, MeshError> {
                         return Err(ctx.bad_index(faces, index as u64, raw.positions.len()));
                     }
                     polygon.push(resolved as u32);
+                    attributes
+                        .corner(token, line_no)
+                        .map_err(|e| ctx.at_line(line_no, e))?;
                 }
                 if polygon.len() < 3 {
                     return Err(ctx.at_line(
@@ -331,6 +351,7 @@ fn read_obj(ctx: &Ctx, bytes: &[u8]) -> Result<Raw, MeshError> {
                     ));
                 }
                 raw.push_polygon(&polygon);
+                attributes.end_face();
                 face_of_triangle.resize(raw.triangles.len(), faces as u32);
                 faces += 1;
             }
@@ -364,6 +385,12 @@ fn read_obj(ctx: &Ctx, bytes: &[u8]) -> Result<Raw, MeshError> {
         let index = bad.map_or(0, |i| i as u64 + 1);
         return Err(ctx.bad_index(face_of_triangle[t] as usize, index, n));
     }
+    raw.attributes = attributes.finish(&mut raw.notes).map_err(|(line, index)| {
+        ctx.at_line(
+            line,
+            format!("texture coordinate {index} does not exist (the file has fewer `vt`)"),
+        )
+    })?;
     if skipped_elements > 0 {
         raw.notes.push(format!(
             "skipped {skipped_elements} line/point elements (`l`, `p`): only faces are read"
@@ -505,11 +532,13 @@ fn read_off(ctx: &Ctx, bytes: &[u8]) -> Result<Raw, MeshError> {
 
 // ---------------------------------------------------------------- PLY
 
-/// One PLY element as read by ply-rs-bw: the coordinates of a vertex, or the
+/// One PLY element as read by ply-rs-bw: the coordinates of a vertex (and
+/// its texture coordinates and colour, see [`PlyLayout::slot`]), or the
 /// index list of a face. Other properties are ignored.
 #[derive(Default)]
 struct PlyRecord {
     xyz: [f64; 3],
+    extra: [f64; 6],
     ints: Vec<i32>,
     uints: Vec<u32>,
     other: Vec<i64>,
@@ -522,7 +551,15 @@ impl PlyRecord {
             "x" => 0,
             "y" => 1,
             "z" => 2,
-            _ => return PropertyAccessResult::Ignored,
+            _ => {
+                return match PlyLayout::slot(name) {
+                    Some(k) => {
+                        self.extra[k] = value;
+                        PropertyAccessResult::Set
+                    }
+                    None => PropertyAccessResult::Ignored,
+                }
+            }
         };
         self.xyz[k] = value;
         PropertyAccessResult::Set
@@ -643,6 +680,17 @@ fn read_ply(ctx: &Ctx, bytes: &[u8]) -> Result<Raw, MeshError> {
             None => return Err(ctx.parse(format!("PLY vertex element has no `{axis}` property"))),
         }
     }
+    let layout = PlyLayout::new(
+        &|name| match vertex.properties.get(name).map(|p| &p.data_type) {
+            Some(PropertyType::Scalar(t)) => Some(match t {
+                ScalarType::Char | ScalarType::UChar => 1,
+                ScalarType::Short | ScalarType::UShort => 2,
+                ScalarType::Int | ScalarType::UInt => 4,
+                ScalarType::Float | ScalarType::Double => 0,
+            }),
+            _ => None,
+        },
+    );
     let nv = vertex.count;
     if nv > u32::MAX as usize {
         return Err(ctx.parse(format!(
@@ -678,7 +726,11 @@ fn read_ply(ctx: &Ctx, bytes: &[u8]) -> Result<Raw, MeshError> {
             .read_payload_for_element(&mut reader, element, &header)
             .map_err(ply_error)?;
         match name.as_str() {
-            "vertex" => raw.positions = records.iter().map(|r| Point3::from(r.xyz)).collect(),
+            "vertex" => {
+                raw.positions = records.iter().map(|r| Point3::from(r.xyz)).collect();
+                let extra: Vec<[f64; 6]> = records.iter().map(|r| r.extra).collect();
+                raw.attributes = layout.attributes(&extra);
+            }
             "face" => {
                 for (f, r) in records.iter().enumerate() {
                     polygon.clear();
@@ -760,77 +812,42 @@ fn read_stl(ctx: &Ctx, bytes: &[u8]) -> Result<Raw, MeshError> {
     };
     let triangles = stl_io::create_stl_reader(&mut cursor).map_err(stl_error)?;
 
-    // Weld exactly identical positions (−0 equals +0), in order of first use.
-    let mut raw = Raw::default();
-    let mut welded_from: Vec<u32> = Vec::new();
-    let mut index_of: HashMap<[u32; 3], u32, BitsHasher> = HashMap::default();
+    // Weld exactly identical positions (−0 equals +0), in order of first use:
+    // the corners are a mesh of one vertex per corner, welded exactly.
+    let mut corners = TriMesh::default();
     for t in triangles {
         let t = t.map_err(stl_error)?;
-        let mut tri = [0u32; 3];
-        for (k, v) in t.vertices.iter().enumerate() {
-            let key = v.0.map(|c| (c + 0.0).to_bits());
-            let next = raw.positions.len() as u32;
-            let i = *index_of.entry(key).or_insert(next);
-            if i == next {
-                raw.positions
-                    .push(Point3::new(v.0[0] as f64, v.0[1] as f64, v.0[2] as f64));
-            }
-            tri[k] = i;
-            welded_from.push(i);
+        let first = corners.positions.len() as u32;
+        for v in &t.vertices {
+            corners
+                .positions
+                .push(Point3::new(v.0[0] as f64, v.0[1] as f64, v.0[2] as f64));
         }
-        raw.triangles.push(tri);
+        corners.triangles.push([first, first + 1, first + 2]);
     }
+    let weld = super::weld::Weld::new(&corners, 0.0);
+    let mut raw = Raw {
+        triangles: corners
+            .triangles
+            .iter()
+            .map(|t| t.map(|c| weld.welded_of[c as usize]))
+            .collect(),
+        ..Raw::default()
+    };
     if !raw.triangles.is_empty() {
         notes.insert(
             0,
             format!(
                 "welded {} STL corners into {} vertices (exactly identical positions)",
-                welded_from.len(),
-                raw.positions.len()
+                weld.welded_of.len(),
+                weld.mesh.positions.len()
             ),
         );
     }
-    raw.welded_from = Some(welded_from);
+    raw.positions = weld.mesh.positions;
+    raw.welded_from = Some(weld.welded_of);
     raw.notes = notes;
     Ok(raw)
-}
-
-/// A fast hasher for the coordinate bit patterns of STL corners (SipHash,
-/// the default, dominates STL loading). Mixes with the 64-bit finalizer of
-/// SplitMix64, so clustered coordinates still spread over the table.
-#[derive(Clone, Copy, Default)]
-struct BitsHasher(u64);
-
-impl std::hash::BuildHasher for BitsHasher {
-    type Hasher = BitsHasher;
-    fn build_hasher(&self) -> BitsHasher {
-        BitsHasher(0x9e37_79b9_7f4a_7c15)
-    }
-}
-
-impl std::hash::Hasher for BitsHasher {
-    fn finish(&self) -> u64 {
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-    fn write(&mut self, bytes: &[u8]) {
-        let mut chunks = bytes.chunks_exact(4);
-        for c in &mut chunks {
-            self.write_u32(u32::from_le_bytes([c[0], c[1], c[2], c[3]]));
-        }
-        for &b in chunks.remainder() {
-            self.write_u32(b as u32);
-        }
-    }
-    fn write_u32(&mut self, x: u32) {
-        self.0 = (self.0.rotate_left(23) ^ x as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15);
-    }
-    fn write_usize(&mut self, x: usize) {
-        self.write_u32(x as u32);
-        self.write_u32((x as u64 >> 32) as u32);
-    }
 }
 
 // ---------------------------------------------------------------- glTF
@@ -853,9 +870,7 @@ fn read_gltf(ctx: &Ctx, bytes: &[u8]) -> Result<Raw, MeshError> {
     }
     let gltf_error = |e: gltf::Error| ctx.parse(format!("glTF: {}", one_line(&e.to_string())));
     let gltf::Gltf { document, blob } = gltf::Gltf::from_slice(bytes).map_err(gltf_error)?;
-    let base = ctx.path.parent().filter(|p| !p.as_os_str().is_empty());
-    let buffers = gltf::import_buffers(&document, Some(base.unwrap_or(Path::new("."))), blob)
-        .map_err(gltf_error)?;
+    let buffers = gltf_buffers(ctx, &document, blob)?;
 
     // Roots: the default scene, else the first scene, else all parentless nodes.
     let roots: Vec<gltf::Node> = match document
@@ -875,6 +890,7 @@ fn read_gltf(ctx: &Ctx, bytes: &[u8]) -> Result<Raw, MeshError> {
     };
 
     let mut raw = Raw::default();
+    let mut attributes = GltfAttributes::default();
     let mut skipped: Vec<String> = Vec::new();
     let mut converted = 0usize;
     let mut primitives = 0usize;
@@ -971,6 +987,7 @@ fn read_gltf(ctx: &Ctx, bytes: &[u8]) -> Result<Raw, MeshError> {
                     }
                 };
                 let face_base = raw.triangles.len();
+                let faces = triangles.len();
                 for (f, t) in triangles.into_iter().enumerate() {
                     if let Some(&bad) = t.iter().find(|&&i| i as usize >= count) {
                         return Err(ctx.bad_index(face_base + f, bad as u64, count));
@@ -979,6 +996,11 @@ fn read_gltf(ctx: &Ctx, bytes: &[u8]) -> Result<Raw, MeshError> {
                     raw.triangles
                         .push(if flip { [t[0], t[2], t[1]] } else { t });
                 }
+                attributes
+                    .primitive(&primitive, count, face_base, faces, &|a, dims| {
+                        read_accessor(a, &buffers, dims)
+                    })
+                    .map_err(|d| ctx.parse(format!("glTF {} {d}", label())))?;
                 primitives += 1;
             }
         }
@@ -986,6 +1008,8 @@ fn read_gltf(ctx: &Ctx, bytes: &[u8]) -> Result<Raw, MeshError> {
             stack.push((child, world_from_local, depth + 1));
         }
     }
+    let materials = gltf_materials(ctx, bytes, &document, &buffers)?;
+    raw.attributes = attributes.finish(materials);
     if primitives > 1 {
         raw.notes.push(format!(
             "concatenated {primitives} glTF triangle primitives in scene order"
@@ -1004,6 +1028,110 @@ fn read_gltf(ctx: &Ctx, bytes: &[u8]) -> Result<Raw, MeshError> {
         ));
     }
     Ok(raw)
+}
+
+/// The data of every buffer of a glTF document: the GLB's binary chunk, or
+/// what [`read_uri`] reads.
+fn gltf_buffers(
+    ctx: &Ctx,
+    document: &gltf::Document,
+    mut blob: Option<Vec<u8>>,
+) -> Result<Vec<gltf::buffer::Data>, MeshError> {
+    let mut buffers = Vec::new();
+    for buffer in document.buffers() {
+        let mut data = match buffer.source() {
+            gltf::buffer::Source::Bin => blob.take().ok_or_else(|| {
+                ctx.parse(format!(
+                    "glTF buffer {} refers to the GLB binary chunk, but there is none",
+                    buffer.index()
+                ))
+            })?,
+            gltf::buffer::Source::Uri(uri) => read_uri(ctx, uri)
+                .map_err(|e| ctx.parse(format!("glTF buffer {}: {e}", buffer.index())))?,
+        };
+        if data.len() < buffer.length() {
+            return Err(ctx.parse(format!(
+                "glTF buffer {} declares {} bytes but holds {}",
+                buffer.index(),
+                buffer.length(),
+                data.len()
+            )));
+        }
+        while !data.len().is_multiple_of(4) {
+            data.push(0);
+        }
+        buffers.push(gltf::buffer::Data(data));
+    }
+    Ok(buffers)
+}
+
+/// The bytes a glTF URI refers to: a `data:` URI's (base64), or a file's,
+/// relative to the input's folder. Every file a glTF input refers to
+/// (buffers and images) is read here.
+fn read_uri(ctx: &Ctx, uri: &str) -> Result<Vec<u8>, String> {
+    if let Some(rest) = uri.strip_prefix("data:") {
+        let (_, data) = rest
+            .split_once(',')
+            .ok_or_else(|| "a data: URI without data".to_string())?;
+        if !rest[..rest.len() - data.len()].contains(";base64") {
+            return Err("a data: URI that is not base64".into());
+        }
+        return base64::decode(data).map_err(|e| format!("bad base64 in a data: URI: {e}"));
+    }
+    if uri.contains(':') {
+        return Err(format!(
+            "unsupported URI `{}` (only relative paths and data: URIs)",
+            uri.chars().take(60).collect::<String>()
+        ));
+    }
+    let relative = urlencoding::decode(uri)
+        .map_err(|_| format!("`{uri}` is not a valid percent-encoded path"))?;
+    let base = ctx
+        .path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let path = base.join(&*relative);
+    std::fs::read(&path).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+/// The glTF's materials, textures, samplers and images (images read
+/// through [`read_uri`] or from their buffer views).
+fn gltf_materials(
+    ctx: &Ctx,
+    bytes: &[u8],
+    document: &gltf::Document,
+    buffers: &[gltf::buffer::Data],
+) -> Result<Option<super::attributes::Materials>, MeshError> {
+    if document.materials().len() == 0 {
+        return Ok(None);
+    }
+    // The raw JSON keeps what gltf-json's typed structs would drop (extensions).
+    let json_bytes: std::borrow::Cow<[u8]> = if bytes.starts_with(b"glTF") {
+        gltf::binary::Glb::from_slice(bytes)
+            .map_err(|e| ctx.parse(format!("glTF: {}", one_line(&e.to_string()))))?
+            .json
+    } else {
+        std::borrow::Cow::Borrowed(bytes)
+    };
+    let json: serde_json::Value =
+        serde_json::from_slice(&json_bytes).map_err(|e| ctx.parse(format!("glTF JSON: {e}")))?;
+    let view_bytes = |k: usize| -> Result<Vec<u8>, String> {
+        let view = document
+            .views()
+            .nth(k)
+            .ok_or_else(|| format!("buffer view {k} does not exist"))?;
+        let data = buffers
+            .get(view.buffer().index())
+            .ok_or("missing buffer data")?;
+        view.offset()
+            .checked_add(view.length())
+            .and_then(|end| data.get(view.offset()..end))
+            .map(<[u8]>::to_vec)
+            .ok_or_else(|| format!("buffer view {k} runs past its buffer"))
+    };
+    super::io_attributes::gltf_materials(&json, &view_bytes, &mut |uri| read_uri(ctx, uri))
+        .map_err(|e| ctx.parse(format!("glTF {e}")))
 }
 
 /// Read an accessor's components as f64, `count × dims` values, applying
@@ -1140,8 +1268,10 @@ fn strided(
 
 // ---------------------------------------------------------------- writing
 
-/// Write `positions` with `mesh`'s triangles; the format follows the extension
-/// (.obj, .ply, .glb, .stl, .off). Written to a temporary file and renamed.
+/// Write `positions` with `mesh`'s triangles and nothing else; the format
+/// follows the extension (.obj, .ply, .glb, .stl, .off). Written to a
+/// temporary file and renamed. [`write_surface`] also writes the input's
+/// attributes.
 ///
 /// `positions`: `#V`, one per vertex of `mesh` (e.g. a deformed frame);
 /// `mesh.triangles`: `#F`. OBJ, OFF (shortest round-trip decimal) and PLY
@@ -1168,78 +1298,7 @@ pub fn write_mesh(
         positions.len(),
         mesh.positions.len()
     );
-    let unsupported = || MeshError::UnsupportedWriteFormat {
-        path: path.to_path_buf(),
-    };
-    let format = format_of(path).ok_or_else(unsupported)?;
-    let triangles = &mesh.triangles;
-    let result = match format {
-        Format::Obj => crate::output::atomic::write_atomic_with(path, |w| {
-            writeln!(w, "# written by tubemorph")?;
-            for p in positions {
-                writeln!(w, "v {} {} {}", p.x, p.y, p.z)?;
-            }
-            for t in triangles {
-                writeln!(w, "f {} {} {}", t[0] + 1, t[1] + 1, t[2] + 1)?;
-            }
-            Ok(())
-        }),
-        Format::Off => crate::output::atomic::write_atomic_with(path, |w| {
-            writeln!(w, "OFF\n{} {} 0", positions.len(), triangles.len())?;
-            for p in positions {
-                writeln!(w, "{} {} {}", p.x, p.y, p.z)?;
-            }
-            for t in triangles {
-                writeln!(w, "3 {} {} {}", t[0], t[1], t[2])?;
-            }
-            Ok(())
-        }),
-        Format::Ply => crate::output::atomic::write_atomic_with(path, |w| {
-            write!(
-                w,
-                "ply\nformat binary_little_endian 1.0\ncomment written by tubemorph\n\
-                 element vertex {}\nproperty double x\nproperty double y\nproperty double z\n\
-                 element face {}\nproperty list uchar uint vertex_indices\nend_header\n",
-                positions.len(),
-                triangles.len()
-            )?;
-            for p in positions {
-                for c in [p.x, p.y, p.z] {
-                    w.write_all(&c.to_le_bytes())?;
-                }
-            }
-            for t in triangles {
-                w.write_all(&[3u8])?;
-                for i in t {
-                    w.write_all(&i.to_le_bytes())?;
-                }
-            }
-            Ok(())
-        }),
-        Format::Stl => crate::output::atomic::write_atomic_with(path, |w| {
-            let stl = triangles.iter().map(|t| {
-                let [a, b, c] = t.map(|i| positions[i as usize]);
-                let n = (b - a).cross(&(c - a));
-                let n = n.try_normalize(0.0).unwrap_or_else(Vector3::zeros);
-                let vertex =
-                    |p: Point3<f64>| stl_io::Vertex::new([p.x as f32, p.y as f32, p.z as f32]);
-                stl_io::Triangle {
-                    normal: stl_io::Normal::new([n.x as f32, n.y as f32, n.z as f32]),
-                    vertices: [vertex(a), vertex(b), vertex(c)],
-                }
-            });
-            stl_io::write_stl(w, stl)
-        }),
-        Format::Glb => crate::output::atomic::write_atomic(
-            path,
-            &crate::output::gltf::mesh_glb_bytes(positions, triangles),
-        ),
-        Format::Gltf => return Err(unsupported()),
-    };
-    result.map_err(|error| MeshError::Io {
-        path: path.to_path_buf(),
-        error,
-    })
+    write_surface(path, &Surface::plain(mesh), positions)
 }
 
 #[cfg(test)]

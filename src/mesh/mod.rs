@@ -6,18 +6,25 @@
 //! non-manifold edges; [`operators`] builds the cotangent Laplacian and the
 //! mixed Voronoi mass matrix used by the bending-energy solve.
 
+pub mod attributes;
 pub mod intersect;
 pub mod io;
+pub(crate) mod io_attributes;
 pub mod operators;
 pub mod procedural;
 pub mod spatial;
+pub mod surface;
 pub mod topology;
+pub mod weld;
+mod write;
 
 use nalgebra::{Point3, Vector3};
 use std::path::PathBuf;
 
-pub use io::{load_mesh, write_mesh, LoadedMesh};
+pub use io::{load_mesh, write_mesh, write_surface, LoadedMesh};
+pub use surface::Surface;
 pub use topology::{analyze, MeshReport};
+pub use weld::Weld;
 
 /// An indexed triangle mesh in f64.
 #[derive(Clone, Debug, Default, PartialEq)]

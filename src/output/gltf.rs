@@ -24,12 +24,15 @@
 //! Positions must be finite: glTF bounds cannot hold NaN or infinity (the
 //! mesh loader refuses such input, and the deformation never makes it).
 
+use crate::mesh::attributes::{Component, ImageSource, Materials};
+use crate::mesh::surface::Surface;
+use crate::mesh::TriMesh;
 use gltf_json as json;
 use json::validation::{Checked, USize64};
 use json::Index;
 use nalgebra::{Point3, Vector3};
 use std::collections::BTreeMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 const GENERATOR: &str = concat!("tubemorph ", env!("CARGO_PKG_VERSION"));
 
@@ -65,12 +68,70 @@ pub struct DebugPolyline {
 #[track_caller]
 pub fn mesh_glb_bytes(positions: &[Point3<f64>], triangles: &[[u32; 3]]) -> Vec<u8> {
     check_indices(positions.len(), triangles);
+    surface_glb_bytes(&plain_surface(positions, triangles), positions, "mesh")
+}
+
+fn plain_surface(positions: &[Point3<f64>], triangles: &[[u32; 3]]) -> Surface {
+    Surface::plain(&TriMesh {
+        positions: vec![Point3::origin(); positions.len()],
+        triangles: triangles.to_vec(),
+    })
+}
+
+/// A GLB holding `positions` (`#V`) on `surface`: its per-vertex layout
+/// ([`Surface::layout`]), f32 positions, normals smooth over the welded
+/// surface ([`Surface::normals`]), every texture coordinate set
+/// (`TEXCOORD_n`, in the input's component type), `COLOR_0`, and the
+/// input's materials, textures, samplers and images — one primitive per
+/// material group, all sharing the vertex data — or the default material
+/// when the input has none.
+///
+/// Embedded images are stored in the binary chunk; an external image is
+/// referenced by its copy's name, [`crate::mesh::attributes::Image::file_name`]
+/// with `image_stem` (see [`write_external_images`], which makes the copies).
+///
+/// # Panics
+/// If `positions.len() != surface.vertex_count` (a caller bug).
+#[track_caller]
+pub fn surface_glb_bytes(
+    surface: &Surface,
+    positions: &[Point3<f64>],
+    image_stem: &str,
+) -> Vec<u8> {
     let mut b = Builder::new(Vec::new());
     let mut nodes = Vec::new();
-    if let Some(mesh) = b.triangle_mesh("mesh", positions, triangles, None) {
+    if let Some(mesh) = b.surface_mesh("mesh", surface, positions, image_stem, None) {
         nodes.push(b.node("mesh", mesh));
     }
     b.finish(nodes)
+}
+
+/// Copy the external images of `materials` into `dir`, each named
+/// [`crate::mesh::attributes::Image::file_name`] with `stem` (what
+/// [`surface_glb_bytes`] with that stem refers to), atomically; a copy that
+/// already holds the same bytes is left alone. Returns the files.
+///
+/// # Errors
+/// The file that could not be written, with the error.
+pub fn write_external_images(
+    materials: &Materials,
+    dir: &Path,
+    stem: &str,
+) -> Result<Vec<PathBuf>, (PathBuf, std::io::Error)> {
+    let mut out = Vec::new();
+    for (k, img) in materials.images.iter().enumerate() {
+        let Some(name) = img.file_name(stem, k) else {
+            continue;
+        };
+        let path = dir.join(name);
+        let same = std::fs::read(&path).is_ok_and(|old| old == img.bytes);
+        if !same {
+            crate::output::atomic::write_atomic(&path, &img.bytes)
+                .map_err(|e| (path.clone(), e))?;
+        }
+        out.push(path);
+    }
+    Ok(out)
 }
 
 /// A debug GLB: the triangle mesh (as in [`mesh_glb_bytes`]) plus each
@@ -96,7 +157,8 @@ pub fn skeleton_glb_bytes(
     check_indices(positions.len(), triangles);
     let mut b = Builder::new(Vec::new());
     let mut nodes = Vec::new();
-    if let Some(mesh) = b.triangle_mesh("mesh", positions, triangles, None) {
+    let surface = plain_surface(positions, triangles);
+    if let Some(mesh) = b.surface_mesh("mesh", &surface, positions, "mesh", None) {
         nodes.push(b.node("mesh", mesh));
     }
     for line in polylines {
@@ -174,9 +236,13 @@ pub fn skeleton_glb_bytes(
 /// # Ok::<(), std::io::Error>(())
 /// ```
 pub struct MorphSequenceWriter {
+    surface: Surface,
+    /// Rest positions, `#V` of the surface.
     rest: Vec<Point3<f64>>,
+    /// Rest positions and normals in the surface's per-vertex layout.
+    rest_layout: Vec<Point3<f64>>,
     rest_normals: Vec<Vector3<f64>>,
-    triangles: Vec<[u32; 3]>,
+    image_stem: String,
     fps: f64,
     normals: bool,
     /// Frame deltas as little-endian f32, the start of the binary chunk.
@@ -200,15 +266,35 @@ impl MorphSequenceWriter {
     /// outside `rest` (caller bugs: the scene validates its frame rate).
     #[track_caller]
     pub fn new(rest: &[Point3<f64>], triangles: &[[u32; 3]], fps: f64) -> Self {
+        check_indices(rest.len(), triangles);
+        Self::for_surface(plain_surface(rest, triangles), rest, fps, "sequence")
+    }
+
+    /// A writer for frames of `surface` with rest positions `rest` (`#V`),
+    /// played at `fps`: as [`MorphSequenceWriter::new`], with the surface's
+    /// attributes, materials and per-vertex layout as in
+    /// [`surface_glb_bytes`] (external images named with `image_stem`).
+    ///
+    /// # Panics
+    /// If `fps` is not finite and positive, or `rest.len()` is not the
+    /// surface's vertex count (caller bugs).
+    #[track_caller]
+    pub fn for_surface(surface: Surface, rest: &[Point3<f64>], fps: f64, image_stem: &str) -> Self {
         assert!(
             fps.is_finite() && fps > 0.0,
             "frame rate must be positive, got {fps}"
         );
-        check_indices(rest.len(), triangles);
+        assert_eq!(
+            rest.len(),
+            surface.vertex_count,
+            "one rest position per vertex"
+        );
         MorphSequenceWriter {
+            rest_layout: surface.layout(rest).into_owned(),
+            rest_normals: surface.layout(&surface.normals(rest)).into_owned(),
             rest: rest.to_vec(),
-            rest_normals: unit_normals(rest, triangles),
-            triangles: triangles.to_vec(),
+            surface,
+            image_stem: image_stem.to_owned(),
             fps,
             normals: true,
             bin: Vec::new(),
@@ -252,13 +338,15 @@ impl MorphSequenceWriter {
             positions.len(),
             self.rest.len()
         );
-        let deltas = positions
+        let layout = self.surface.layout(positions);
+        let deltas = layout
             .iter()
-            .zip(&self.rest)
+            .zip(&self.rest_layout)
             .map(|(p, r)| vec_f32(&(p - r)));
         let pos = append_vec3_iter(&mut self.bin, deltas);
         let normals = self.normals.then(|| {
-            let n = unit_normals(positions, &self.triangles);
+            let n = self.surface.normals(positions);
+            let n = self.surface.layout(&n);
             let deltas = n
                 .iter()
                 .zip(&self.rest_normals)
@@ -282,8 +370,9 @@ impl MorphSequenceWriter {
             |s| s.to_string_lossy().into_owned(),
         );
         let MorphSequenceWriter {
+            surface,
             rest,
-            triangles,
+            image_stem,
             fps,
             bin,
             frames,
@@ -291,7 +380,7 @@ impl MorphSequenceWriter {
         } = self;
         let mut b = Builder::new(bin);
         let mut targets = Vec::with_capacity(frames.len());
-        let vertex_count = rest.len();
+        let vertex_count = surface.layout_vertex_count();
         for f in &frames {
             let (offset, min, max) = f.positions;
             let positions = Some(b.vec3_accessor_raw(offset, vertex_count, min, max, true));
@@ -305,7 +394,9 @@ impl MorphSequenceWriter {
             });
         }
         let names: Vec<&str> = frames.iter().map(|f| f.name.as_str()).collect();
-        let Some(mesh) = b.triangle_mesh(&name, &rest, &triangles, Some((targets, &names))) else {
+        let Some(mesh) =
+            b.surface_mesh(&name, &surface, &rest, &image_stem, Some((targets, &names)))
+        else {
             return crate::output::atomic::write_atomic(path, &b.finish(Vec::new()));
         };
         let node = b.node(&name, mesh);
@@ -479,19 +570,30 @@ fn point_f64(p: [f32; 3]) -> Point3<f64> {
     Point3::new(p[0] as f64, p[1] as f64, p[2] as f64)
 }
 
-/// Area-weighted vertex normals with zero ones replaced by +Z, so every
-/// written normal is unit length.
-fn unit_normals(positions: &[Point3<f64>], triangles: &[[u32; 3]]) -> Vec<Vector3<f64>> {
-    let mut n = crate::mesh::vertex_normals(positions, triangles);
-    for v in &mut n {
-        // vertex_normals leaves zero vectors for isolated vertices and for
-        // normals that cancel; NaN from non-finite input fails the test too.
-        let unit = (v.norm_squared() - 1.0).abs() < 1e-6;
-        if !unit {
-            *v = Vector3::z();
+/// The glTF component type and byte size of a [`Component`].
+fn component_type(c: Component) -> (json::accessor::ComponentType, usize) {
+    use json::accessor::ComponentType;
+    match c {
+        Component::F32 => (ComponentType::F32, 4),
+        Component::U8 => (ComponentType::U8, 1),
+        Component::U16 => (ComponentType::U16, 2),
+    }
+}
+
+/// One element's little-endian bytes: f32, or normalized u8/u16 (rounded, so
+/// values read from such an accessor are written back unchanged).
+fn encode(values: &[f64], c: Component) -> Vec<u8> {
+    let mut out = Vec::with_capacity(values.len() * 4);
+    for &x in values {
+        match c {
+            Component::F32 => out.extend_from_slice(&(x as f32).to_le_bytes()),
+            Component::U8 => out.push((x.clamp(0.0, 1.0) * 255.0).round() as u8),
+            Component::U16 => {
+                out.extend_from_slice(&((x.clamp(0.0, 1.0) * 65535.0).round() as u16).to_le_bytes())
+            }
         }
     }
-    n
+    out
 }
 
 /// Component-wise bounds of f32 triples (`([0; 3], [0; 3])` for none).
@@ -550,6 +652,8 @@ struct Builder {
     root: json::Root,
     bin: Vec<u8>,
     material: Option<Index<json::Material>>,
+    /// The input's `materials`, `textures`, `samplers` and `images`, spliced into the JSON at the end.
+    materials: Option<[(&'static str, Vec<serde_json::Value>); 4]>,
 }
 
 impl Builder {
@@ -567,6 +671,7 @@ impl Builder {
             root,
             bin,
             material: None,
+            materials: None,
         }
     }
 
@@ -701,60 +806,198 @@ impl Builder {
         m
     }
 
-    /// The triangle mesh (positions, normals, indices, default material),
-    /// with optional morph targets and their names. `None` for no positions.
-    fn triangle_mesh(
+    /// An accessor over `count` elements of `type_` with `component`
+    /// components, appended from `bytes` (one element's bytes each, padded
+    /// to 4-byte strides as glTF wants for vertex data).
+    fn vertex_accessor(
+        &mut self,
+        elements: impl Iterator<Item = Vec<u8>>,
+        count: usize,
+        element: usize,
+        component: json::accessor::ComponentType,
+        type_: json::accessor::Type,
+        normalized: bool,
+    ) -> Index<json::Accessor> {
+        pad4(&mut self.bin);
+        let stride = element.next_multiple_of(4);
+        let offset = self.bin.len();
+        for e in elements {
+            self.bin.extend_from_slice(&e);
+            self.bin.resize(self.bin.len() + stride - e.len(), 0);
+        }
+        let view = self.root.push(json::buffer::View {
+            buffer: Index::new(0),
+            byte_length: USize64::from(count * stride),
+            byte_offset: Some(USize64::from(offset)),
+            byte_stride: (stride != element).then(|| json::buffer::Stride(stride)),
+            name: None,
+            target: Some(Checked::Valid(json::buffer::Target::ArrayBuffer)),
+            extensions: None,
+            extras: None,
+        });
+        let a = self.accessor(view, count, component, type_, None, None);
+        if normalized {
+            if let Some(acc) = self.root.accessors.get_mut(a.value()) {
+                acc.normalized = true;
+            }
+        }
+        a
+    }
+
+    /// The input's materials, textures, samplers and images, to be spliced
+    /// into the JSON by [`Builder::into_parts`]; embedded images go into the
+    /// binary chunk now.
+    fn add_materials(&mut self, m: &Materials, image_stem: &str) {
+        let mut images = Vec::with_capacity(m.images.len());
+        for (k, img) in m.images.iter().enumerate() {
+            let mut obj = img.json.clone();
+            match &img.source {
+                ImageSource::Embedded => {
+                    pad4(&mut self.bin);
+                    let offset = self.bin.len();
+                    self.bin.extend_from_slice(&img.bytes);
+                    let view = self.view(offset, img.bytes.len(), None);
+                    obj.insert("bufferView".into(), serde_json::json!(view.value()));
+                    let mime = img.mime_type.as_deref().unwrap_or("image/png");
+                    obj.insert("mimeType".into(), serde_json::json!(mime));
+                }
+                ImageSource::External { .. } => {
+                    let name = img.file_name(image_stem, k).unwrap_or_default();
+                    obj.insert(
+                        "uri".into(),
+                        serde_json::json!(urlencoding::encode(&name).into_owned()),
+                    );
+                    if let Some(mime) = &img.mime_type {
+                        obj.insert("mimeType".into(), serde_json::json!(mime));
+                    }
+                }
+            }
+            images.push(serde_json::Value::Object(obj));
+        }
+        self.root.extensions_used = crate::mesh::io_attributes::material_extensions(m);
+        self.root.extensions_required = m.extensions_required.clone();
+        self.materials = Some([
+            ("materials", m.materials.clone()),
+            ("textures", m.textures.clone()),
+            ("samplers", m.samplers.clone()),
+            ("images", images),
+        ]);
+    }
+
+    /// The mesh of `positions` (`#V`) on `surface`: per-vertex layout,
+    /// positions, normals, texture coordinates, colours, indices, one
+    /// primitive per material group, with optional morph targets and their
+    /// names. `None` for no positions.
+    #[track_caller]
+    fn surface_mesh(
         &mut self,
         name: &str,
+        surface: &Surface,
         positions: &[Point3<f64>],
-        triangles: &[[u32; 3]],
+        image_stem: &str,
         morph: Option<(Vec<json::mesh::MorphTarget>, &[&str])>,
     ) -> Option<Index<json::Mesh>> {
+        use json::accessor::{ComponentType, Type};
         use json::buffer::Target;
         use json::mesh::Semantic;
+        assert_eq!(
+            positions.len(),
+            surface.vertex_count,
+            "one position per surface vertex"
+        );
         if positions.is_empty() {
             return None;
         }
-        let p: Vec<[f32; 3]> = positions.iter().map(to_f32).collect();
+        let layout = surface.layout(positions);
+        let p: Vec<[f32; 3]> = layout.iter().map(to_f32).collect();
         let offset = self.append_vec3(&p);
         let pos = self.vec3_accessor(offset, &p, true, Some(Target::ArrayBuffer));
         drop(p);
         let mut attributes = BTreeMap::from([(Checked::Valid(Semantic::Positions), pos)]);
-        let mut indices = None;
+        let triangles = surface.layout_triangles();
+        let a = &surface.attributes;
+        let mut primitives_indices = Vec::new();
         let mode = if triangles.is_empty() {
+            primitives_indices.push((None, None));
             json::mesh::Mode::Points
         } else {
-            let n: Vec<[f32; 3]> = unit_normals(positions, triangles)
-                .iter()
-                .map(vec_f32)
-                .collect();
+            let n = surface.normals(positions);
+            let n: Vec<[f32; 3]> = surface.layout(&n).iter().map(vec_f32).collect();
             let offset = self.append_vec3(&n);
             let nrm = self.vec3_accessor(offset, &n, false, Some(Target::ArrayBuffer));
             attributes.insert(Checked::Valid(Semantic::Normals), nrm);
-            pad4(&mut self.bin);
-            let offset = self.bin.len();
-            for i in triangles.iter().flatten() {
-                self.bin.extend_from_slice(&i.to_le_bytes());
+            for set in 0..a.texcoords.len() {
+                let uv = surface.layout_texcoords(set);
+                let component = a.texcoords[set].component;
+                let (ct, size) = component_type(component);
+                let acc = self.vertex_accessor(
+                    uv.iter().map(|v| encode(v, component)),
+                    uv.len(),
+                    2 * size,
+                    ct,
+                    Type::Vec2,
+                    component != Component::F32,
+                );
+                attributes.insert(Checked::Valid(Semantic::TexCoords(set as u32)), acc);
             }
-            let view = self.view(
-                offset,
-                triangles.len() * 12,
-                Some(Target::ElementArrayBuffer),
-            );
-            let max = triangles.iter().flatten().copied().max().unwrap_or(0);
-            let min = triangles.iter().flatten().copied().min().unwrap_or(0);
-            use json::accessor::{ComponentType, Type};
-            indices = Some(self.accessor(
-                view,
-                triangles.len() * 3,
-                ComponentType::U32,
-                Type::Scalar,
-                Some(serde_json::json!([min])),
-                Some(serde_json::json!([max])),
-            ));
+            if let Some(c) = &a.colors {
+                let values = surface.layout(&c.values);
+                let dims = if c.alpha { 4 } else { 3 };
+                let (ct, size) = component_type(c.component);
+                let acc = self.vertex_accessor(
+                    values.iter().map(|v| {
+                        let v: Vec<f64> = v[..dims].iter().map(|&x| f64::from(x)).collect();
+                        encode(&v, c.component)
+                    }),
+                    values.len(),
+                    dims * size,
+                    ct,
+                    if c.alpha { Type::Vec4 } else { Type::Vec3 },
+                    c.component != Component::F32,
+                );
+                attributes.insert(Checked::Valid(Semantic::Colors(0)), acc);
+            }
+            // One index accessor per material group (all faces when none).
+            let groups: Vec<(usize, usize, Option<u32>)> = match &a.materials {
+                Some(_) if !a.face_groups.is_empty() => a
+                    .face_groups
+                    .iter()
+                    .map(|g| (g.start, g.count, g.material))
+                    .collect(),
+                _ => vec![(0, triangles.len(), None)],
+            };
+            for (start, len, material) in groups {
+                let tris = &triangles[start..start + len];
+                pad4(&mut self.bin);
+                let offset = self.bin.len();
+                for i in tris.iter().flatten() {
+                    self.bin.extend_from_slice(&i.to_le_bytes());
+                }
+                let view = self.view(offset, tris.len() * 12, Some(Target::ElementArrayBuffer));
+                let max = tris.iter().flatten().copied().max().unwrap_or(0);
+                let min = tris.iter().flatten().copied().min().unwrap_or(0);
+                let indices = self.accessor(
+                    view,
+                    tris.len() * 3,
+                    ComponentType::U32,
+                    Type::Scalar,
+                    Some(serde_json::json!([min])),
+                    Some(serde_json::json!([max])),
+                );
+                primitives_indices.push((Some(indices), material));
+            }
             json::mesh::Mode::Triangles
         };
-        let material = Some(self.default_material());
+        let has_materials = match &a.materials {
+            Some(m) => {
+                if self.materials.is_none() {
+                    self.add_materials(m, image_stem);
+                }
+                true
+            }
+            None => false,
+        };
+        let default = (!has_materials).then(|| self.default_material());
         let (targets, extras, weights) = match morph {
             Some((targets, names)) if !targets.is_empty() => {
                 let extras = serde_json::value::to_raw_value(&serde_json::json!({
@@ -766,19 +1009,26 @@ impl Builder {
             }
             _ => (None, None, None),
         };
+        let primitives = primitives_indices
+            .into_iter()
+            .map(|(indices, material)| json::mesh::Primitive {
+                attributes: attributes.clone(),
+                extensions: None,
+                extras: None,
+                indices,
+                material: match default {
+                    Some(d) => Some(d),
+                    None => material.map(|m| Index::new(m)),
+                },
+                mode: Checked::Valid(mode),
+                targets: targets.clone(),
+            })
+            .collect();
         Some(self.root.push(json::Mesh {
             extensions: None,
             extras,
             name: Some(name.to_owned()),
-            primitives: vec![json::mesh::Primitive {
-                attributes,
-                extensions: None,
-                extras: None,
-                indices,
-                material,
-                mode: Checked::Valid(mode),
-                targets,
-            }],
+            primitives,
             weights,
         }))
     }
@@ -814,9 +1064,16 @@ impl Builder {
             });
             self.root.scene = Some(scene);
         }
-        let json_bytes = self
-            .root
-            .to_vec()
+        let mut value = serde_json::to_value(&self.root)
+            .expect("serializing a glTF document built in memory cannot fail");
+        if let (Some(arrays), Some(obj)) = (self.materials, value.as_object_mut()) {
+            for (key, items) in arrays {
+                if !items.is_empty() {
+                    obj.insert(key.into(), serde_json::Value::Array(items));
+                }
+            }
+        }
+        let json_bytes = serde_json::to_vec(&value)
             .expect("serializing a glTF document built in memory cannot fail");
         (json_bytes, self.bin)
     }

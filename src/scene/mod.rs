@@ -572,6 +572,7 @@ impl Scene {
                 path: PathBuf::from(format!("<built-in {}>", b.describe())),
                 welded_from: None,
                 notes: Vec::new(),
+                attributes: Default::default(),
             }),
         }
     }
