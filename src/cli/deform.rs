@@ -11,7 +11,7 @@ use std::process::ExitCode;
 use std::time::Instant;
 use tubemorph::curve::Target;
 use tubemorph::deform::{Rig, RigSettings};
-use tubemorph::mesh::{intersect, write_mesh};
+use tubemorph::mesh::{intersect, write_surface, Surface};
 
 #[derive(clap::Args, Debug)]
 pub struct DeformArgs {
@@ -55,15 +55,16 @@ pub fn run(args: &DeformArgs) -> anyhow::Result<ExitCode> {
     let target = target
         .load_files(Path::new("."))
         .map_err(anyhow::Error::msg)?;
-    let t = Instant::now();
-    let (loaded, mesh_report) = load_with_warnings(&args.mesh)?;
-    let load_ms = t.elapsed().as_secs_f64() * 1e3;
     let settings = RigSettings {
         skeleton: args.skeleton.settings()?,
         ..Default::default()
     };
     let t = Instant::now();
-    let rig = Rig::build(&loaded.mesh, &settings)
+    let (mut loaded, mesh_report, weld) =
+        load_with_warnings(&args.mesh, args.skeleton.weld_tolerance)?;
+    let load_ms = t.elapsed().as_secs_f64() * 1e3;
+    let t = Instant::now();
+    let rig = Rig::from_weld(weld, &settings, t)
         .with_context(|| format!("building the rig of {}", args.mesh.display()))?;
     let rig_ms = t.elapsed().as_secs_f64() * 1e3;
     let twist_rad = args.twist.to_radians();
@@ -82,7 +83,8 @@ pub fn run(args: &DeformArgs) -> anyhow::Result<ExitCode> {
     let mut write_ms = 0.0;
     if !refused || args.allow_folding {
         let t = Instant::now();
-        write_mesh(&args.out, &loaded.mesh, &frame.positions)?;
+        let surface = Surface::welded(rig.weld(), std::mem::take(&mut loaded.attributes));
+        write_surface(&args.out, &surface, &frame.positions)?;
         write_ms = t.elapsed().as_secs_f64() * 1e3;
     }
     if let Some(path) = &args.report {

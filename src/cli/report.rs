@@ -6,7 +6,7 @@ use nalgebra::Point3;
 use serde_json::{json, Map, Value};
 use std::path::{Path, PathBuf};
 use tubemorph::curve::target::read_polyline_file;
-use tubemorph::mesh::{analyze, load_mesh, LoadedMesh, MeshReport};
+use tubemorph::mesh::{analyze_welded, load_mesh, LoadedMesh, MeshReport, Weld};
 use tubemorph::skeleton::{Skeleton, SkeletonSettings};
 
 /// Options that shape the skeleton, shared by `skeleton` and `deform`.
@@ -21,6 +21,10 @@ pub struct SkeletonOpts {
     /// A centerline polyline file (`x y z` per line) to use instead of extracting one.
     #[arg(long)]
     pub centerline: Option<PathBuf>,
+    /// Weld vertices closer than this fraction of the bounding-box diagonal
+    /// (UV seams, duplicate positions); 0 welds exactly equal positions only.
+    #[arg(long, default_value_t = tubemorph::mesh::weld::DEFAULT_WELD_TOLERANCE, allow_negative_numbers = true)]
+    pub weld_tolerance: f64,
 }
 
 /// Two end points given on the command line.
@@ -57,17 +61,37 @@ impl SkeletonOpts {
             ends: self.ends.as_ref().map(|e| e.0),
             centerline,
             max_iterations: None,
+            weld_tolerance: Some(
+                tubemorph::mesh::weld::check_tolerance(self.weld_tolerance)
+                    .map_err(|e| anyhow::anyhow!("--weld-tolerance: {e}"))?,
+            ),
         })
     }
 }
 
-/// Load a mesh, print the loader's notes and the validator's warnings to stderr.
-pub fn load_with_warnings(path: &Path) -> anyhow::Result<(LoadedMesh, MeshReport)> {
+/// Load a mesh, weld it with `weld_tolerance` (relative to the diagonal),
+/// print the loader's notes and the validator's warnings (on the welded
+/// surface) to stderr.
+pub fn load_with_warnings(
+    path: &Path,
+    weld_tolerance: f64,
+) -> anyhow::Result<(LoadedMesh, MeshReport, Weld)> {
     let loaded = load_mesh(path)?;
-    let report = analyze(&loaded.mesh);
+    let weld = Weld::new(&loaded.mesh, weld_tolerance);
+    let report = analyze_welded(&weld);
     let name = path.display();
     for note in &loaded.notes {
         eprintln!("tubemorph: {name}: {note}");
+    }
+    if weld.welded_vertices() > 0 {
+        eprintln!(
+            "tubemorph: {name}: welded {} of {} vertices into others (UV seams, repeated positions; tolerance {:e} of the diagonal): {} surface vertices; the output keeps all {}",
+            weld.welded_vertices(),
+            weld.input.positions.len(),
+            weld.tolerance,
+            weld.mesh.positions.len(),
+            weld.input.positions.len()
+        );
     }
     if report.component_sizes.len() > 1 {
         eprintln!(
@@ -91,11 +115,11 @@ pub fn load_with_warnings(path: &Path) -> anyhow::Result<(LoadedMesh, MeshReport
     }
     if report.duplicate_faces > 0 {
         eprintln!(
-            "tubemorph: {name}: {} duplicated faces",
+            "tubemorph: {name}: {} duplicated faces (left out of the surface's topology, kept in the output)",
             report.duplicate_faces
         );
     }
-    Ok((loaded, report))
+    Ok((loaded, report, weld))
 }
 
 /// The report keys shared by `skeleton` and `deform`.
@@ -110,6 +134,8 @@ pub fn skeleton_report(mesh: &MeshReport, skeleton: &Skeleton) -> Map<String, Va
     m.insert("non_manifold_edges".into(), json!(mesh.non_manifold_edges));
     m.insert("degenerate_faces".into(), json!(mesh.degenerate_faces));
     m.insert("duplicate_faces".into(), json!(mesh.duplicate_faces));
+    m.insert("welded_vertices".into(), json!(mesh.welded_vertices));
+    m.insert("weld_tolerance".into(), json!(mesh.weld_tolerance));
     m.insert("sections".into(), json!(skeleton.sections.len()));
     m.insert(
         "violating_sections_before".into(),

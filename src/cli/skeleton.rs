@@ -10,7 +10,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 use tubemorph::output::gltf::{skeleton_glb_bytes, DebugPolyline};
-use tubemorph::skeleton::{extract_skeleton, Skeleton};
+use tubemorph::skeleton::{extract_skeleton_of_welded, Skeleton};
 
 #[derive(clap::Args, Debug)]
 pub struct SkeletonArgs {
@@ -61,11 +61,12 @@ pub fn skeleton_polylines(skeleton: &Skeleton) -> Vec<DebugPolyline> {
 pub fn run(args: &SkeletonArgs) -> anyhow::Result<ExitCode> {
     let t_all = Instant::now();
     let t = Instant::now();
-    let (loaded, mesh_report) = load_with_warnings(&args.mesh)?;
-    let load_ms = t.elapsed().as_secs_f64() * 1e3;
     let settings = args.skeleton.settings()?;
-    let skeleton = extract_skeleton(&loaded.mesh, &settings)
-        .with_context(|| format!("extracting the skeleton of {}", args.mesh.display()))?;
+    let (loaded, mesh_report, weld) = load_with_warnings(&args.mesh, args.skeleton.weld_tolerance)?;
+    let load_ms = t.elapsed().as_secs_f64() * 1e3;
+    let skeleton = extract_skeleton_of_welded(&weld.mesh, &settings)
+        .with_context(|| format!("extracting the skeleton of {}", args.mesh.display()))?
+        .in_input_order(&weld);
     let t = Instant::now();
     let bytes = skeleton_glb_bytes(
         &loaded.mesh.positions,

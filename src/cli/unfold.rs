@@ -17,7 +17,7 @@ use std::time::Instant;
 use tubemorph::curve::Target;
 use tubemorph::deform::unfold::{unfold_positions, Slit, SlitChoice};
 use tubemorph::deform::{Rig, RigSettings};
-use tubemorph::mesh::{intersect, write_mesh, TriMesh};
+use tubemorph::mesh::{intersect, write_surface, Surface};
 use tubemorph::render::{self, Camera, ColorMode, RenderSettings};
 
 /// How to choose the slit line when no angle is given.
@@ -94,15 +94,15 @@ pub fn run(args: &UnfoldArgs) -> anyhow::Result<ExitCode> {
         }
     }
     let mut stages: Vec<(String, f64)> = Vec::new();
-    let t = Instant::now();
-    let (loaded, mesh_report) = load_with_warnings(&args.mesh)?;
-    stages.push(("load".into(), ms(t)));
     let settings = RigSettings {
         skeleton: args.skeleton.settings()?,
         ..Default::default()
     };
     let t = Instant::now();
-    let rig = Rig::build(&loaded.mesh, &settings)
+    let (loaded, mesh_report, weld) = load_with_warnings(&args.mesh, args.skeleton.weld_tolerance)?;
+    stages.push(("load".into(), ms(t)));
+    let t = Instant::now();
+    let rig = Rig::from_weld(weld, &settings, t)
         .with_context(|| format!("building the rig of {}", args.mesh.display()))?;
     stages.push(("rig".into(), ms(t)));
     let line = Target::parse("Line()")
@@ -139,11 +139,8 @@ pub fn run(args: &UnfoldArgs) -> anyhow::Result<ExitCode> {
     stages.push(("self_intersection_audit".into(), ms(t)));
 
     let t = Instant::now();
-    let out_mesh = TriMesh {
-        positions: unfolded.clone(),
-        triangles: slit.triangles().to_vec(),
-    };
-    write_mesh(&args.out, &out_mesh, &unfolded)?;
+    let surface = slit.surface(&loaded.attributes);
+    write_surface(&args.out, &surface, &unfolded)?;
     if let Some(path) = &args.index_map {
         write_index_map(path, &slit)?;
     }
@@ -151,7 +148,7 @@ pub fn run(args: &UnfoldArgs) -> anyhow::Result<ExitCode> {
 
     if let Some(path) = &args.render {
         let t = Instant::now();
-        render_inside(path, &slit, &unfolded, args.render_width)
+        render_inside(path, &slit, &surface, &unfolded, args.render_width)
             .with_context(|| format!("rendering {}", path.display()))?;
         stages.push(("render".into(), ms(t)));
     }
@@ -293,9 +290,13 @@ fn write_index_map(path: &Path, slit: &Slit) -> anyhow::Result<()> {
 fn render_inside(
     path: &Path,
     slit: &Slit,
+    surface: &Surface,
     positions: &[Point3<f64>],
     width: u32,
 ) -> anyhow::Result<()> {
+    // The welded surface: no shading crease or colour seam at UV seams.
+    let (positions, triangles) = surface.welded_view(positions);
+    let positions = &positions[..];
     let camera_and_height = inside_camera(slit, positions, width);
     let (camera, height) = camera_and_height;
     let settings = RenderSettings {
@@ -303,12 +304,12 @@ fn render_inside(
         height,
         samples: 4,
         color_mode: ColorMode::MeanCurvature {
-            range: Some(curvature_window(positions, slit.triangles())),
+            range: Some(curvature_window(positions, triangles)),
         },
         two_sided: true,
         ..RenderSettings::default()
     };
-    let image = render::render(positions, slit.triangles(), None, &[], &camera, &settings)?;
+    let image = render::render(positions, triangles, None, &[], &camera, &settings)?;
     tubemorph::output::image::write_png(path, &image)?;
     Ok(())
 }

@@ -26,8 +26,11 @@ use crate::curve::frames::{rotation_minimizing_frames, Frame};
 use crate::curve::polyline;
 use crate::curve::target::{place, ResolvedTarget};
 use crate::mesh::spatial::PointIndex;
+use crate::mesh::weld::Weld;
 use crate::mesh::{operators, topology, TriMesh};
-use crate::skeleton::{extract_skeleton, Skeleton, SkeletonError, SkeletonSettings};
+use crate::skeleton::{
+    extract_skeleton_of_welded, weld_settings, Skeleton, SkeletonError, SkeletonSettings,
+};
 use bilaplacian::RegionSystem;
 use fixed::FixedVertex;
 use kabsch::{fit_rigid, Rigid};
@@ -96,10 +99,19 @@ struct RigidGroup {
 
 /// Skeleton, frames and factorizations of one mesh: built once, then deformed cheaply per frame.
 /// `Rig` is `Send + Sync`; deform frames from several threads at once.
+///
+/// The rig works on the input welded by position ([`Rig::weld`]): its
+/// `skeleton`, [`Rig::fixed_vertices`] and internal systems refer to the
+/// welded vertices. Everything else is in the input's order: positions from
+/// [`Rig::deform`] and [`Rig::map_vertices`] (`#V_in`, every copy of a welded
+/// vertex bit-identical), [`Rig::rest_positions`], [`Rig::triangles`] and
+/// [`Rig::region_of_vertices`].
 pub struct Rig {
+    /// The skeleton, on the welded vertices (`in_tube` and `loop_edges` use welded ids).
     pub skeleton: Skeleton,
+    /// The input and its welded surface.
+    weld: Weld,
     rest: Vec<Point3<f64>>,
-    triangles: Vec<[u32; 3]>,
     fixed: Vec<FixedVertex>,
     regions: Vec<RegionSystem>,
     /// For each region: the section whose motion stands in when its fixed vertices fix no rotation.
@@ -113,7 +125,7 @@ pub struct Rig {
 /// One deformed frame.
 #[derive(Clone, Debug)]
 pub struct Deformed {
-    /// New positions, in the input's vertex order, `#V`.
+    /// New positions, in the input's vertex order, `#V_in` (copies of a welded vertex identical).
     pub positions: Vec<Point3<f64>>,
     /// The target centerline samples, `#N`.
     pub centerline: Vec<Point3<f64>>,
@@ -134,21 +146,49 @@ impl Rig {
     /// Skeleton extraction errors; `Internal` if a factorization fails.
     pub fn build(mesh: &TriMesh, settings: &RigSettings) -> Result<Rig, DeformError> {
         let t_all = Instant::now();
-        faer::set_global_parallelism(faer::Par::Seq);
-        let skeleton = extract_skeleton(mesh, &settings.skeleton)?;
-        Self::from_skeleton(mesh, skeleton, settings, t_all)
+        let weld = Weld::new(mesh, weld_settings(&settings.skeleton)?);
+        Self::from_weld(weld, settings, t_all)
     }
 
-    /// Build the rig on an already extracted skeleton.
+    /// Build the rig of an already welded input (a [`Weld`] of it with the
+    /// settings' tolerance, say), timing from `t_all`.
     ///
     /// # Errors
-    /// `Internal` if a factorization fails.
+    /// As [`Rig::build`].
+    pub fn from_weld(
+        weld: Weld,
+        settings: &RigSettings,
+        t_all: Instant,
+    ) -> Result<Rig, DeformError> {
+        faer::set_global_parallelism(faer::Par::Seq);
+        let skeleton = extract_skeleton_of_welded(&weld.mesh, &settings.skeleton)?;
+        Self::on_weld(weld, skeleton, settings, t_all)
+    }
+
+    /// Build the rig on an already extracted skeleton of `mesh` (from
+    /// [`crate::skeleton::extract_skeleton`] with the same settings).
+    ///
+    /// # Errors
+    /// `Internal` if a factorization fails; `Skeleton` for a bad weld tolerance.
     pub fn from_skeleton(
         mesh: &TriMesh,
         skeleton: Skeleton,
         settings: &RigSettings,
         t_all: Instant,
     ) -> Result<Rig, DeformError> {
+        let weld = Weld::new(mesh, weld_settings(&settings.skeleton)?);
+        let skeleton = skeleton.on_welded(&weld);
+        Self::on_weld(weld, skeleton, settings, t_all)
+    }
+
+    /// The rig on `weld.mesh` with its `skeleton` (welded ids).
+    fn on_weld(
+        weld: Weld,
+        skeleton: Skeleton,
+        settings: &RigSettings,
+        t_all: Instant,
+    ) -> Result<Rig, DeformError> {
+        let mesh = &weld.mesh;
         let mut stats = RigStats::default();
         stats.timings_ms.push(("skeleton".into(), ms(t_all)));
         let n_v = mesh.positions.len();
@@ -286,7 +326,7 @@ impl Rig {
         Ok(Rig {
             skeleton,
             rest: mesh.positions.clone(),
-            triangles: mesh.triangles.clone(),
+            weld,
             fixed,
             regions,
             region_sections,
@@ -296,12 +336,18 @@ impl Rig {
         })
     }
 
-    /// The fixed vertices: each with its centerline parameter and offset.
+    /// The fixed vertices: each with its centerline parameter and offset
+    /// (vertex ids are welded: see [`Rig::weld`]).
     pub fn fixed_vertices(&self) -> &[FixedVertex] {
         &self.fixed
     }
 
-    /// For each vertex, the region it was solved in (`None` for fixed and rigid vertices), `#V`.
+    /// The input, its welded surface and the maps between them.
+    pub fn weld(&self) -> &Weld {
+        &self.weld
+    }
+
+    /// For each input vertex, the region it was solved in (`None` for fixed and rigid vertices), `#V_in`.
     pub fn region_of_vertices(&self) -> Vec<Option<u32>> {
         let mut out = vec![None; self.rest.len()];
         for (r, region) in self.regions.iter().enumerate() {
@@ -309,17 +355,17 @@ impl Rig {
                 out[v as usize] = Some(r as u32);
             }
         }
-        out
+        self.weld.expand(&out)
     }
 
-    /// The rest positions, `#V`.
+    /// The input's rest positions, `#V_in`.
     pub fn rest_positions(&self) -> &[Point3<f64>] {
-        &self.rest
+        &self.weld.input.positions
     }
 
-    /// The triangles, `#F`.
+    /// The input's triangles, `#F_in`.
     pub fn triangles(&self) -> &[[u32; 3]] {
-        &self.triangles
+        &self.weld.input.triangles
     }
 
     /// The target centerline samples and new frames for `target`, `twist` and `stretch`.
@@ -413,7 +459,9 @@ impl Rig {
         let (centerline, frames) = self.target_skeleton(target, twist, stretch)?;
         let motions = self.section_motions(&centerline, &frames);
         let safety = safety::check(&self.skeleton, &centerline, &motions);
-        let positions = self.map_with_motions(&centerline, &motions);
+        let positions = self
+            .weld
+            .expand(&self.map_with_motions(&centerline, &motions));
         Ok(Deformed {
             positions,
             centerline,
@@ -471,10 +519,12 @@ impl Rig {
             .collect()
     }
 
-    /// Map every vertex given the new centerline samples and frames.
+    /// Map every vertex given the new centerline samples and frames, `#V_in`
+    /// in the input's order.
     pub fn map_vertices(&self, centerline: &[Point3<f64>], frames: &[Frame]) -> Vec<Point3<f64>> {
         let motions = self.section_motions(centerline, frames);
-        self.map_with_motions(centerline, &motions)
+        self.weld
+            .expand(&self.map_with_motions(centerline, &motions))
     }
 
     fn map_with_motions(&self, centerline: &[Point3<f64>], motions: &[Motion]) -> Vec<Point3<f64>> {

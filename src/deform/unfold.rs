@@ -85,6 +85,8 @@
 use super::Deformed;
 use crate::curve::frames::Frame;
 use crate::mesh::operators;
+use crate::mesh::weld::Weld;
+use crate::mesh::TriMesh;
 use nalgebra::{Point3, Vector3};
 use std::f64::consts::{PI, TAU};
 
@@ -165,6 +167,9 @@ pub struct Slit {
     push: Vec<f64>,
     /// Faces that were on the slit, `#F`.
     slit_faces: Vec<bool>,
+    /// For each output vertex, its point of the cut surface (copies of one
+    /// vertex of the welded input on the same lip share it), `#V_out`.
+    welded_output: Vec<u32>,
     origin: Point3<f64>,
     frame: Frame,
     length: f64,
@@ -207,6 +212,13 @@ impl Slit {
     ///
     /// # Panics
     /// If a triangle refers to a vertex outside `positions` (a caller bug).
+    ///
+    /// The slit is cut on the straightened surface welded by exact position
+    /// ([`crate::mesh::weld`]): copies of a vertex at a UV seam (which a rig
+    /// moves to the same place) are one vertex of the cut, so seams are not
+    /// boundaries and only the slit opens the tube. The result is in the
+    /// input's numbering: a copy joins the lip its own faces are on, and gets
+    /// a duplicate only when its faces are on both.
     #[track_caller]
     pub fn new(
         positions: &[Point3<f64>],
@@ -222,6 +234,125 @@ impl Slit {
             "a triangle refers to a vertex outside the {} positions",
             positions.len()
         );
+        let weld = Weld::new(
+            &TriMesh {
+                positions: positions.to_vec(),
+                triangles: triangles.to_vec(),
+            },
+            0.0,
+        );
+        if weld.is_identity() {
+            return Self::new_on_surface(positions, triangles, centerline, frame, choice);
+        }
+        let welded = Self::new_on_surface(
+            &weld.mesh.positions,
+            &weld.mesh.triangles,
+            centerline,
+            frame,
+            choice,
+        )?;
+        Ok(welded.in_input_numbering(&weld))
+    }
+
+    /// The welded slit (`self`, cut on `weld.mesh`) in the weld's input numbering.
+    fn in_input_numbering(self, weld: &Weld) -> Slit {
+        let n_in = weld.input.positions.len();
+        // The cut-surface vertex of each input face corner.
+        let corner_output = |f: usize, k: usize| -> u32 {
+            let i = weld.input.triangles[f][k];
+            let w = weld.welded_of[i as usize];
+            match weld.face_of[f] {
+                Some(g) => {
+                    let g = g as usize;
+                    let j = (0..3)
+                        .find(|&j| weld.mesh.triangles[g][j] == w)
+                        .expect("a welded face has the welded vertices of its input faces");
+                    self.triangles[g][j]
+                }
+                None => w,
+            }
+        };
+        // Per input vertex: the cut vertex it is, and the other one if its faces use both.
+        let mut primary: Vec<u32> = weld.welded_of.clone();
+        let mut seen = vec![(false, false); n_in]; // (uses w itself, uses the duplicate of w)
+        let mut other = vec![u32::MAX; n_in];
+        for f in 0..weld.input.triangles.len() {
+            for k in 0..3 {
+                let i = weld.input.triangles[f][k] as usize;
+                let o = corner_output(f, k);
+                if o == weld.welded_of[i] {
+                    seen[i].0 = true;
+                } else {
+                    seen[i].1 = true;
+                    other[i] = o;
+                }
+            }
+        }
+        let mut source: Vec<u32> = (0..n_in as u32).collect();
+        let mut welded_output: Vec<u32> = Vec::with_capacity(n_in);
+        let mut index_map: Vec<Vec<u32>> = (0..n_in as u32).map(|v| vec![v]).collect();
+        let mut duplicate = vec![u32::MAX; n_in];
+        for i in 0..n_in {
+            match seen[i] {
+                (false, true) => primary[i] = other[i],
+                (true, true) => {}
+                _ => other[i] = u32::MAX,
+            }
+            welded_output.push(primary[i]);
+        }
+        for i in 0..n_in {
+            if seen[i] == (true, true) {
+                let k = source.len() as u32;
+                source.push(i as u32);
+                welded_output.push(other[i]);
+                index_map[i].push(k);
+                duplicate[i] = k;
+            }
+        }
+        let triangles: Vec<[u32; 3]> = (0..weld.input.triangles.len())
+            .map(|f| {
+                let t = weld.input.triangles[f];
+                [0, 1, 2].map(|k| {
+                    let i = t[k];
+                    if corner_output(f, k) == primary[i as usize] {
+                        i
+                    } else {
+                        duplicate[i as usize]
+                    }
+                })
+            })
+            .collect();
+        let slit_faces = weld
+            .face_of
+            .iter()
+            .map(|g| g.is_some_and(|g| self.slit_faces[g as usize]))
+            .collect();
+        let beta = welded_output
+            .iter()
+            .map(|&o| self.beta[o as usize])
+            .collect();
+        Slit {
+            straight: weld.input.positions.clone(),
+            coords: weld.expand(&self.coords),
+            triangles,
+            source,
+            index_map,
+            beta,
+            push: weld.expand(&self.push),
+            slit_faces,
+            welded_output,
+            ..self
+        }
+    }
+
+    /// [`Slit::new`] on a surface used as it is (no welding).
+    fn new_on_surface(
+        positions: &[Point3<f64>],
+        triangles: &[[u32; 3]],
+        centerline: &[Point3<f64>],
+        frame: &Frame,
+        choice: SlitChoice,
+    ) -> Result<Slit, UnfoldError> {
         if let SlitChoice::Degrees(d) = choice {
             if !d.is_finite() {
                 return Err(UnfoldError::SlitAngle(d));
@@ -453,6 +584,7 @@ impl Slit {
             straight: positions.to_vec(),
             coords,
             triangles: cut,
+            welded_output: (0..source.len() as u32).collect(),
             source,
             index_map,
             beta,
@@ -505,6 +637,33 @@ impl Slit {
     /// For each output vertex, the original vertex it copies, `#V_out`.
     pub fn source_vertices(&self) -> &[u32] {
         &self.source
+    }
+
+    /// For each output vertex, the point of the cut surface it is (copies of
+    /// one welded vertex on the same lip share one), `#V_out`: the surface
+    /// classes for smooth normals ([`crate::mesh::Surface::new`]).
+    pub fn welded_output(&self) -> &[u32] {
+        &self.welded_output
+    }
+
+    /// The output surface of this slit for writing: its triangles and
+    /// `#V_out` vertices, the input's `attributes` (`#V` per vertex), each
+    /// duplicate copying its original's, and the cut surface's points for
+    /// smooth normals ([`Slit::welded_output`]).
+    ///
+    /// # Panics
+    /// If `attributes` do not fit the input (a caller bug).
+    #[track_caller]
+    pub fn surface(
+        &self,
+        attributes: &crate::mesh::attributes::Attributes,
+    ) -> crate::mesh::Surface {
+        crate::mesh::Surface::new(
+            self.triangles.clone(),
+            self.source.len(),
+            attributes.gathered(&self.source),
+            Some(self.welded_output.clone()),
+        )
     }
 
     /// Number of input vertices, `#V`.

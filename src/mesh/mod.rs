@@ -23,7 +23,7 @@ use std::path::PathBuf;
 
 pub use io::{load_mesh, write_mesh, write_surface, LoadedMesh};
 pub use surface::Surface;
-pub use topology::{analyze, MeshReport};
+pub use topology::{analyze, analyze_welded, MeshReport};
 pub use weld::Weld;
 
 /// An indexed triangle mesh in f64.

@@ -62,9 +62,9 @@ pub struct Layout {
 
 impl Surface {
     /// An output surface: `triangles` on `vertex_count` vertices, their
-    /// `attributes`, and `welded_of` (`#V`, numbered by first appearance as
-    /// [`Weld::from_classes`] wants) naming the surface point of each vertex;
-    /// `None` when every vertex is its own point.
+    /// `attributes`, and `welded_of` (`#V`, any labels: vertices with the
+    /// same label are one point of the surface); `None` when every vertex
+    /// is its own point.
     ///
     /// # Panics
     /// If the attributes do not fit the mesh ([`Attributes::check`]), or a
@@ -79,7 +79,10 @@ impl Surface {
         if let Err(e) = attributes.check(vertex_count, triangles.len()) {
             panic!("attributes do not fit the mesh: {e}");
         }
-        let welded_of = welded_of.unwrap_or_else(|| (0..vertex_count as u32).collect());
+        let welded_of = match welded_of {
+            None => (0..vertex_count as u32).collect(),
+            Some(labels) => first_appearance(labels),
+        };
         let weld = Weld::from_classes(
             TriMesh {
                 positions: vec![Point3::origin(); vertex_count],
@@ -228,6 +231,18 @@ impl Surface {
             _ => self.layout(&t.values),
         }
     }
+}
+
+/// Labels renumbered 0, 1, … in order of first appearance.
+fn first_appearance(labels: Vec<u32>) -> Vec<u32> {
+    let mut id: HashMap<u32, u32> = HashMap::new();
+    labels
+        .into_iter()
+        .map(|l| {
+            let next = id.len() as u32;
+            *id.entry(l).or_insert(next)
+        })
+        .collect()
 }
 
 /// Split vertices by (vertex, corner value) pair, in the order of the module docs.

@@ -92,6 +92,10 @@ pub struct MeshReport {
     pub duplicate_faces: usize,
     /// Vertices referenced by no face.
     pub unreferenced_vertices: usize,
+    /// Input vertices merged into others by welding ([`analyze_welded`]; 0 from [`analyze`]).
+    pub welded_vertices: usize,
+    /// The weld tolerance, relative to the bounding-box diagonal (0 from [`analyze`]).
+    pub weld_tolerance: f64,
 }
 
 /// Vertex adjacency of the triangle edges, as compressed sorted rows.
@@ -497,6 +501,50 @@ pub fn analyze(mesh: &TriMesh) -> MeshReport {
         degenerate_faces,
         duplicate_faces: duplicate_faces(mesh),
         unreferenced_vertices,
+        welded_vertices: 0,
+        weld_tolerance: 0.0,
+    }
+}
+
+/// Validate a welded input (see [`crate::mesh::weld`]): the topology of its
+/// welded surface, counted in input vertices and faces.
+///
+/// - `vertices`, `faces`: the input's;
+/// - `component_sizes`, `boundary_loops`, `non_manifold_edges`: of the
+///   welded surface, component sizes counting every input copy;
+/// - `degenerate_faces`: input faces that collapsed in the weld plus welded
+///   faces of (almost) zero area; `duplicate_faces`: input faces with the
+///   vertices of an earlier one once welded;
+/// - `unreferenced_vertices`: input vertices whose welded vertex is on no welded face;
+/// - `welded_vertices` and `weld_tolerance` from the weld.
+pub fn analyze_welded(weld: &crate::mesh::weld::Weld) -> MeshReport {
+    let welded = analyze(&weld.mesh);
+    let components = connected_components(&weld.mesh);
+    let mut sizes = vec![0usize; components.sizes.len()];
+    for &w in &weld.welded_of {
+        sizes[components.label[w as usize] as usize] += 1;
+    }
+    let mut used = vec![false; weld.mesh.positions.len()];
+    for t in &weld.mesh.triangles {
+        for &v in t {
+            used[v as usize] = true;
+        }
+    }
+    MeshReport {
+        vertices: weld.input.positions.len(),
+        faces: weld.input.triangles.len(),
+        component_sizes: sizes,
+        boundary_loops: welded.boundary_loops,
+        non_manifold_edges: welded.non_manifold_edges,
+        degenerate_faces: welded.degenerate_faces + weld.collapsed_faces,
+        duplicate_faces: weld.duplicate_faces,
+        unreferenced_vertices: weld
+            .welded_of
+            .iter()
+            .filter(|&&w| !used[w as usize])
+            .count(),
+        welded_vertices: weld.welded_vertices(),
+        weld_tolerance: weld.tolerance,
     }
 }
 

@@ -18,7 +18,7 @@
 //! |---|---|
 //! | `name` | output folder and file prefix (the scene file's stem) |
 //! | `mesh` | `File("path/relative/to/scene.obj")`, or a built-in: `Snake(..)`, `Colon(..)`, `Cuboid(..)`, `Hose(..)` (see [`builtin`]; every parameter optional) |
-//! | `skeleton` | `(sections: N, ends: ((x,y,z), (x,y,z)), centerline: "file.txt", max_iterations: N, epsilon_factor: 0.1)` (automatic) |
+//! | `skeleton` | `(sections: N, ends: ((x,y,z), (x,y,z)), centerline: "file.txt", max_iterations: N, epsilon_factor: 0.1, weld_tolerance: 1e-12)` (automatic; `weld_tolerance` relative to the bounding-box diagonal, see [`crate::mesh::weld`]) |
 //! | `frames`, `fps` | frame count, numbered from 1; frames per second (24) |
 //! | `target` | `Line()`, `Arc(radius: T)`, `Helix(radius: T, pitch: T)`, `Sine(amplitude: T, wavelength: T)`, `Spline(points: [(x,y,z), …])`, `Polyline(file: "c.txt")`, `Source`, `Morph(from: …, to: …, amount: T)` (a length-preserving shape-space path between two of those, [`morph_curves`]), `Geodesic(from: …, to: …, t: T, method: Srvf \| Bishop, align: true)` ([`crate::curve::geodesic`]), or `Path(through: [A, B, C, …], t: T, method, align)` (geodesics through the targets in turn, `t` from 0 to n − 1) |
 //! | `twist` | T: total degrees from the first to the last section, linear in arc length (0) |
@@ -399,6 +399,7 @@ impl Scene {
                 ends: sk.ends.map(|(a, b)| [to_point(a), to_point(b)]),
                 centerline,
                 max_iterations: sk.max_iterations,
+                weld_tolerance: sk.weld_tolerance,
             },
             epsilon_factor: sk.epsilon_factor,
             ..RigSettings::default()

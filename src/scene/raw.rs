@@ -105,6 +105,10 @@ pub struct RawSkeleton {
     /// ε as a multiple of the section spacing (paper: 0.1).
     #[serde(deserialize_with = "positive_f64")]
     pub epsilon_factor: f64,
+    /// Weld vertices closer than this fraction of the bounding-box diagonal
+    /// ([`crate::mesh::weld`]; default 1e-12).
+    #[serde(deserialize_with = "opt_weld_tolerance")]
+    pub weld_tolerance: Option<f64>,
 }
 
 impl Default for RawSkeleton {
@@ -115,6 +119,7 @@ impl Default for RawSkeleton {
             centerline: None,
             max_iterations: None,
             epsilon_factor: 0.1,
+            weld_tolerance: None,
         }
     }
 }
@@ -553,6 +558,13 @@ pub(crate) fn at_least_3<'de, D: Deserializer<'de>>(d: D) -> Result<usize, D::Er
             "expected a count in 3..=1000000, got {v}"
         )))
     }
+}
+
+fn opt_weld_tolerance<'de, D: Deserializer<'de>>(d: D) -> Result<Option<f64>, D::Error> {
+    let v = f64::deserialize(d)?;
+    crate::mesh::weld::check_tolerance(v)
+        .map(Some)
+        .map_err(D::Error::custom)
 }
 
 fn opt_at_least_3<'de, D: Deserializer<'de>>(d: D) -> Result<Option<usize>, D::Error> {

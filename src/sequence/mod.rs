@@ -68,9 +68,9 @@ use crate::curve::target::ResolvedTarget;
 use crate::curve::Target;
 use crate::deform::unfold::{unfold_positions, Slit, SlitChoice, UnfoldError};
 use crate::deform::{DeformError, Deformed, Rig};
-use crate::mesh::{intersect, MeshError, TriMesh};
+use crate::mesh::{intersect, MeshError, Surface, TriMesh};
 use crate::output::atomic::write_atomic;
-use crate::output::gltf::{mesh_glb_bytes, MorphSequenceWriter};
+use crate::output::gltf::{surface_glb_bytes, write_external_images, MorphSequenceWriter};
 use crate::output::image::{contact_sheet, frame_file_name, to_rgba8, write_exr, write_png};
 use crate::output::pc2::{yup_to_blender, Pc2Writer};
 use crate::render::{self, overlay::Polyline, RenderError};
@@ -149,6 +149,8 @@ pub struct Prepared {
     out_rest: Vec<Point3<f64>>,
     /// Per output vertex, the straight section its arc length falls on (unfolding only).
     unfold_sections: Vec<usize>,
+    /// The output topology with the input's attributes and surface points (normals, renders).
+    surface: Surface,
 }
 
 /// Load the scene's mesh and build its rig (skeleton, fixed vertices, factorizations).
@@ -178,6 +180,10 @@ pub fn prepare(scene: Scene) -> Result<Prepared, SequenceError> {
         Some(s) => duplicate(&mesh.positions, s),
         None => mesh.positions.clone(),
     };
+    let surface = match &slit {
+        Some(s) => s.surface(&loaded.attributes),
+        None => Surface::welded(rig.weld(), loaded.attributes),
+    };
     let unfold_sections = slit
         .as_ref()
         .map(|s| straight_sections(s, rig.skeleton.centerline.len()))
@@ -186,7 +192,8 @@ pub fn prepare(scene: Scene) -> Result<Prepared, SequenceError> {
     let rest_curvature =
         matches!(&scene.color, crate::scene::raw::RawColor::Curvature(c) if c.range.is_none())
             .then(|| {
-                render::curvature_range(&render::mean_curvature(&mesh.positions, &mesh.triangles))
+                let (p, t) = surface.welded_view(&out_rest);
+                render::curvature_range(&render::mean_curvature(&p, t))
             });
     let out_triangles = slit.as_ref().map_or(&mesh.triangles[..], |s| s.triangles());
     let rest_intersections = scene
@@ -208,6 +215,7 @@ pub fn prepare(scene: Scene) -> Result<Prepared, SequenceError> {
         slit_ms,
         out_rest,
         unfold_sections,
+        surface,
     })
 }
 
@@ -473,6 +481,13 @@ impl Prepared {
         &self.out_rest
     }
 
+    /// The output topology with the input's attributes: what the GLBs and
+    /// the PC2 hold ([`Surface::layout`]: split by (vertex, `vt`) pair for
+    /// OBJ inputs whose `vt` indices differ from their `v` indices).
+    pub fn output_surface(&self) -> &Surface {
+        &self.surface
+    }
+
     /// Deform frame `k` as the scene says and, for an unfolding scene, put
     /// it in the output topology: `positions` has `#V_out` entries, the
     /// deformed positions with duplicates on their originals at opening 0,
@@ -609,7 +624,7 @@ impl Prepared {
         } else {
             let t = Instant::now();
             if scene.outputs.frame_meshes {
-                let bytes = mesh_glb_bytes(&d.positions, triangles);
+                let bytes = surface_glb_bytes(&self.surface, &d.positions, name);
                 write_atomic(&mesh_path, &bytes).map_err(io_err(&mesh_path))?;
             }
             timings.write = ms(t);
@@ -637,9 +652,11 @@ impl Prepared {
                 };
                 let camera = scene.camera(k, spheres, job.view);
                 let settings = scene.render_settings_at(k, self.rest_curvature);
+                // The welded surface: no shading crease or colour seam at UV seams.
+                let (welded, welded_triangles) = self.surface.welded_view(&d.positions);
                 let image = render::render(
-                    &d.positions,
-                    triangles,
+                    &welded,
+                    welded_triangles,
                     None,
                     &self.overlay(&d, opened.is_some()),
                     &camera,
@@ -686,7 +703,10 @@ impl Prepared {
             violating_ranges: s.violating_ranges.clone(),
             refused,
             new_self_intersecting_faces: new_faces,
-            checksum: format!("fnv1a64:{:016x}", positions_checksum(&d.positions)),
+            checksum: format!(
+                "fnv1a64:{:016x}",
+                positions_checksum(&self.surface.layout(&d.positions))
+            ),
             timings_ms: timings,
             fold: violates.then(|| s.describe()),
         };
@@ -737,7 +757,6 @@ impl Prepared {
         let name = &scene.name;
         let o = &scene.outputs;
         let rest = self.output_rest();
-        let triangles = self.output_triangles();
         let mut sequence_files = Vec::new();
         if let Some(slit) = &self.slit {
             let path = out.join(format!("{name}_index_map.json"));
@@ -751,13 +770,29 @@ impl Prepared {
         let rest_path = out.join(format!("{name}_rest.glb"));
         let sheet_path = out.join(format!("{name}_contact.png"));
         let mut morph = (full && o.morph).then(|| {
-            MorphSequenceWriter::new(rest, triangles, scene.fps).with_normals(o.morph_normals)
+            MorphSequenceWriter::for_surface(self.surface.clone(), rest, scene.fps, name)
+                .with_normals(o.morph_normals)
         });
+        let pc2_vertices = self.surface.layout_vertex_count();
         let mut pc2 = if full && o.pc2 {
-            Some(Pc2Writer::create(&pc2_path, rest.len(), 0.0, 1.0).map_err(io_err(&pc2_path))?)
+            Some(Pc2Writer::create(&pc2_path, pc2_vertices, 0.0, 1.0).map_err(io_err(&pc2_path))?)
         } else {
             None
         };
+        // External textures beside every GLB that refers to them.
+        if let Some(m) = &self.surface.attributes.materials {
+            let mut dirs = Vec::new();
+            if o.frame_meshes {
+                dirs.push(out.join("mesh"));
+            }
+            if full && (o.morph || o.pc2) {
+                dirs.push(out.clone());
+            }
+            for d in dirs {
+                write_external_images(m, &d, name)
+                    .map_err(|(path, error)| SequenceError::Io { path, error })?;
+            }
+        }
         let contact = full && images && o.contact_sheet;
         let thumb_width = contact.then_some(if n <= 64 { 320 } else { 160 });
 
@@ -794,7 +829,7 @@ impl Prepared {
                 let f = r?;
                 if let Some(p) = &f.positions {
                     if let Some(w) = &mut pc2 {
-                        w.write_frame_mapped(p, yup_to_blender)
+                        w.write_frame_mapped(&self.surface.layout(p), yup_to_blender)
                             .map_err(io_err(&pc2_path))?;
                     }
                     if let Some(m) = &mut morph {
@@ -828,7 +863,7 @@ impl Prepared {
             }
             if let Some(w) = pc2.take() {
                 w.finish().map_err(io_err(&pc2_path))?;
-                write_atomic(&rest_path, &mesh_glb_bytes(rest, triangles))
+                write_atomic(&rest_path, &surface_glb_bytes(&self.surface, rest, name))
                     .map_err(io_err(&rest_path))?;
                 sequence_files.push(pc2_path);
                 sequence_files.push(rest_path);

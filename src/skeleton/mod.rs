@@ -19,6 +19,10 @@ pub mod centerline;
 pub mod rcc;
 pub mod sections;
 pub mod smoothing;
+pub mod verdict;
+mod welded;
+
+pub use welded::{extract_skeleton, weld_settings};
 
 use crate::curve::frames::{any_perpendicular, rotation_minimizing_frames, Frame};
 use crate::curve::polyline;
@@ -72,6 +76,10 @@ pub struct SkeletonSettings {
     pub centerline: Option<Vec<Point3<f64>>>,
     /// Maximum smoothing iterations of Algorithm 1 (default [`DEFAULT_SMOOTHING_ITERATIONS`]).
     pub max_iterations: Option<usize>,
+    /// Vertices closer than this fraction of the bounding-box diagonal are
+    /// welded into one (default [`crate::mesh::weld::DEFAULT_WELD_TOLERANCE`]:
+    /// exact equality plus rounding noise); see [`crate::mesh::weld`].
+    pub weld_tolerance: Option<f64>,
 }
 
 /// Counts and timings of the extraction, for reports.
@@ -85,6 +93,10 @@ pub struct SkeletonStats {
     pub intersecting_neighbour_pairs: usize,
     /// Sections whose plane cut no loop around the centerline.
     pub empty_sections: usize,
+    /// Sections whose loop does not wind around the centerline point, and
+    /// sections re-cut by [`verdict::recover`].
+    pub missing_sections: usize,
+    pub recovered_sections: usize,
     /// Vertices in the tube (largest component) and in other components.
     pub tube_vertices: usize,
     pub other_component_vertices: usize,
@@ -130,12 +142,13 @@ fn ms(t: Instant) -> f64 {
     t.elapsed().as_secs_f64() * 1e3
 }
 
-/// Extract the skeleton of the tube in `mesh` (its largest connected component).
+/// The skeleton of the tube in `mesh` used as it is, without welding:
+/// [`extract_skeleton`] welds first, and calls this on the welded mesh.
+/// Vertex ids in the result (`in_tube`, `loop_edges`) are `mesh`'s.
 ///
 /// # Errors
-/// [`SkeletonError::NotATube`] when no centerline joins two ends through the
-/// inside; [`SkeletonError::Input`] for unusable settings.
-pub fn extract_skeleton(
+/// As [`extract_skeleton`].
+pub fn extract_skeleton_of_welded(
     mesh: &TriMesh,
     settings: &SkeletonSettings,
 ) -> Result<Skeleton, SkeletonError> {
@@ -353,7 +366,7 @@ pub fn extract_skeleton(
             *p += origin;
         }
     }
-    Ok(Skeleton {
+    let mut skeleton = Skeleton {
         centerline: ctl,
         initial_centerline,
         tangents,
@@ -364,7 +377,9 @@ pub fn extract_skeleton(
         spacing,
         in_tube,
         stats,
-    })
+    };
+    verdict::check(mesh, &mut skeleton)?;
+    Ok(skeleton)
 }
 
 /// Search radii fitted to the loops found: 1.3 × the largest loop extent
