@@ -3,6 +3,7 @@
 
     tools/setup_blender.sh                       # once: bpy 4.5.4 into .venv/
     .venv/bin/python tools/blender_check.py out/demo [--tol 1e-5] [--skip-frame-glbs]
+    .venv/bin/python tools/blender_check.py --textured OUT.glb [--against IN.glb]
 
 Imports, with Blender's own importers, and evaluates every frame through the
 depsgraph (modifiers and shape keys applied):
@@ -21,6 +22,13 @@ bounding-box diagonal, and exits 1 if any exceeds --tol.
 Frame numbering: tubemorph's frame k (from 1) is Blender frame k - 1: the
 glTF importer maps time (k - 1) / fps to frame k - 1, and the PC2 cache
 starts at frame 0 (Mesh Cache's default frame_start).
+
+With --textured, checks one deformed textured GLB instead (what `tubemorph
+deform` writes for a textured input): Blender imports it as one mesh with its
+positions, a UV layer whose per-corner coordinates are the file's TEXCOORD_0
+(Blender flips v: 1 - v), vertex colours when the file has COLOR_0, and the
+file's material with an image texture that has pixels. With --against, the
+output's TEXCOORD_0 must also be byte for byte the input's.
 """
 
 import argparse
@@ -38,8 +46,8 @@ except ImportError:
     sys.exit("blender_check.py: no bpy module; run tools/setup_blender.sh and use .venv/bin/python")
 
 
-def read_glb_positions(path):
-    """POSITION of the first primitive of the first mesh, as float32 (V, 3)."""
+def read_glb(path):
+    """The JSON document and the binary chunk of a GLB."""
     with open(path, "rb") as f:
         data = f.read()
     magic, version, length = struct.unpack_from("<4sII", data, 0)
@@ -54,6 +62,40 @@ def read_glb_positions(path):
         elif chunk_type == 0x004E4942:
             binary = body
         offset += 8 + chunk_len
+    return doc, binary
+
+
+def read_glb_attribute(path, name):
+    """Attribute `name` of the first primitive of the first mesh, as raw
+    element bytes (strides removed), with its accessor; None if absent."""
+    doc, binary = read_glb(path)
+    index = doc["meshes"][0]["primitives"][0]["attributes"].get(name)
+    if index is None:
+        return None, None
+    accessor = doc["accessors"][index]
+    view = doc["bufferViews"][accessor["bufferView"]]
+    size = {5126: 4, 5121: 1, 5123: 2}[accessor["componentType"]]
+    dims = {"VEC2": 2, "VEC3": 3, "VEC4": 4}[accessor["type"]]
+    element = size * dims
+    stride = view.get("byteStride", element)
+    start = view.get("byteOffset", 0) + accessor.get("byteOffset", 0)
+    raw = b"".join(
+        binary[start + i * stride : start + i * stride + element] for i in range(accessor["count"])
+    )
+    return raw, accessor
+
+
+def decode(raw, accessor):
+    """Element bytes as float64 (N, dims), normalized integers scaled to [0, 1]."""
+    ct = accessor["componentType"]
+    dims = {"VEC2": 2, "VEC3": 3, "VEC4": 4}[accessor["type"]]
+    dtype, scale = {5126: ("<f4", 1.0), 5121: ("u1", 255.0), 5123: ("<u2", 65535.0)}[ct]
+    return (np.frombuffer(raw, dtype=dtype).astype(np.float64) / scale).reshape(-1, dims)
+
+
+def read_glb_positions(path):
+    """POSITION of the first primitive of the first mesh, as float32 (V, 3)."""
+    doc, binary = read_glb(path)
     accessor = doc["accessors"][doc["meshes"][0]["primitives"][0]["attributes"]["POSITION"]]
     view = doc["bufferViews"][accessor["bufferView"]]
     start = view.get("byteOffset", 0) + accessor.get("byteOffset", 0)
@@ -112,12 +154,85 @@ def deviation(actual, expected):
     return float(np.abs(actual - expected).max()) / diag, ""
 
 
+def check_textured(path, against, tol):
+    """Import a textured GLB and check that its UVs, colours and material survive."""
+    t = time.time()
+    doc, _ = read_glb(path)
+    uv_raw, uv_acc = read_glb_attribute(path, "TEXCOORD_0")
+    if uv_raw is None:
+        sys.exit(f"{path}: no TEXCOORD_0 to check")
+    if against:
+        want, _ = read_glb_attribute(against, "TEXCOORD_0")
+        if want != uv_raw:
+            sys.exit(f"{path}: TEXCOORD_0 differs from {against}'s")
+        print(f"TEXCOORD_0 byte for byte the input's ({len(uv_raw)} bytes)")
+    uv = decode(uv_raw, uv_acc)
+    color_raw, color_acc = read_glb_attribute(path, "COLOR_0")
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    obj = import_glb(path)
+    mesh = obj.data
+    positions = to_blender(read_glb_positions(path))
+    dev, why = deviation(evaluated_positions(obj), positions)
+    if dev > tol:
+        sys.exit(f"{path}: positions deviate by {dev:.3e} ({why})")
+    if len(mesh.uv_layers) == 0:
+        sys.exit(f"{path}: Blender imported no UV layer")
+    loops = len(mesh.loops)
+    vertex_of_loop = np.empty(loops, dtype=np.int64)
+    mesh.loops.foreach_get("vertex_index", vertex_of_loop)
+    got = np.empty(loops * 2, dtype=np.float64)
+    mesh.uv_layers[0].data.foreach_get("uv", got)
+    got = got.reshape(-1, 2)
+    want = uv[vertex_of_loop]
+    want = np.stack([want[:, 0], 1.0 - want[:, 1]], axis=1)
+    uv_dev = float(np.abs(got - want).max())
+    if uv_dev > 1e-6:
+        sys.exit(f"{path}: UV layer deviates from TEXCOORD_0 by {uv_dev:.3e}")
+    print(f"UV layer `{mesh.uv_layers[0].name}`: {loops} corners match TEXCOORD_0 (max {uv_dev:.1e})")
+    if color_raw is not None:
+        if len(mesh.color_attributes) == 0:
+            sys.exit(f"{path}: Blender imported no colour attribute for COLOR_0")
+        print(f"colour attribute `{mesh.color_attributes[0].name}` imported")
+    names = [m["name"] for m in doc.get("materials", []) if "name" in m]
+    mats = [m for m in mesh.materials if m is not None]
+    if not mats:
+        sys.exit(f"{path}: Blender imported no material")
+    for name in names:
+        if not any(m.name == name or m.name.startswith(name + ".") for m in mats):
+            sys.exit(f"{path}: material `{name}` is missing (Blender has {[m.name for m in mats]})")
+    images = [
+        n.image
+        for m in mats
+        if m.use_nodes
+        for n in m.node_tree.nodes
+        if n.type == "TEX_IMAGE" and n.image is not None
+    ]
+    if doc.get("images") and not images:
+        sys.exit(f"{path}: the material has no image texture")
+    for img in images:
+        w, h = img.size
+        if w * h == 0 or not img.has_data:
+            sys.exit(f"{path}: image `{img.name}` has no pixels")
+    print(
+        f"ok: {path}: material {[m.name for m in mats]}, "
+        f"{len(images)} image texture(s) {[tuple(i.size) for i in images]}, "
+        f"positions within {dev:.1e} ({time.time() - t:.1f} s)"
+    )
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("dir", help="a folder written by tubemorph render (full render)")
+    ap.add_argument("dir", nargs="?", help="a folder written by tubemorph render (full render)")
     ap.add_argument("--tol", type=float, default=1e-5, help="largest deviation / bbox diagonal (default 1e-5)")
     ap.add_argument("--skip-frame-glbs", action="store_true", help="do not import every mesh/*.glb (the slowest part)")
+    ap.add_argument("--textured", metavar="GLB", help="check one textured GLB instead of a render folder")
+    ap.add_argument("--against", metavar="GLB", help="with --textured: the input whose TEXCOORD_0 it must keep")
     args = ap.parse_args()
+    if args.textured:
+        check_textured(args.textured, args.against, args.tol)
+        return
+    if not args.dir:
+        ap.error("give a render folder or --textured GLB")
 
     t_all = time.time()
     with open(os.path.join(args.dir, "report.json")) as f:

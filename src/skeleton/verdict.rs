@@ -16,18 +16,20 @@
 //! misses is cut again with its plane moved along its normal by ±0.05,
 //! ±0.1, ±0.2, ±0.35 and ±0.5 spacings (nearest first); the first loop that
 //! winds around the moved centre is projected back onto the section's own
-//! plane and kept. An empty first or last section is an open end whose
-//! plane grazes or crosses the rim (the end tangent is not quite normal to
-//! it): it is moved inward only, up to 2 spacings. A first or last section
-//! whose loop misses sits on a cap's tip by design and is left alone.
+//! plane and kept. An empty section within [`END_ZONE`] radii of an end is
+//! an open end whose plane grazes or crosses the rim (the end tangent is
+//! not quite normal to it): it is moved inward only, up to half the typical
+//! radius. A first or last section whose loop misses sits on a cap's tip
+//! by design and is left alone.
 //!
 //! Then it fails — [`SkeletonError::NotATube`], one line naming what and
 //! where (sections and arc lengths) — when
 //!
 //! - more than [`MAX_BAD_FRACTION`] of the sections are still empty or miss
-//!   the surface away from the ends (farther than [`END_ZONE`] × the typical
-//!   radius from either end of the centerline): the skeleton does not
-//!   follow the tube (a torn surface, a centerline outside the tube);
+//!   the surface away from the ends (farther than [`END_ZONE`] × the
+//!   typical radius, or [`END_ZONE_FRACTION`] of the length if less, from
+//!   either end of the centerline): the skeleton does not follow the tube
+//!   (a torn surface, a centerline outside the tube);
 //! - the centerline is shorter than [`SHORT_CUT`] × (surface path − π·r), r
 //!   the typical radius: a surface path between the rims of a straight
 //!   tube's open ends can run up to half way round each rim, and edge paths
@@ -57,9 +59,18 @@ pub const SHORT_CUT: f64 = 0.6;
 /// empty or miss the surface away from the ends.
 pub const MAX_BAD_FRACTION: f64 = 0.25;
 
-/// How far from each end (in typical radii of arc length) bad sections are
-/// tolerated whatever their number.
+/// How far from each end (in typical radii of arc length, and at most
+/// [`END_ZONE_FRACTION`] of the length) bad sections are tolerated whatever
+/// their number.
 pub const END_ZONE: f64 = 2.0;
+
+/// The largest fraction of the centerline each end zone covers.
+pub const END_ZONE_FRACTION: f64 = 0.15;
+
+/// The length of each end zone of `skeleton`.
+fn end_zone(skeleton: &Skeleton) -> f64 {
+    (END_ZONE * skeleton.stats.typical_radius).min(END_ZONE_FRACTION * skeleton.length())
+}
 
 /// What [`assess`] measured.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -104,8 +115,11 @@ pub fn assess(mesh: &TriMesh, skeleton: &Skeleton) -> Assessment {
 /// Moves of a section plane tried by [`recover`], in spacings.
 const NUDGES: [f64; 10] = [0.05, -0.05, 0.1, -0.1, 0.2, -0.2, 0.35, -0.35, 0.5, -0.5];
 
-/// Moves into the tube tried for an empty first or last section, in spacings.
-const END_NUDGES: [f64; 9] = [0.05, 0.1, 0.2, 0.35, 0.5, 0.75, 1.0, 1.5, 2.0];
+/// Moves into the tube tried for an empty section near an end, in spacings
+/// (those up to half the typical radius).
+const END_NUDGES: [f64; 13] = [
+    0.05, 0.1, 0.2, 0.35, 0.5, 0.75, 1.0, 1.5, 2.0, 3.0, 4.0, 6.0, 8.0,
+];
 
 /// Re-cut the sections of `skeleton` that are empty or miss the surface with
 /// their planes moved along their normals (see the module docs); returns
@@ -157,12 +171,21 @@ pub fn recover(mesh: &TriMesh, skeleton: &mut Skeleton) -> usize {
         let reach = 2.0 * near.max(skeleton.stats.typical_radius);
         let s = &skeleton.sections[i];
         let (center, normal) = (s.center, s.normal);
-        // An empty end section: its plane leaves through the end (an open
-        // end whose rim is oblique to the end tangent); look inward only.
-        let nudges: Vec<f64> = match i {
-            0 => END_NUDGES.to_vec(),
-            i if i == last => END_NUDGES.iter().map(|k| -k).collect(),
-            _ => NUDGES.to_vec(),
+        // An empty section near an end: its plane leaves through the end (an
+        // open end whose rim is oblique to the end tangent); look inward only.
+        let r = skeleton.stats.typical_radius;
+        let zone = end_zone(skeleton);
+        let inward = END_NUDGES
+            .iter()
+            .copied()
+            .filter(|k| k * skeleton.spacing <= 0.5 * r || *k <= 0.2);
+        let empty = s.loop_points.len() < 3;
+        let nudges: Vec<f64> = if empty && i as f64 * skeleton.spacing <= zone {
+            inward.collect()
+        } else if empty && (last - i) as f64 * skeleton.spacing <= zone {
+            inward.map(|k| -k).collect()
+        } else {
+            NUDGES.to_vec()
         };
         let found = nudges.iter().find_map(|&k| {
             let moved = center + normal * (k * skeleton.spacing);
@@ -211,7 +234,7 @@ pub fn check(mesh: &TriMesh, skeleton: &mut Skeleton) -> Result<(), SkeletonErro
     skeleton.stats.empty_sections = a.empty.len();
     skeleton.stats.missing_sections = a.missing.len();
     let spacing = skeleton.spacing;
-    let zone = END_ZONE * skeleton.stats.typical_radius;
+    let zone = end_zone(skeleton);
     let interior = |i: &usize| i.min(&(last - i)).to_owned() as f64 * spacing > zone;
     let mut bad: Vec<usize> = a
         .empty
