@@ -359,9 +359,9 @@ fn obj_vt_indices_survive_obj_and_split_for_glb() {
     }
     // Each face corner of the GLB takes the v and the vt of the OBJ corner.
     for (f, t) in g.mesh.triangles.iter().enumerate() {
-        for c in 0..3 {
-            assert_eq!(split.vertex_of[t[c] as usize], tube.mesh.triangles[f][c]);
-            assert_eq!(split.corner_value[t[c] as usize], e.mesh.triangles[f][c]);
+        for (c, &k) in t.iter().enumerate() {
+            assert_eq!(split.vertex_of[k as usize], tube.mesh.triangles[f][c]);
+            assert_eq!(split.corner_value[k as usize], e.mesh.triangles[f][c]);
         }
     }
     tubemorph::output::atomic::write_atomic(
@@ -905,5 +905,60 @@ fn render_outputs_carry_the_attributes() {
                 std::fs::copy(&p, check_dir().join(name)).unwrap();
             }
         }
+    }
+}
+
+#[test]
+fn issue_9_the_snake_as_a_glb_exporter_writes_it() {
+    // The SOFA snake's OBJ has 3730 `v` and 3966 (v, vt) pairs: written as
+    // GLB it has the UV islands every exporter makes.
+    let dir = tempfile::tempdir().unwrap();
+    let obj = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/meshes/snake_coiled.obj");
+    let snake = load_mesh(&obj).unwrap();
+    let surface = Surface::new(
+        snake.mesh.triangles.clone(),
+        snake.mesh.positions.len(),
+        snake.attributes.clone(),
+        None,
+    );
+    let glb = dir.path().join("snake.glb");
+    write_surface(&glb, &surface, &snake.mesh.positions).unwrap();
+    let seamed = load_mesh(&glb).unwrap();
+    assert_eq!(seamed.mesh.positions.len(), 3966);
+    assert_eq!(
+        tubemorph::mesh::topology::connected_components(&seamed.mesh).count(),
+        4,
+        "the UV islands"
+    );
+    let copy_of = &surface.split().unwrap().vertex_of;
+    let rig = Rig::build(&seamed.mesh, &RigSettings::default()).unwrap();
+    let clean = Rig::build(&snake.mesh, &RigSettings::default()).unwrap();
+    assert_eq!(rig.stats.rigid_vertices, clean.stats.rigid_vertices);
+    let diag = snake.mesh.diagonal();
+    for text in ["Line()", "Helix(radius: 6.0, pitch: 8.0)"] {
+        let d = rig.deform(&target(text), &|_| 0.0, 1.0).unwrap();
+        assert_copies_identical(&d.positions, copy_of);
+        // The GLB holds f32 positions: its welded copy is the snake rounded to f32.
+        let c = clean.deform(&target(text), &|_| 0.0, 1.0).unwrap();
+        let expected: Vec<Point3<f64>> = copy_of.iter().map(|&v| c.positions[v as usize]).collect();
+        let dev = max_dev(&d.positions, &expected);
+        // (measured: 2e-7 and 8e-7 of the diagonal, f32 rounding carried through)
+        assert!(dev < 1e-5 * diag, "{text}: {dev:e} of {diag}");
+        assert_eq!(
+            intersect::new_self_intersecting_faces(
+                &seamed.mesh.positions,
+                &d.positions,
+                &seamed.mesh.triangles
+            ),
+            0,
+            "{text}"
+        );
+        let out = dir.path().join("out.glb");
+        let s = Surface::welded(rig.weld(), seamed.attributes.clone());
+        write_surface(&out, &s, &d.positions).unwrap();
+        assert_eq!(
+            attribute_bytes(&out, "TEXCOORD_0"),
+            attribute_bytes(&glb, "TEXCOORD_0")
+        );
     }
 }

@@ -2,7 +2,9 @@
 //! [--stretch F] [--report R.json] [--allow-folding]`: the input's vertices
 //! in the same order and the same faces, bent onto the target curve.
 
-use super::report::{load_with_warnings, skeleton_report, timings, write_report, SkeletonOpts};
+use super::report::{
+    load_with_warnings, skeleton_report, timings, warn_sections, write_report, SkeletonOpts,
+};
 use super::EXIT_REFUSED;
 use anyhow::Context;
 use serde_json::{json, Value};
@@ -66,6 +68,7 @@ pub fn run(args: &DeformArgs) -> anyhow::Result<ExitCode> {
     let t = Instant::now();
     let rig = Rig::from_weld(weld, &settings, t)
         .with_context(|| format!("building the rig of {}", args.mesh.display()))?;
+    warn_sections(&args.mesh, &rig.skeleton);
     let rig_ms = t.elapsed().as_secs_f64() * 1e3;
     let twist_rad = args.twist.to_radians();
     let twist = move |a: f64| twist_rad * a;

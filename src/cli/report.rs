@@ -155,11 +155,28 @@ pub fn skeleton_report(mesh: &MeshReport, skeleton: &Skeleton) -> Map<String, Va
         json!(s.intersecting_neighbour_pairs),
     );
     m.insert("empty_sections".into(), json!(s.empty_sections));
+    m.insert("missing_sections".into(), json!(s.missing_sections));
+    m.insert("recovered_sections".into(), json!(s.recovered_sections));
     m.insert("open_ends".into(), json!(s.open_ends));
     m.insert("centerline_length".into(), json!(skeleton.length()));
     m.insert("section_spacing".into(), json!(skeleton.spacing));
     m.insert("typical_radius".into(), json!(s.typical_radius));
     m
+}
+
+/// Warn about the sections the skeleton's verdict let pass (near the ends,
+/// or too few to fail it): they fix no vertices.
+pub fn warn_sections(path: &Path, skeleton: &Skeleton) {
+    let s = &skeleton.stats;
+    if s.empty_sections + s.missing_sections > 0 {
+        eprintln!(
+            "tubemorph: {}: warning: {} of {} cross sections cut no closed loop and {} miss the surface around the centerline (near an oblique open end, or where the centerline leaves the tube); they fix no vertices",
+            path.display(),
+            s.empty_sections,
+            skeleton.sections.len(),
+            s.missing_sections
+        );
+    }
 }
 
 /// Timings as a JSON object, one entry per stage (later entries with the same name win).

@@ -3,7 +3,9 @@
 //! green when the RCC holds, orange when its plane was interpolated, red
 //! when it still violates) in one glTF.
 
-use super::report::{load_with_warnings, skeleton_report, timings, write_report, SkeletonOpts};
+use super::report::{
+    load_with_warnings, skeleton_report, timings, warn_sections, write_report, SkeletonOpts,
+};
 use anyhow::Context;
 use serde_json::Value;
 use std::path::PathBuf;
@@ -67,6 +69,7 @@ pub fn run(args: &SkeletonArgs) -> anyhow::Result<ExitCode> {
     let skeleton = extract_skeleton_of_welded(&weld.mesh, &settings)
         .with_context(|| format!("extracting the skeleton of {}", args.mesh.display()))?
         .in_input_order(&weld);
+    warn_sections(&args.mesh, &skeleton);
     let t = Instant::now();
     let bytes = skeleton_glb_bytes(
         &loaded.mesh.positions,

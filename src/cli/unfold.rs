@@ -6,7 +6,9 @@
 //! vertices than its input: the vertices on the slit are duplicated, after
 //! the input's own, and `--index-map` says which is which.
 
-use super::report::{load_with_warnings, skeleton_report, timings, write_report, SkeletonOpts};
+use super::report::{
+    load_with_warnings, skeleton_report, timings, warn_sections, write_report, SkeletonOpts,
+};
 use super::EXIT_REFUSED;
 use anyhow::{bail, Context};
 use nalgebra::Point3;
@@ -104,6 +106,7 @@ pub fn run(args: &UnfoldArgs) -> anyhow::Result<ExitCode> {
     let t = Instant::now();
     let rig = Rig::from_weld(weld, &settings, t)
         .with_context(|| format!("building the rig of {}", args.mesh.display()))?;
+    warn_sections(&args.mesh, &rig.skeleton);
     stages.push(("rig".into(), ms(t)));
     let line = Target::parse("Line()")
         .and_then(|l| l.load_files(Path::new(".")))

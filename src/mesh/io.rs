@@ -2,9 +2,13 @@
 //!
 //! [`load_mesh`] reads OBJ, PLY (ascii and binary), STL (ascii and binary),
 //! OFF and glTF/GLB into a [`LoadedMesh`]: a [`TriMesh`] that keeps the
-//! file's vertex order and faces (polygons fan-triangulated), plus notes on
-//! what the loader had to do. [`write_mesh`] writes positions with a mesh's
-//! triangles as OBJ, PLY, STL, OFF or GLB, atomically.
+//! file's vertex order and faces (polygons fan-triangulated), the file's
+//! [attributes](super::attributes) (texture coordinates, vertex colours,
+//! glTF materials and images), plus notes on what the loader had to do.
+//! The loaders do not weld (except STL, which has no shared vertices):
+//! [`super::weld`] does, for every format alike. [`write_surface`] writes
+//! positions with a surface's faces and attributes as OBJ, PLY, STL, OFF or
+//! GLB, atomically; [`write_mesh`] the positions and faces alone.
 //!
 //! Bad input is an error naming the file and the problem (with a line
 //! number for the text formats), never a panic. Face numbers in errors count
@@ -43,7 +47,8 @@ pub struct LoadedMesh {
     /// The file it was read from.
     pub path: PathBuf,
     /// For formats that store a vertex per corner (STL): `welded_from[k]` is
-    /// the mesh vertex that file corner `k` became. `None` when the file's
+    /// the mesh vertex that file corner `k` became (an exact
+    /// [`super::weld::Weld`] of the corners). `None` when the file's
     /// vertices are the mesh's vertices, in order.
     pub welded_from: Option<Vec<u32>>,
     /// Notes for the user (welded vertices, skipped non-triangle data, ...).
@@ -84,10 +89,13 @@ pub(super) fn format_of(path: &Path) -> Option<Format> {
 /// polygons fan-triangulated `(p0, pi, pi+1)`. Per format:
 ///
 /// - OBJ: `v` and `f` (`a`, `a/b`, `a/b/c`, `a//c`, negative = relative);
-///   `vt`, `vn`, groups and materials are ignored, so vertex order is the
-///   `v` order even when the file has texture coordinates or normals.
+///   vertex order is the `v` order even when the file has texture
+///   coordinates or normals. `vt` and each corner's `vt` index are kept as
+///   per-corner texture coordinates, `v x y z r g b` as vertex colours;
+///   `vn`, groups and materials are ignored.
 /// - PLY: ascii, binary little and big endian; vertex `x y z` of any numeric
-///   type, face `vertex_indices` (or `vertex_index`) lists.
+///   type, face `vertex_indices` (or `vertex_index`) lists; vertex `u v`
+///   (or `s t`, `texture_u texture_v`) and `red green blue [alpha]` kept.
 /// - STL: ascii or binary. STL stores a vertex per corner: exactly identical
 ///   positions are welded in order of first appearance, `welded_from` maps
 ///   corner `3·t + k` to its vertex, and a note says how many.
@@ -99,7 +107,11 @@ pub(super) fn format_of(path: &Path) -> Option<Format> {
 ///   transforms applied, concatenated in depth-first traversal order. A node
 ///   whose transform has a negative determinant gets its triangles flipped
 ///   so that they stay counter-clockwise. Other primitives are skipped with
-///   a note.
+///   a note. Every `TEXCOORD_n`, `COLOR_0`, each primitive's material and
+///   the file's materials, textures, samplers and images are kept (images
+///   from buffer views, `data:` URIs or files beside the input; buffers and
+///   images are read by one URI resolver, relative paths and `data:` only);
+///   `NORMAL`, `TANGENT`, skins and morph targets are not.
 ///
 /// Triangles with a repeated index are kept (see
 /// [`analyze`](super::topology::analyze)).

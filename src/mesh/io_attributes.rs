@@ -231,6 +231,10 @@ pub(super) struct GltfAttributes {
     any_material: bool,
 }
 
+/// Decodes an accessor as f64, `count × dims` values, range-checked.
+pub(super) type AccessorReader<'r> =
+    dyn Fn(&gltf::Accessor, usize) -> Result<Vec<f64>, String> + 'r;
+
 /// The component type of an accessor, for writing it back the same way.
 fn component_of(accessor: &gltf::Accessor) -> Component {
     use gltf::accessor::DataType;
@@ -260,7 +264,7 @@ impl GltfAttributes {
         count: usize,
         first_face: usize,
         faces: usize,
-        read: &dyn Fn(&gltf::Accessor, usize) -> Result<Vec<f64>, String>,
+        read: &AccessorReader,
     ) -> Result<(), String> {
         let mut n = 0;
         while let Some(acc) = primitive.get(&gltf::Semantic::TexCoords(n)) {

@@ -829,7 +829,7 @@ impl Builder {
             buffer: Index::new(0),
             byte_length: USize64::from(count * stride),
             byte_offset: Some(USize64::from(offset)),
-            byte_stride: (stride != element).then(|| json::buffer::Stride(stride)),
+            byte_stride: (stride != element).then_some(json::buffer::Stride(stride)),
             name: None,
             target: Some(Checked::Valid(json::buffer::Target::ArrayBuffer)),
             extensions: None,
@@ -1018,7 +1018,7 @@ impl Builder {
                 indices,
                 material: match default {
                     Some(d) => Some(d),
-                    None => material.map(|m| Index::new(m)),
+                    None => material.map(Index::new),
                 },
                 mode: Checked::Valid(mode),
                 targets: targets.clone(),

@@ -48,8 +48,18 @@
 //! `allow_folding: true`, which writes it and flags it in the report.
 //!
 //! The per-frame `checksum` in the report is FNV-1a (64 bit) over the frame's
-//! positions as little-endian f32 `x y z` in vertex order: exactly the bytes
-//! of the frame GLB's `POSITION` data (glTF Y-up).
+//! positions as little-endian f32 `x y z` in the GLB's vertex order: exactly
+//! the bytes of the frame GLB's `POSITION` data (glTF Y-up).
+//!
+//! Every GLB and the PC2 carry the input's attributes ([`Surface`]): texture
+//! coordinates, vertex colours, glTF materials, textures and images
+//! (embedded ones in every GLB, external ones copied once into each folder
+//! that holds GLBs, as `<scene>_image<k>_<name>`), and normals smooth over
+//! the welded surface. Their vertex order is the input's — the output
+//! topology's, for unfolding — except for OBJ inputs whose `vt` indices
+//! differ from their `v` indices: those are split by (vertex, `vt`) pair
+//! ([`Surface::layout`]: the input's vertices first, then the extra pairs),
+//! in the GLBs and the PC2 alike (`layout_vertices` in the report).
 //!
 //! ```
 //! use tubemorph::scene::Scene;
@@ -930,6 +940,10 @@ impl Prepared {
             "mesh": self.mesh_name,
             "vertices": self.mesh.positions.len(),
             "faces": self.mesh.triangles.len(),
+            "welded_vertices": self.rig.weld().welded_vertices(),
+            "duplicate_faces": self.rig.weld().duplicate_faces,
+            "weld_tolerance": self.rig.weld().tolerance,
+            "layout_vertices": self.surface.layout_vertex_count(),
             "output_vertices": self.out_rest.len(),
             "unfold": self.slit.as_ref().map(|slit| json!({
                 "vertices_in": slit.input_vertex_count(),
@@ -963,6 +977,8 @@ impl Prepared {
                 "smoothing_iterations": st.smoothing_iterations,
                 "interpolated_sections": st.interpolated_sections,
                 "typical_radius": st.typical_radius,
+                "empty_sections": st.empty_sections,
+                "missing_sections": st.missing_sections,
             },
             "rig": {
                 "fixed_vertices": rig.fixed_vertices,
