@@ -397,7 +397,14 @@ fn dirty(mesh: &TriMesh) -> (TriMesh, Vec<u32>) {
 
 #[test]
 fn issue_9_dirty_u_tube_recovers_by_welding() {
-    let tube = procedural::arc_tube(1.0, 2.5, std::f64::consts::PI, 32, 160, false);
+    // The issue's U-tube (welded centerline ≈ 15.7), and a tighter one.
+    for bend in [5.0, 2.5] {
+        dirty_u_tube_recovers(bend);
+    }
+}
+
+fn dirty_u_tube_recovers(bend: f64) {
+    let tube = procedural::arc_tube(1.0, bend, std::f64::consts::PI, 32, 160, false);
     let (d, original_of) = dirty(&tube.mesh);
     let settings = SkeletonSettings::default();
     let clean = extract_skeleton(&tube.mesh, &settings).unwrap();
@@ -961,4 +968,90 @@ fn issue_9_the_snake_as_a_glb_exporter_writes_it() {
             attribute_bytes(&glb, "TEXCOORD_0")
         );
     }
+}
+
+#[test]
+fn scene_weld_tolerance_is_checked_and_used() {
+    use tubemorph::scene::Scene;
+    let path = Path::new("s.ron");
+    let ok = "Scene(mesh: Cuboid(), frames: 1, target: Line(), skeleton: (weld_tolerance: 1e-6))";
+    let scene = Scene::parse(ok, path).unwrap();
+    assert_eq!(scene.rig.skeleton.weld_tolerance, Some(1e-6));
+    for bad in ["0.5", "-1e-9"] {
+        let text = format!(
+            "Scene(mesh: Cuboid(), frames: 1, target: Line(),\n skeleton: (weld_tolerance: {bad}))"
+        );
+        let err = Scene::parse(&text, path).unwrap_err().to_string();
+        assert!(
+            err.contains("s.ron:2:") && err.contains("weld tolerance"),
+            "{err}"
+        );
+    }
+}
+
+#[test]
+fn materials_per_primitive_and_their_extensions_pass_through() {
+    let dir = check_dir();
+    let tube = procedural::arc_tube(0.5, 3.0, 1.5, 16, 60, true);
+    let mut e = exported_tube(&tube);
+    let walls = 2 * 59 * 16;
+    let m = e.attributes.materials.as_mut().unwrap();
+    m.materials.push(serde_json::json!({
+        "name": "caps",
+        "emissiveFactor": [1.0, 0.2, 0.1],
+        "extensions": { "KHR_materials_emissive_strength": { "emissiveStrength": 2.0 } }
+    }));
+    e.attributes.face_groups = vec![
+        tubemorph::mesh::attributes::FaceGroup {
+            start: 0,
+            count: walls,
+            material: Some(0),
+        },
+        tubemorph::mesh::attributes::FaceGroup {
+            start: walls,
+            count: e.mesh.triangles.len() - walls,
+            material: Some(1),
+        },
+    ];
+    let input = write_exported(&dir, "two_materials.glb", &e);
+    let j = glb_json(&input);
+    assert_eq!(j["meshes"][0]["primitives"].as_array().unwrap().len(), 2);
+    assert_eq!(
+        j["extensionsUsed"],
+        serde_json::json!(["KHR_materials_emissive_strength"])
+    );
+    let loaded = load_mesh(&input).unwrap();
+    assert_eq!(
+        loaded.mesh.positions.len(),
+        e.mesh.positions.len(),
+        "primitives share their vertices"
+    );
+    assert!(loaded.mesh.triangles == e.mesh.triangles);
+    assert_eq!(loaded.attributes.face_groups, e.attributes.face_groups);
+    let rig = Rig::build(&loaded.mesh, &RigSettings::default()).unwrap();
+    let d = rig
+        .deform(&target("Arc(radius: 3.0)"), &|_| 0.0, 1.0)
+        .unwrap();
+    let out = dir.join("two_materials_arc.glb");
+    write_surface(
+        &out,
+        &Surface::welded(rig.weld(), loaded.attributes.clone()),
+        &d.positions,
+    )
+    .unwrap();
+    let j = glb_json(&out);
+    let prims = j["meshes"][0]["primitives"].as_array().unwrap();
+    assert_eq!(
+        (prims[0]["material"].clone(), prims[1]["material"].clone()),
+        (0.into(), 1.into())
+    );
+    assert_eq!(
+        j["materials"][1]["extensions"]["KHR_materials_emissive_strength"]["emissiveStrength"],
+        2.0
+    );
+    assert_eq!(
+        j["extensionsUsed"],
+        serde_json::json!(["KHR_materials_emissive_strength"])
+    );
+    assert!(load_mesh(&out).unwrap().mesh.triangles == e.mesh.triangles);
 }

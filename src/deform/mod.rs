@@ -461,7 +461,7 @@ impl Rig {
         let safety = safety::check(&self.skeleton, &centerline, &motions);
         let positions = self
             .weld
-            .expand(&self.map_with_motions(&centerline, &motions));
+            .expand_owned(self.map_with_motions(&centerline, &motions));
         Ok(Deformed {
             positions,
             centerline,
@@ -524,7 +524,7 @@ impl Rig {
     pub fn map_vertices(&self, centerline: &[Point3<f64>], frames: &[Frame]) -> Vec<Point3<f64>> {
         let motions = self.section_motions(centerline, frames);
         self.weld
-            .expand(&self.map_with_motions(centerline, &motions))
+            .expand_owned(self.map_with_motions(centerline, &motions))
     }
 
     fn map_with_motions(&self, centerline: &[Point3<f64>], motions: &[Motion]) -> Vec<Point3<f64>> {

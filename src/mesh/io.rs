@@ -107,7 +107,8 @@ pub(super) fn format_of(path: &Path) -> Option<Format> {
 ///   transforms applied, concatenated in depth-first traversal order. A node
 ///   whose transform has a negative determinant gets its triangles flipped
 ///   so that they stay counter-clockwise. Other primitives are skipped with
-///   a note. Every `TEXCOORD_n`, `COLOR_0`, each primitive's material and
+///   a note. Primitives of one node with the same vertex accessors share
+///   their vertices. Every `TEXCOORD_n`, `COLOR_0`, each primitive's material and
 ///   the file's materials, textures, samplers and images are kept (images
 ///   from buffer views, `data:` URIs or files beside the input; buffers and
 ///   images are read by one URI resolver, relative paths and `data:` only);
@@ -903,6 +904,9 @@ fn read_gltf(ctx: &Ctx, bytes: &[u8]) -> Result<Raw, MeshError> {
 
     let mut raw = Raw::default();
     let mut attributes = GltfAttributes::default();
+    // Primitives of one node that share their vertex accessors share vertices.
+    let mut shared_vertices: std::collections::HashMap<(usize, Vec<(String, usize)>), usize> =
+        Default::default();
     let mut skipped: Vec<String> = Vec::new();
     let mut converted = 0usize;
     let mut primitives = 0usize;
@@ -962,17 +966,26 @@ fn read_gltf(ctx: &Ctx, bytes: &[u8]) -> Result<Raw, MeshError> {
                     }
                     None => (0..count as u32).collect(),
                 };
-                let offset = raw.positions.len();
+                let mut key: Vec<(String, usize)> = primitive
+                    .attributes()
+                    .map(|(s, a)| (s.to_string(), a.index()))
+                    .collect();
+                key.sort();
+                let shared = shared_vertices.get(&(node.index(), key.clone())).copied();
+                let offset = shared.unwrap_or(raw.positions.len());
                 if offset + count > u32::MAX as usize {
                     return Err(ctx.parse("glTF has more vertices than u32 indices hold"));
                 }
-                raw.positions
-                    .extend(local_positions.chunks_exact(3).map(|p| {
-                        Point3::from_homogeneous(
-                            world_from_local * nalgebra::Vector4::new(p[0], p[1], p[2], 1.0),
-                        )
-                        .unwrap_or_else(|| Point3::new(f64::NAN, f64::NAN, f64::NAN))
-                    }));
+                if shared.is_none() {
+                    shared_vertices.insert((node.index(), key), offset);
+                    raw.positions
+                        .extend(local_positions.chunks_exact(3).map(|p| {
+                            Point3::from_homogeneous(
+                                world_from_local * nalgebra::Vector4::new(p[0], p[1], p[2], 1.0),
+                            )
+                            .unwrap_or_else(|| Point3::new(f64::NAN, f64::NAN, f64::NAN))
+                        }));
+                }
                 let triangles = match mode {
                     Mode::Triangles => indices
                         .chunks_exact(3)
@@ -1008,8 +1021,9 @@ fn read_gltf(ctx: &Ctx, bytes: &[u8]) -> Result<Raw, MeshError> {
                     raw.triangles
                         .push(if flip { [t[0], t[2], t[1]] } else { t });
                 }
+                let vertices = if shared.is_none() { count } else { 0 };
                 attributes
-                    .primitive(&primitive, count, face_base, faces, &|a, dims| {
+                    .primitive(&primitive, vertices, face_base, faces, &|a, dims| {
                         read_accessor(a, &buffers, dims)
                     })
                     .map_err(|d| ctx.parse(format!("glTF {} {d}", label())))?;

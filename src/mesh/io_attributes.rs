@@ -256,7 +256,8 @@ fn merge_component(a: Option<Component>, b: Component) -> Option<Component> {
 
 impl GltfAttributes {
     /// One primitive's attributes: `count` vertices appended after the
-    /// earlier primitives', `faces` triangles starting at face `first_face`.
+    /// earlier primitives' (0 when it shares an earlier primitive's
+    /// vertices), `faces` triangles starting at face `first_face`.
     /// `read(accessor, dims)` decodes an accessor as f64 (range-checked).
     pub(super) fn primitive(
         &mut self,
@@ -267,7 +268,10 @@ impl GltfAttributes {
         read: &AccessorReader,
     ) -> Result<(), String> {
         let mut n = 0;
-        while let Some(acc) = primitive.get(&gltf::Semantic::TexCoords(n)) {
+        while let Some(acc) = primitive
+            .get(&gltf::Semantic::TexCoords(n))
+            .filter(|_| count > 0)
+        {
             let values = read(&acc, 2).map_err(|e| format!("TEXCOORD_{n}: {e}"))?;
             if values.len() != 2 * count {
                 return Err(format!(
@@ -283,7 +287,10 @@ impl GltfAttributes {
             set.0.extend(values.chunks_exact(2).map(|c| [c[0], c[1]]));
             n += 1;
         }
-        if let Some(acc) = primitive.get(&gltf::Semantic::Colors(0)) {
+        if let Some(acc) = primitive
+            .get(&gltf::Semantic::Colors(0))
+            .filter(|_| count > 0)
+        {
             let dims = match acc.dimensions() {
                 gltf::accessor::Dimensions::Vec4 => 4,
                 _ => 3,

@@ -233,6 +233,25 @@ impl Weld {
         self.welded_of.iter().map(|&w| welded[w as usize]).collect()
     }
 
+    /// [`Weld::expand`] taking the values by value: without merged vertices
+    /// (the numbering is then the identity) they are returned as they are.
+    ///
+    /// # Panics
+    /// If `welded.len() != #V_w`.
+    #[track_caller]
+    pub fn expand_owned<T: Copy>(&self, welded: Vec<T>) -> Vec<T> {
+        if self.welded_vertices() == 0 {
+            assert_eq!(
+                welded.len(),
+                self.representative.len(),
+                "one value per welded vertex"
+            );
+            welded
+        } else {
+            self.expand(&welded)
+        }
+    }
+
     /// Per-input-vertex values (`#V_in`) on the welded vertices (`#V_w`):
     /// each welded vertex takes its representative's value.
     ///
