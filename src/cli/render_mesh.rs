@@ -138,7 +138,10 @@ pub fn run(args: &RenderMeshArgs) -> anyhow::Result<()> {
 
     let loaded = tubemorph::mesh::load_mesh(&args.mesh)
         .with_context(|| format!("loading mesh {}", args.mesh.display()))?;
-    let mesh = &loaded.mesh;
+    // The welded surface: no shading crease or colour seam at UV seams.
+    let weld =
+        tubemorph::mesh::Weld::new(&loaded.mesh, tubemorph::mesh::weld::DEFAULT_WELD_TOLERANCE);
+    let mesh = &weld.mesh;
     for note in &loaded.notes {
         eprintln!("tubemorph: {}: {note}", args.mesh.display());
     }

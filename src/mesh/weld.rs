@@ -27,9 +27,10 @@
 //! with a tolerance `τ > 0` also any two vertices within `τ × diagonal` of
 //! each other, transitively (a chain of close vertices becomes one). The
 //! default, [`DEFAULT_WELD_TOLERANCE`] = 1e-12, adds only floating-point
-//! noise to exact equality. (Vertices are binned on a grid of 4τ cells; a
-//! cell that holds more than 64 distinct positions — only a crafted file
-//! packs that many within a few τ — is merged whole, so welding stays linear.)
+//! noise to exact equality. (Vertices are binned on a grid; each is compared
+//! with at most 64 vertices of a cell, so welding stays linear even on a
+//! crafted file that packs thousands of distinct positions within τ — they
+//! still merge, through chains.)
 //!
 //! Which faces are dropped from the welded topology: a face with a repeated
 //! welded index (*collapsed*: it has no area and no edges of its own), and a
@@ -73,7 +74,7 @@ pub const DEFAULT_WELD_TOLERANCE: f64 = 1e-12;
 /// percent of the diagonal welding would collapse the tube itself.
 pub const MAX_WELD_TOLERANCE: f64 = 1e-2;
 
-/// Cells holding more distinct positions than this are merged whole.
+/// A rep is compared with at most this many members of each grid cell.
 const DENSE_CELL: usize = 64;
 
 /// Check a weld tolerance given by a user: a number from 0 to
@@ -286,32 +287,73 @@ impl Weld {
 
 /// Welded faces of `triangles` under `welded_of`: the kept faces in input
 /// order, each input face's welded face, and the numbers of duplicate and
-/// collapsed faces.
+/// collapsed faces. Duplicates are found with a counting sort on each face's
+/// smallest welded vertex and small sorts per vertex (no hashing).
 fn clean_faces(
     triangles: &[[u32; 3]],
     welded_of: &[u32],
 ) -> (Vec<[u32; 3]>, Vec<Option<u32>>, usize, usize) {
+    let welded: Vec<[u32; 3]> = triangles
+        .iter()
+        .map(|t| t.map(|i| welded_of[i as usize]))
+        .collect();
+    let n = welded_of
+        .iter()
+        .copied()
+        .max()
+        .map_or(0, |m| m as usize + 1);
+    let proper = |w: &[u32; 3]| w[0] != w[1] && w[1] != w[2] && w[0] != w[2];
+    let sorted = |w: &[u32; 3]| {
+        let mut k = *w;
+        k.sort_unstable();
+        k
+    };
+    // Bucket the proper faces by their smallest vertex.
+    let mut offsets = vec![0usize; n + 1];
+    for w in welded.iter().filter(|w| proper(w)) {
+        offsets[sorted(w)[0] as usize + 1] += 1;
+    }
+    for v in 0..n {
+        offsets[v + 1] += offsets[v];
+    }
+    let mut cursor = offsets.clone();
+    let mut entries = vec![(0u64, 0u32); offsets[n]];
+    for (f, w) in welded.iter().enumerate() {
+        if proper(w) {
+            let k = sorted(w);
+            entries[cursor[k[0] as usize]] = (((k[1] as u64) << 32) | k[2] as u64, f as u32);
+            cursor[k[0] as usize] += 1;
+        }
+    }
+    // The first face with each face's vertices.
+    let mut first: Vec<u32> = (0..triangles.len() as u32).collect();
+    for v in 0..n {
+        let row = &mut entries[offsets[v]..offsets[v + 1]];
+        if row.len() > 1 {
+            row.sort_unstable();
+            for i in 1..row.len() {
+                if row[i].0 == row[i - 1].0 {
+                    first[row[i].1 as usize] = first[row[i - 1].1 as usize];
+                }
+            }
+        }
+    }
     let mut kept: Vec<[u32; 3]> = Vec::with_capacity(triangles.len());
+    let mut kept_index = vec![u32::MAX; triangles.len()];
     let mut face_of = Vec::with_capacity(triangles.len());
-    let mut first: HashMap<[u32; 3], u32, BitsHasher> = HashMap::default();
     let (mut duplicates, mut collapsed) = (0, 0);
-    for t in triangles {
-        let w = t.map(|i| welded_of[i as usize]);
-        if w[0] == w[1] || w[1] == w[2] || w[0] == w[2] {
+    for (f, w) in welded.iter().enumerate() {
+        if !proper(w) {
             collapsed += 1;
             face_of.push(None);
-            continue;
-        }
-        let mut key = w;
-        key.sort_unstable();
-        let next = kept.len() as u32;
-        let f = *first.entry(key).or_insert(next);
-        if f == next {
-            kept.push(w);
+        } else if first[f] as usize == f {
+            kept_index[f] = kept.len() as u32;
+            face_of.push(Some(kept.len() as u32));
+            kept.push(*w);
         } else {
             duplicates += 1;
+            face_of.push(Some(kept_index[first[f] as usize]));
         }
-        face_of.push(Some(f));
     }
     (kept, face_of, duplicates, collapsed)
 }
@@ -324,24 +366,21 @@ fn key_bits(p: &Point3<f64>) -> [u64; 3] {
 /// Class of each position (numbered by first appearance): exact equality,
 /// and with `distance > 0` also closeness, transitively.
 fn classes(positions: &[Point3<f64>], distance: f64) -> Vec<u32> {
-    // Exact classes first: the representative (first index) of each position.
-    let mut exact_rep: Vec<u32> = Vec::with_capacity(positions.len());
-    let mut reps: Vec<u32> = Vec::new();
-    {
+    let mut parent: Vec<u32> = (0..positions.len() as u32).collect();
+    let exact_rep: Vec<u32> = if distance > 0.0 && positions.len() > 1 {
+        // The grid finds exact copies too (distance 0).
+        merge_close(positions, distance, &mut parent);
+        (0..positions.len() as u32).collect()
+    } else {
+        // Exact only: the first index of each position.
         let mut index_of: HashMap<[u64; 3], u32, BitsHasher> =
             HashMap::with_capacity_and_hasher(positions.len(), BitsHasher::default());
-        for (i, p) in positions.iter().enumerate() {
-            let r = *index_of.entry(key_bits(p)).or_insert(i as u32);
-            if r == i as u32 {
-                reps.push(r);
-            }
-            exact_rep.push(r);
-        }
-    }
-    let mut parent: Vec<u32> = (0..positions.len() as u32).collect();
-    if distance > 0.0 && reps.len() > 1 {
-        merge_close(positions, &reps, distance, &mut parent);
-    }
+        positions
+            .iter()
+            .enumerate()
+            .map(|(i, p)| *index_of.entry(key_bits(p)).or_insert(i as u32))
+            .collect()
+    };
     // Renumber by first appearance.
     let mut id = vec![u32::MAX; positions.len()];
     let mut next = 0u32;
@@ -357,16 +396,21 @@ fn classes(positions: &[Point3<f64>], distance: f64) -> Vec<u32> {
         .collect()
 }
 
-/// Union the exact representatives `reps` that lie within `distance` of each
-/// other (see the module docs for the grid and its dense-cell rule).
-fn merge_close(positions: &[Point3<f64>], reps: &[u32], distance: f64, parent: &mut [u32]) {
-    let lo = reps
-        .iter()
-        .map(|&r| positions[r as usize])
-        .fold(Point3::from(Vector3::repeat(f64::INFINITY)), |a, p| {
-            a.inf(&p)
-        });
-    let h = 4.0 * distance;
+/// Union the positions that lie within `distance` of each other. They are
+/// binned on a grid of cells much larger than `distance` (a millionth of
+/// their bounding box, at least 4 × `distance`): each member of a cell is
+/// compared with the cell's first [`DENSE_CELL`] members, and a position
+/// within `distance` of a cell face with the first [`DENSE_CELL`] members of
+/// the neighbouring cells, so welding stays linear.
+fn merge_close(positions: &[Point3<f64>], distance: f64, parent: &mut [u32]) {
+    let (lo, hi) = positions.iter().fold(
+        (
+            Point3::from(Vector3::repeat(f64::INFINITY)),
+            Point3::from(Vector3::repeat(f64::NEG_INFINITY)),
+        ),
+        |(a, b), p| (a.inf(p), b.sup(p)),
+    );
+    let h = (4.0 * distance).max(1e-6 * (hi - lo).norm());
     let cell_of = |p: &Point3<f64>| -> ([i64; 3], [f64; 3]) {
         let q = (p - lo) / h;
         let f = [q.x.floor(), q.y.floor(), q.z.floor()];
@@ -376,44 +420,62 @@ fn merge_close(positions: &[Point3<f64>], reps: &[u32], distance: f64, parent: &
             [q.x - f[0], q.y - f[1], q.z - f[2]],
         )
     };
-    let mut cells: HashMap<[i64; 3], Vec<u32>, BitsHasher> = HashMap::default();
-    for &r in reps {
-        cells
-            .entry(cell_of(&positions[r as usize]).0)
-            .or_default()
-            .push(r);
+    // Each cell's members as a linked list: the cell's head (and count), and
+    // the next member of each position (no allocation per cell).
+    let mut cells: HashMap<[i64; 3], (u32, u32), BitsHasher> =
+        HashMap::with_capacity_and_hasher(positions.len(), BitsHasher::default());
+    let mut next = vec![u32::MAX; positions.len()];
+    for (r, p) in positions.iter().enumerate().rev() {
+        let e = cells.entry(cell_of(p).0).or_insert((u32::MAX, 0));
+        next[r] = e.0;
+        *e = (r as u32, e.1 + 1);
     }
-    for members in cells.values() {
-        if members.len() > DENSE_CELL {
-            for &m in &members[1..] {
-                union(parent, members[0], m);
+    let all_members = |head: u32| {
+        std::iter::successors((head != u32::MAX).then_some(head), |&m| {
+            let n = next[m as usize];
+            (n != u32::MAX).then_some(n)
+        })
+    };
+    let members = |head: u32| all_members(head).take(DENSE_CELL);
+    let close = |a: u32, b: u32| (positions[a as usize] - positions[b as usize]).norm() <= distance;
+    // Within cells: every member against the cell's first members.
+    for &(head, count) in cells.values() {
+        if count > 1 {
+            for (k, a) in all_members(head).enumerate().skip(1) {
+                for b in members(head).take(k) {
+                    if close(a, b) {
+                        union(parent, a, b);
+                    }
+                }
             }
         }
     }
-    let near = distance / h; // 0.25: how close to a cell face a neighbour may matter
-    for &r in reps {
-        let p = positions[r as usize];
-        let (cell, frac) = cell_of(&p);
+    // Across cell faces, for positions near one.
+    let near = distance / h;
+    for (r, p) in positions.iter().enumerate() {
+        let (cell, frac) = cell_of(p);
         let range = |k: usize| -> (i64, i64) {
-            let lo = if frac[k] <= near { -1 } else { 0 };
-            let hi = if 1.0 - frac[k] <= near { 1 } else { 0 };
-            (lo, hi)
+            (
+                if frac[k] <= near { -1 } else { 0 },
+                if 1.0 - frac[k] <= near { 1 } else { 0 },
+            )
         };
         let (rx, ry, rz) = (range(0), range(1), range(2));
+        if rx == (0, 0) && ry == (0, 0) && rz == (0, 0) {
+            continue;
+        }
         for dx in rx.0..=rx.1 {
             for dy in ry.0..=ry.1 {
                 for dz in rz.0..=rz.1 {
-                    let key = [cell[0] + dx, cell[1] + dy, cell[2] + dz];
-                    let Some(members) = cells.get(&key) else {
+                    if (dx, dy, dz) == (0, 0, 0) {
                         continue;
-                    };
-                    let own = dx == 0 && dy == 0 && dz == 0;
-                    if own && members.len() > DENSE_CELL {
-                        continue; // already merged whole
                     }
-                    for &q in members.iter().take(DENSE_CELL) {
-                        if q != r && (positions[q as usize] - p).norm() <= distance {
-                            union(parent, r, q);
+                    let key = [cell[0] + dx, cell[1] + dy, cell[2] + dz];
+                    if let Some(&(head, _)) = cells.get(&key) {
+                        for q in members(head) {
+                            if close(r as u32, q) {
+                                union(parent, r as u32, q);
+                            }
                         }
                     }
                 }

@@ -219,13 +219,21 @@ pub fn recover(mesh: &TriMesh, skeleton: &mut Skeleton) -> usize {
 /// Recover what [`recover`] can, then fail a skeleton that [`assess`] still
 /// finds broken (see the module docs), naming what and where. Records
 /// `empty_sections`, `missing_sections` and `recovered_sections` in the
-/// skeleton's statistics.
+/// skeleton's statistics, and its time as the `verdict` stage (in `total`).
 ///
 /// # Errors
 /// [`SkeletonError::NotATube`], one line.
 pub fn check(mesh: &TriMesh, skeleton: &mut Skeleton) -> Result<(), SkeletonError> {
+    let t = std::time::Instant::now();
     skeleton.stats.recovered_sections = recover(mesh, skeleton);
     let mut a = assess(mesh, skeleton);
+    let ms = t.elapsed().as_secs_f64() * 1e3;
+    let timings = &mut skeleton.stats.timings_ms;
+    if let Some(total) = timings.iter_mut().find(|(k, _)| k == "total") {
+        total.1 += ms;
+    }
+    let at = timings.len().saturating_sub(1);
+    timings.insert(at, ("verdict".into(), ms));
     let n = skeleton.sections.len();
     let last = n.saturating_sub(1);
     // A capped end's first and last sections touch the cap at its tip.
