@@ -1055,3 +1055,23 @@ fn materials_per_primitive_and_their_extensions_pass_through() {
     );
     assert!(load_mesh(&out).unwrap().mesh.triangles == e.mesh.triangles);
 }
+
+#[test]
+fn a_rig_from_an_extracted_skeleton_is_the_built_rig() {
+    let tube = procedural::arc_tube(0.6, 4.0, 2.0, 20, 80, true);
+    let e = shuffled(&exported_tube(&tube));
+    let settings = RigSettings::default();
+    let skeleton = extract_skeleton(&e.mesh, &settings.skeleton).unwrap();
+    assert_eq!(skeleton.in_tube.len(), e.mesh.positions.len());
+    let a = Rig::from_skeleton(&e.mesh, skeleton, &settings, std::time::Instant::now()).unwrap();
+    let b = Rig::build(&e.mesh, &settings).unwrap();
+    let line = target("Helix(radius: 2.0, pitch: 3.0)");
+    let (pa, pb) = (
+        a.deform(&line, &|_| 0.0, 1.0).unwrap().positions,
+        b.deform(&line, &|_| 0.0, 1.0).unwrap().positions,
+    );
+    assert!(pa == pb, "the same rig");
+    assert_eq!(a.rest_positions(), &e.mesh.positions[..]);
+    assert_eq!(a.triangles(), &e.mesh.triangles[..]);
+    assert_eq!(a.region_of_vertices().len(), e.mesh.positions.len());
+}

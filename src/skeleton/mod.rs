@@ -93,9 +93,10 @@ pub struct SkeletonStats {
     pub intersecting_neighbour_pairs: usize,
     /// Sections whose plane cut no loop around the centerline.
     pub empty_sections: usize,
-    /// Sections whose loop does not wind around the centerline point, and
-    /// sections re-cut by [`verdict::recover`].
+    /// Sections whose loop does not wind around the centerline point (a
+    /// capped end's first and last excepted).
     pub missing_sections: usize,
+    /// Sections re-cut by [`verdict::recover`].
     pub recovered_sections: usize,
     /// Vertices in the tube (largest component) and in other components.
     pub tube_vertices: usize,
