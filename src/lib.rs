@@ -11,6 +11,12 @@
 //!                                 RCC smoothing, RMF)      cached factorizations)
 //! ```
 //!
+//! Meshes come as exporters write them (UV seams, repeated positions and
+//! faces): the skeleton and the rig work on the mesh welded by position
+//! (`mesh::weld`) and give positions back in the input's order, and outputs
+//! carry the input's texture coordinates, colours and glTF materials
+//! (`mesh::attributes`, `mesh::Surface`).
+//!
 //! `curve` holds the target curves and rotation minimizing frames; `scene`
 //! reads RON scenes with keyframed parameters; `output` writes glTF, PC2, EXR
 //! and PNG; `render` is a CPU rasterizer that knows nothing about skeletons.

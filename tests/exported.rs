@@ -1075,3 +1075,54 @@ fn a_rig_from_an_extracted_skeleton_is_the_built_rig() {
     assert_eq!(a.triangles(), &e.mesh.triangles[..]);
     assert_eq!(a.region_of_vertices().len(), e.mesh.positions.len());
 }
+
+#[test]
+fn normalized_integer_attributes_are_written_back_the_same_way() {
+    use tubemorph::mesh::attributes::Component;
+    let tube = procedural::arc_tube(0.5, 3.0, 1.5, 12, 30, true);
+    let mut e = exported_tube(&tube);
+    // TEXCOORD_0 as normalized u8 (2 bytes, padded to a 4-byte stride),
+    // TEXCOORD_1 as normalized u16, COLOR_0 as u16 with alpha.
+    let uv = &mut e.attributes.texcoords[0];
+    uv.component = Component::U8;
+    for v in &mut uv.values {
+        *v = v.map(|x| (x * 255.0).round() / 255.0);
+    }
+    let mut second = e.attributes.texcoords[0].clone();
+    second.component = Component::U16;
+    e.attributes.texcoords.push(second);
+    let c = e.attributes.colors.as_mut().unwrap();
+    c.component = Component::U16;
+    c.alpha = true;
+    let dir = check_dir();
+    let input = write_exported(&dir, "normalized_input.glb", &e);
+    let j = glb_json(&input);
+    let attrs = &j["meshes"][0]["primitives"][0]["attributes"];
+    let acc = |name: &str| j["accessors"][attrs[name].as_u64().unwrap() as usize].clone();
+    assert_eq!(acc("TEXCOORD_0")["componentType"], 5121);
+    assert_eq!(acc("TEXCOORD_0")["normalized"], true);
+    assert_eq!(acc("TEXCOORD_1")["componentType"], 5123);
+    assert_eq!(acc("COLOR_0")["type"], "VEC4");
+    let loaded = load_mesh(&input).unwrap();
+    assert_eq!(loaded.attributes.texcoords[0].component, Component::U8);
+    assert_eq!(
+        loaded.attributes.texcoords[0].values,
+        e.attributes.texcoords[0].values
+    );
+    let rig = Rig::build(&loaded.mesh, &RigSettings::default()).unwrap();
+    let d = rig.deform(&target("Line()"), &|_| 0.0, 1.0).unwrap();
+    let out = dir.join("normalized_line.glb");
+    write_surface(
+        &out,
+        &Surface::welded(rig.weld(), loaded.attributes.clone()),
+        &d.positions,
+    )
+    .unwrap();
+    for name in ["TEXCOORD_0", "TEXCOORD_1", "COLOR_0"] {
+        assert_eq!(
+            attribute_bytes(&out, name),
+            attribute_bytes(&input, name),
+            "{name}"
+        );
+    }
+}
