@@ -134,8 +134,9 @@ pub fn write_external_images(
     Ok(out)
 }
 
-/// A debug GLB: the triangle mesh (as in [`mesh_glb_bytes`]) plus each
-/// polyline as its own mesh and node, with its own coloured material.
+/// A debug GLB: the triangle mesh (as in [`mesh_glb_bytes`], normals smooth
+/// across vertices at the same place) plus each polyline as its own mesh and
+/// node, with its own coloured material.
 ///
 /// Nodes come in this order: the mesh (named `mesh`), then the polylines in
 /// the order given, named after [`DebugPolyline::name`]. Open polylines are
@@ -157,7 +158,15 @@ pub fn skeleton_glb_bytes(
     check_indices(positions.len(), triangles);
     let mut b = Builder::new(Vec::new());
     let mut nodes = Vec::new();
-    let surface = plain_surface(positions, triangles);
+    // Normals smooth across seams: vertices at the same place are one point.
+    let weld = crate::mesh::weld::Weld::new(
+        &TriMesh {
+            positions: positions.to_vec(),
+            triangles: triangles.to_vec(),
+        },
+        0.0,
+    );
+    let surface = Surface::welded(&weld, Default::default());
     if let Some(mesh) = b.surface_mesh("mesh", &surface, positions, "mesh", None) {
         nodes.push(b.node("mesh", mesh));
     }
