@@ -20,13 +20,17 @@
 //! `curve` holds the target curves and rotation minimizing frames; `scene`
 //! reads RON scenes with keyframed parameters; `output` writes glTF, PC2, EXR
 //! and PNG; `render` is a CPU rasterizer that knows nothing about skeletons.
+//! `sandbox` reads the files inputs name (only inside their own folders,
+//! only regular files, size-capped) and `limits` holds every size limit.
 
 pub mod curve;
 pub mod deform;
 pub mod error;
+pub mod limits;
 pub mod mesh;
 pub mod output;
 pub mod render;
+pub mod sandbox;
 pub mod scene;
 pub mod sequence;
 pub mod skeleton;

@@ -805,8 +805,13 @@ fn every_example_scene_parses_and_renders() {
     scenes.sort();
     assert!(scenes.len() >= 6, "{scenes:?}");
     let dir = tempfile::tempdir().unwrap();
+    // The example scenes that use the shipped real meshes name them in
+    // tests/data, outside scenes/: they need --allow-path (issue 11).
+    let data = root().join("tests/data");
+    let mut sandbox = tubemorph::sandbox::Sandbox::new();
+    sandbox.allow(&data).unwrap();
     for s in &scenes {
-        let scene = Scene::load(s).unwrap_or_else(|e| panic!("{e}"));
+        let scene = Scene::load_in(s, &sandbox).unwrap_or_else(|e| panic!("{e}"));
         let out = dir.path().join(&scene.name);
         // Three frames from the middle, images on: every scene builds its rig and renders.
         let mid = scene.frames / 2;
@@ -820,6 +825,8 @@ fn every_example_scene_parses_and_renders() {
                 "--frames",
                 &range,
                 "--quiet",
+                "--allow-path",
+                data.to_str().unwrap(),
             ],
             dir.path(),
             &[],

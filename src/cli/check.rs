@@ -15,6 +15,12 @@
 //! `--max-diff-pixels`.
 //!
 //! Prints one table row per frame; exits 1 if any frame regressed.
+//!
+//! Both folders may come from someone else: every file is read through a
+//! sandbox rooted at its folder (a symbolic link out of it is refused), GLB
+//! accessors are range-checked, PC2 headers must match the file's size and
+//! are read a sample at a time, and EXR/PNG headers are checked against the
+//! image limits before any pixels are decoded.
 
 use anyhow::{bail, Context};
 use nalgebra::Point3;
@@ -22,8 +28,11 @@ use rayon::prelude::*;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use tubemorph::output::gltf::read_glb_positions;
-use tubemorph::output::pc2::read_pc2;
+use tubemorph::limits::MAX_IMAGE_FILE_BYTES;
+use tubemorph::output::gltf::read_glb_positions_in;
+use tubemorph::output::image::decode_rgba8;
+use tubemorph::output::pc2::Pc2Reader;
+use tubemorph::sandbox::Sandbox;
 
 #[derive(clap::Args, Debug)]
 pub struct CheckArgs {
@@ -33,13 +42,13 @@ pub struct CheckArgs {
     #[arg(long)]
     pub against: PathBuf,
     /// Largest allowed vertex deviation, as a fraction of the golden frame's bounding-box diagonal.
-    #[arg(long, default_value_t = 1e-5)]
+    #[arg(long, default_value_t = 1e-5, allow_negative_numbers = true)]
     pub tol: f64,
-    /// Smallest allowed PSNR of a frame's image, in dB.
-    #[arg(long, default_value_t = 40.0)]
+    /// Smallest allowed PSNR of a frame's image, in dB (≥ 0; `inf` accepts identical images only).
+    #[arg(long, default_value_t = 40.0, allow_negative_numbers = true)]
     pub min_psnr: f64,
     /// Largest allowed fraction of differing pixels, in [0, 1].
-    #[arg(long, default_value_t = 0.001)]
+    #[arg(long, default_value_t = 0.001, allow_negative_numbers = true)]
     pub max_diff_pixels: f64,
     /// A pixel differs when a channel changes by more than this many 8-bit steps.
     #[arg(long, default_value_t = 2)]
@@ -103,40 +112,62 @@ fn geometry(dir: &Path) -> anyhow::Result<Option<Geometry>> {
     }
 }
 
-/// Positions of every frame, loaded lazily for frame files.
+/// Positions of every frame, read lazily (a frame file or a PC2 sample at a time).
 struct Source {
     geometry: Geometry,
-    pc2: Option<Vec<Vec<[f32; 3]>>>,
+    pc2: Option<Pc2Reader>,
+    sandbox: Sandbox,
+}
+
+/// `path` (found by listing a folder) through `sandbox`: refused when it is
+/// a link that leaves the folder.
+fn inside(sandbox: &Sandbox, path: &Path) -> Result<PathBuf, String> {
+    let dir = path.parent().unwrap_or(Path::new(""));
+    let name = path.file_name().map(Path::new).unwrap_or(path);
+    sandbox.resolve(dir, name).map_err(|e| e.to_string())
 }
 
 impl Source {
-    fn open(dir: &Path) -> anyhow::Result<Option<Source>> {
+    fn open(dir: &Path, sandbox: &Sandbox) -> anyhow::Result<Option<Source>> {
         let Some(geometry) = geometry(dir)? else {
             return Ok(None);
         };
         let pc2 = match &geometry {
-            Geometry::Pc2(p) => Some(read_pc2(p).map_err(anyhow::Error::msg)?.frames),
+            Geometry::Pc2(p) => {
+                let p = inside(sandbox, p).map_err(anyhow::Error::msg)?;
+                Some(Pc2Reader::open(&p, sandbox).map_err(anyhow::Error::msg)?)
+            }
             Geometry::Frames(_) => None,
         };
-        Ok(Some(Source { geometry, pc2 }))
+        Ok(Some(Source {
+            geometry,
+            pc2,
+            sandbox: sandbox.clone(),
+        }))
     }
 
     fn frames(&self) -> Vec<usize> {
         match (&self.geometry, &self.pc2) {
             (Geometry::Frames(m), _) => m.keys().copied().collect(),
-            (_, Some(f)) => (1..=f.len()).collect(),
+            (_, Some(f)) => (1..=f.samples).collect(),
             _ => Vec::new(),
         }
     }
 
     fn positions(&self, frame: usize) -> Result<Option<Vec<Point3<f64>>>, String> {
         match (&self.geometry, &self.pc2) {
-            (Geometry::Frames(m), _) => m.get(&frame).map(|p| read_glb_positions(p)).transpose(),
-            (_, Some(f)) => Ok(f.get(frame - 1).map(|v| {
-                v.iter()
-                    .map(|p| Point3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2])))
-                    .collect()
-            })),
+            (Geometry::Frames(m), _) => m
+                .get(&frame)
+                .map(|p| read_glb_positions_in(&inside(&self.sandbox, p)?, &self.sandbox))
+                .transpose(),
+            (_, Some(f)) if frame >= 1 && frame <= f.samples => {
+                let v = f.frame(frame - 1)?;
+                Ok(Some(
+                    v.iter()
+                        .map(|p| Point3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2])))
+                        .collect(),
+                ))
+            }
             _ => Ok(None),
         }
     }
@@ -151,33 +182,15 @@ impl Source {
     }
 }
 
-/// An image as 8-bit RGBA.
-fn read_image(path: &Path) -> Result<(u32, u32, Vec<u8>), String> {
-    if path.extension().is_some_and(|e| e == "exr") {
-        use exr::prelude::*;
-        let img = read_first_rgba_layer_from_file(
-            path,
-            |res, _| {
-                (
-                    res.width() as u32,
-                    res.height() as u32,
-                    vec![0u8; res.width() * res.height() * 4],
-                )
-            },
-            |(w, _, px): &mut (u32, u32, Vec<u8>), pos, (r, g, b, a): (f32, f32, f32, f32)| {
-                let i = (pos.y() * *w as usize + pos.x()) * 4;
-                for (k, v) in [r, g, b, a].into_iter().enumerate() {
-                    px[i + k] = (v.clamp(0.0, 1.0) * 255.0 + 0.5) as u8;
-                }
-            },
-        )
-        .map_err(|e| format!("{}: {e}", path.display()))?;
-        return Ok(img.layer_data.channel_data.pixels);
-    }
-    let img = image::open(path)
-        .map_err(|e| format!("{}: {e}", path.display()))?
-        .to_rgba8();
-    Ok((img.width(), img.height(), img.into_raw()))
+/// An image as 8-bit RGBA, read through `sandbox` and decoded with
+/// [`decode_rgba8`] (sizes checked before pixels are decoded).
+fn read_image(sandbox: &Sandbox, path: &Path) -> Result<(u32, u32, Vec<u8>), String> {
+    let path = &inside(sandbox, path)?;
+    let bytes = sandbox
+        .read(path, MAX_IMAGE_FILE_BYTES)
+        .map_err(|e| e.to_string())?;
+    let exr = path.extension().is_some_and(|e| e == "exr");
+    decode_rgba8(path, &bytes, exr)
 }
 
 /// PSNR in dB (∞ when equal) and the fraction of differing pixels.
@@ -223,7 +236,7 @@ fn image_paths(dir: &Path) -> BTreeMap<usize, PathBuf> {
     }
 }
 
-pub fn run(args: &CheckArgs) -> anyhow::Result<ExitCode> {
+pub fn run(args: &CheckArgs, sandbox: &Sandbox) -> anyhow::Result<ExitCode> {
     for d in [&args.dir, &args.against] {
         if !d.is_dir() {
             bail!("{}: not a folder", d.display());
@@ -232,8 +245,20 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<ExitCode> {
     if !(args.tol.is_finite() && args.tol >= 0.0) {
         bail!("--tol must be a non-negative number, got {}", args.tol);
     }
-    let golden = Source::open(&args.against)?;
-    let actual = Source::open(&args.dir)?;
+    if args.min_psnr.is_nan() || args.min_psnr < 0.0 {
+        bail!(
+            "--min-psnr must be a non-negative number of dB (or inf), got {}",
+            args.min_psnr
+        );
+    }
+    if !(args.max_diff_pixels.is_finite() && (0.0..=1.0).contains(&args.max_diff_pixels)) {
+        bail!(
+            "--max-diff-pixels must be a fraction in [0, 1], got {}",
+            args.max_diff_pixels
+        );
+    }
+    let golden = Source::open(&args.against, sandbox)?;
+    let actual = Source::open(&args.dir, sandbox)?;
     let golden_images = image_paths(&args.against);
     let actual_images = image_paths(&args.dir);
     if golden.is_none() && golden_images.is_empty() {
@@ -288,7 +313,10 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<ExitCode> {
                 }
             }
             if let Some(gi) = golden_images.get(&k) {
-                match (read_image(gi), actual_images.get(&k).map(|p| read_image(p))) {
+                match (
+                    read_image(sandbox, gi),
+                    actual_images.get(&k).map(|p| read_image(sandbox, p)),
+                ) {
                     (Err(e), _) => row.problems.push(format!("golden: {e}")),
                     (_, None) => row.problems.push("image missing".into()),
                     (_, Some(Err(e))) => row.problems.push(e),
@@ -322,10 +350,14 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<ExitCode> {
     let _ = writeln!(
         text,
         "checking {} against {} ({} frames; geometry from {}; tol {:e} × bbox diagonal, PSNR ≥ {} dB, ≤ {} % pixels off by > {})",
-        args.dir.display(),
-        args.against.display(),
+        tubemorph::error::printable(&args.dir.display().to_string()),
+        tubemorph::error::printable(&args.against.display().to_string()),
         frames.len(),
-        golden.as_ref().map_or_else(|| "nothing".into(), Source::describe),
+        tubemorph::error::printable(
+            &golden
+                .as_ref()
+                .map_or_else(|| "nothing".into(), Source::describe)
+        ),
         args.tol,
         args.min_psnr,
         args.max_diff_pixels * 100.0,
@@ -343,7 +375,10 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<ExitCode> {
             "ok".to_owned()
         } else {
             bad.push(r.frame);
-            format!("REGRESSED: {}", r.problems.join("; "))
+            format!(
+                "REGRESSED: {}",
+                tubemorph::error::printable(&r.problems.join("; "))
+            )
         };
         let _ = writeln!(
             text,

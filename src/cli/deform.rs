@@ -3,7 +3,8 @@
 //! in the same order and the same faces, bent onto the target curve.
 
 use super::report::{
-    load_with_warnings, skeleton_report, timings, warn_sections, write_report, SkeletonOpts,
+    check_outputs, load_with_warnings, skeleton_report, timings, warn_sections, write_report,
+    SkeletonOpts,
 };
 use super::EXIT_REFUSED;
 use anyhow::Context;
@@ -14,6 +15,7 @@ use std::time::Instant;
 use tubemorph::curve::Target;
 use tubemorph::deform::{Rig, RigSettings};
 use tubemorph::mesh::{intersect, write_surface, Surface};
+use tubemorph::sandbox::Sandbox;
 
 #[derive(clap::Args, Debug)]
 pub struct DeformArgs {
@@ -29,8 +31,8 @@ pub struct DeformArgs {
     /// Total twist in degrees from the first to the last cross section, linear in arc length.
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub twist: f64,
-    /// Target length as a multiple of the source centerline length.
-    #[arg(long, default_value_t = 1.0)]
+    /// Target length as a multiple of the source centerline length (1e-3 to 1e3).
+    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
     pub stretch: f64,
     /// Write a JSON report here.
     #[arg(long)]
@@ -42,29 +44,36 @@ pub struct DeformArgs {
     pub skeleton: SkeletonOpts,
 }
 
-pub fn run(args: &DeformArgs) -> anyhow::Result<ExitCode> {
+pub fn run(args: &DeformArgs, sandbox: &Sandbox) -> anyhow::Result<ExitCode> {
     let t_all = Instant::now();
-    if !args.twist.is_finite() {
+    if !(args.twist.is_finite() && args.twist.abs() <= tubemorph::limits::MAX_TWIST_DEGREES) {
         anyhow::bail!(
-            "--twist must be a finite number of degrees, got {}",
+            "--twist must be a finite number of degrees within ±{}, got {}",
+            tubemorph::limits::MAX_TWIST_DEGREES,
             args.twist
         );
     }
-    if !(args.stretch.is_finite() && args.stretch > 0.0) {
-        anyhow::bail!("--stretch must be a positive number, got {}", args.stretch);
-    }
+    tubemorph::limits::check_stretch(args.stretch)
+        .map_err(|e| anyhow::anyhow!("--stretch: {e}"))?;
     let target = Target::parse(&args.target).map_err(anyhow::Error::msg)?;
     let target = target
-        .load_files(Path::new("."))
+        .load_files_in(Path::new("."), sandbox)
         .map_err(anyhow::Error::msg)?;
     let settings = RigSettings {
-        skeleton: args.skeleton.settings()?,
+        skeleton: args.skeleton.settings(sandbox)?,
         ..Default::default()
     };
     let t = Instant::now();
     let (mut loaded, mesh_report, weld) =
-        load_with_warnings(&args.mesh, args.skeleton.weld_tolerance)?;
+        load_with_warnings(&args.mesh, args.skeleton.weld_tolerance, sandbox)?;
     let load_ms = t.elapsed().as_secs_f64() * 1e3;
+    check_outputs(
+        sandbox,
+        &[
+            ("--out", Some(&args.out)),
+            ("--report", args.report.as_deref()),
+        ],
+    )?;
     let t = Instant::now();
     let rig = Rig::from_weld(weld, &settings, t)
         .with_context(|| format!("building the rig of {}", args.mesh.display()))?;
@@ -133,6 +142,7 @@ pub fn run(args: &DeformArgs) -> anyhow::Result<ExitCode> {
         report.insert("timings_ms".into(), timings(&stages));
         write_report(path, &Value::Object(report))?;
     }
+    super::flush_notes();
     if refused {
         let line = format!("{}: {}", args.mesh.display(), frame.safety.describe());
         if args.allow_folding {

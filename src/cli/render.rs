@@ -15,6 +15,8 @@ use std::process::ExitCode;
 use std::time::{Duration, Instant};
 use tubemorph::output::atomic::write_atomic;
 use tubemorph::output::gltf::skeleton_glb_bytes;
+use tubemorph::output::lock::FolderLock;
+use tubemorph::sandbox::Sandbox;
 use tubemorph::scene::{default_out_dir, Scene};
 use tubemorph::sequence::{self, RenderOptions};
 
@@ -62,8 +64,8 @@ fn parse_range(s: &str) -> Result<FrameRange, String> {
     Ok(FrameRange(a..=b))
 }
 
-pub fn run(args: &RenderArgs) -> anyhow::Result<ExitCode> {
-    let mut scene = Scene::load(&args.scene)?;
+pub fn run(args: &RenderArgs, sandbox: &Sandbox) -> anyhow::Result<ExitCode> {
+    let mut scene = Scene::load_in(&args.scene, sandbox)?;
     scene.allow_folding |= args.allow_folding;
     let out = args.out.clone().unwrap_or_else(|| default_out_dir(&scene));
     render_scene(
@@ -117,6 +119,8 @@ fn render_scene(
             );
         }
     }
+    // One render per folder at a time; held until the last file is written.
+    let _lock = FolderLock::acquire(out).with_context(|| format!("{}", out.display()))?;
     let spinner = bar(quiet, None);
     spinner.set_style(
         ProgressStyle::with_template("{spinner} {msg} {elapsed}").expect("valid template"),
@@ -126,7 +130,7 @@ fn render_scene(
     let prepared = sequence::prepare(scene)?;
     spinner.finish_and_clear();
     for note in &prepared.mesh_notes {
-        eprintln!("tubemorph: {}: {note}", prepared.mesh_name);
+        super::note(&format!("{}: {note}", prepared.mesh_name));
     }
     if let (Some(slit), false) = (&prepared.slit, quiet) {
         eprintln!(
@@ -141,6 +145,13 @@ fn render_scene(
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     if prepared.scene.outputs.skeleton {
         let path = out.join(format!("{name}_skeleton.glb"));
+        let mut inputs = prepared.scene.sandbox.files_read();
+        inputs.extend(
+            tubemorph::sandbox::FileId::of(&prepared.scene.path)
+                .map(|id| (id, prepared.scene.path.clone())),
+        );
+        tubemorph::output::atomic::check_outputs(&inputs, &[("the skeleton", &path)])
+            .map_err(anyhow::Error::msg)?;
         let bytes = skeleton_glb_bytes(
             &prepared.mesh.positions,
             &prepared.mesh.triangles,
@@ -172,6 +183,7 @@ fn render_scene(
         }
     })?;
     pb.finish_and_clear();
+    super::flush_notes();
 
     let frames = summary.records.len();
     if !quiet {

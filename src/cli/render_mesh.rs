@@ -4,6 +4,7 @@ use anyhow::{bail, Context};
 use nalgebra::Vector3;
 use std::path::PathBuf;
 use tubemorph::render::{self, Camera, ColorMode, Filter, RenderSettings, View};
+use tubemorph::sandbox::Sandbox;
 
 /// Render one mesh to an EXR or PNG image.
 #[derive(clap::Args, Debug)]
@@ -66,7 +67,16 @@ fn parse_vector(what: &str, text: &str) -> anyhow::Result<Vector3<f64>> {
 }
 
 /// Run `render-mesh`.
-pub fn run(args: &RenderMeshArgs) -> anyhow::Result<()> {
+pub fn run(args: &RenderMeshArgs, sandbox: &Sandbox) -> anyhow::Result<()> {
+    if !(args.fov.is_finite() && args.fov > 0.0 && args.fov < 180.0) {
+        bail!(
+            "--fov must be a number of degrees in (0, 180), got {}",
+            args.fov
+        );
+    }
+    if !(args.margin.is_finite() && (0.0..1.0).contains(&args.margin)) {
+        bail!("--margin must be a fraction in [0, 1), got {}", args.margin);
+    }
     let (view_dir, default_up) = match View::parse(&args.view) {
         Some(v) => v.direction_and_up(),
         None => {
@@ -136,15 +146,15 @@ pub fn run(args: &RenderMeshArgs) -> anyhow::Result<()> {
 
     settings.validate()?;
 
-    let loaded = tubemorph::mesh::load_mesh(&args.mesh)
-        .with_context(|| format!("loading mesh {}", args.mesh.display()))?;
+    let loaded = tubemorph::mesh::load_mesh_in(&args.mesh, sandbox)?;
     // The welded surface: no shading crease or colour seam at UV seams.
     let weld =
         tubemorph::mesh::Weld::new(&loaded.mesh, tubemorph::mesh::weld::DEFAULT_WELD_TOLERANCE);
     let mesh = &weld.mesh;
     for note in &loaded.notes {
-        eprintln!("tubemorph: {}: {note}", args.mesh.display());
+        super::note(&format!("{}: {note}", args.mesh.display()));
     }
+    super::report::check_outputs(sandbox, &[("--out", Some(&args.out))])?;
     if mesh.positions.is_empty() {
         bail!("{}: the mesh has no vertices", args.mesh.display());
     }

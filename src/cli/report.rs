@@ -5,14 +5,15 @@ use anyhow::Context;
 use nalgebra::Point3;
 use serde_json::{json, Map, Value};
 use std::path::{Path, PathBuf};
-use tubemorph::curve::target::read_polyline_file;
-use tubemorph::mesh::{analyze_welded, load_mesh, LoadedMesh, MeshReport, Weld};
+use tubemorph::curve::target::read_polyline_file_in;
+use tubemorph::mesh::{analyze_welded, load_mesh_in, LoadedMesh, MeshReport, Weld};
+use tubemorph::sandbox::Sandbox;
 use tubemorph::skeleton::{Skeleton, SkeletonSettings};
 
 /// Options that shape the skeleton, shared by `skeleton` and `deform`.
 #[derive(clap::Args, Debug, Clone)]
 pub struct SkeletonOpts {
-    /// Number of centerline points / cross sections (default: from length and radius, 200..1000).
+    /// Number of centerline points / cross sections (default: from length and radius, 200..1000; at most 2000).
     #[arg(long)]
     pub sections: Option<usize>,
     /// The tube's two end points, `x,y,z:x,y,z` (default: found automatically).
@@ -51,9 +52,15 @@ fn parse_ends(s: &str) -> Result<EndsArg, String> {
 
 impl SkeletonOpts {
     /// The library settings, reading the centerline file if one is given.
-    pub fn settings(&self) -> anyhow::Result<SkeletonSettings> {
+    pub fn settings(&self, sandbox: &Sandbox) -> anyhow::Result<SkeletonSettings> {
+        if let Some(n) = self.sections {
+            if n < 3 {
+                anyhow::bail!("--sections must be at least 3, got {n}");
+            }
+            tubemorph::limits::check_sections(n).map_err(|e| anyhow::anyhow!("--sections: {e}"))?;
+        }
         let centerline = match &self.centerline {
-            Some(p) => Some(read_polyline_file(p).map_err(anyhow::Error::msg)?),
+            Some(p) => Some(read_polyline_file_in(p, sandbox).map_err(anyhow::Error::msg)?),
             None => None,
         };
         Ok(SkeletonSettings {
@@ -69,55 +76,57 @@ impl SkeletonOpts {
     }
 }
 
-/// Load a mesh, weld it with `weld_tolerance` (relative to the diagonal),
-/// print the loader's notes and the validator's warnings (on the welded
-/// surface) to stderr.
+/// Load a mesh (the files it names through `sandbox`), weld it with
+/// `weld_tolerance` (relative to the diagonal), and queue the loader's notes
+/// and the validator's warnings (on the welded surface) for stderr (printed
+/// once the command gets past its checks, see [`super::note`]).
 pub fn load_with_warnings(
     path: &Path,
     weld_tolerance: f64,
+    sandbox: &Sandbox,
 ) -> anyhow::Result<(LoadedMesh, MeshReport, Weld)> {
-    let loaded = load_mesh(path)?;
+    let loaded = load_mesh_in(path, sandbox)?;
     let weld = Weld::new(&loaded.mesh, weld_tolerance);
     let report = analyze_welded(&weld);
-    let name = path.display();
+    let name = tubemorph::error::printable(&path.display().to_string());
     for note in &loaded.notes {
-        eprintln!("tubemorph: {name}: {note}");
+        super::note(&format!("{name}: {note}"));
     }
     if weld.welded_vertices() > 0 {
-        eprintln!(
-            "tubemorph: {name}: welded {} of {} vertices into others (UV seams, repeated positions; tolerance {:e} of the diagonal): {} surface vertices; the output keeps all {}",
+        super::note(&format!(
+            "{name}: welded {} of {} vertices into others (UV seams, repeated positions; tolerance {:e} of the diagonal): {} surface vertices; the output keeps all {}",
             weld.welded_vertices(),
             weld.input.positions.len(),
             weld.tolerance,
             weld.mesh.positions.len(),
             weld.input.positions.len()
-        );
+        ));
     }
     if report.component_sizes.len() > 1 {
-        eprintln!(
-            "tubemorph: {name}: {} connected components; the largest ({} vertices) is the tube, the other {} vertices follow their nearest cross section rigidly",
+        super::note(&format!(
+            "{name}: {} connected components; the largest ({} vertices) is the tube, the other {} vertices follow their nearest cross section rigidly",
             report.component_sizes.len(),
             report.component_sizes[0],
             report.component_sizes[1..].iter().sum::<usize>()
-        );
+        ));
     }
     if report.non_manifold_edges > 0 {
-        eprintln!(
-            "tubemorph: {name}: {} non-manifold edges",
+        super::note(&format!(
+            "{name}: {} non-manifold edges",
             report.non_manifold_edges
-        );
+        ));
     }
     if report.degenerate_faces > 0 {
-        eprintln!(
-            "tubemorph: {name}: {} degenerate faces",
+        super::note(&format!(
+            "{name}: {} degenerate faces",
             report.degenerate_faces
-        );
+        ));
     }
     if report.duplicate_faces > 0 {
-        eprintln!(
-            "tubemorph: {name}: {} duplicated faces (left out of the surface's topology, kept in the output)",
+        super::note(&format!(
+            "{name}: {} duplicated faces (left out of the surface's topology, kept in the output)",
             report.duplicate_faces
-        );
+        ));
     }
     Ok((loaded, report, weld))
 }
@@ -169,13 +178,13 @@ pub fn skeleton_report(mesh: &MeshReport, skeleton: &Skeleton) -> Map<String, Va
 pub fn warn_sections(path: &Path, skeleton: &Skeleton) {
     let s = &skeleton.stats;
     if s.empty_sections + s.missing_sections > 0 {
-        eprintln!(
-            "tubemorph: {}: warning: {} of {} cross sections cut no closed loop and {} miss the surface around the centerline (near an oblique open end, or where the centerline leaves the tube); they fix no vertices",
+        super::note(&format!(
+            "{}: warning: {} of {} cross sections cut no closed loop and {} miss the surface around the centerline (near an oblique open end, or where the centerline leaves the tube); they fix no vertices",
             path.display(),
             s.empty_sections,
             skeleton.sections.len(),
             s.missing_sections
-        );
+        ));
     }
 }
 
@@ -186,6 +195,17 @@ pub fn timings(stages: &[(String, f64)]) -> Value {
         m.insert(k.clone(), json!((v * 1000.0).round() / 1000.0));
     }
     Value::Object(m)
+}
+
+/// Refuse to run when an output would overwrite one of the files read so
+/// far (by identity) or another output, or is not a regular file.
+pub fn check_outputs(sandbox: &Sandbox, outputs: &[(&str, Option<&Path>)]) -> anyhow::Result<()> {
+    let outputs: Vec<(&str, &Path)> = outputs
+        .iter()
+        .filter_map(|(l, p)| p.map(|p| (*l, p)))
+        .collect();
+    tubemorph::output::atomic::check_outputs(&sandbox.files_read(), &outputs)
+        .map_err(anyhow::Error::msg)
 }
 
 /// Write a JSON report atomically.

@@ -4,7 +4,8 @@
 //! when it still violates) in one glTF.
 
 use super::report::{
-    load_with_warnings, skeleton_report, timings, warn_sections, write_report, SkeletonOpts,
+    check_outputs, load_with_warnings, skeleton_report, timings, warn_sections, write_report,
+    SkeletonOpts,
 };
 use anyhow::Context;
 use serde_json::Value;
@@ -12,6 +13,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 use tubemorph::output::gltf::{skeleton_glb_bytes, DebugPolyline};
+use tubemorph::sandbox::Sandbox;
 use tubemorph::skeleton::{extract_skeleton_of_welded, Skeleton};
 
 #[derive(clap::Args, Debug)]
@@ -60,12 +62,20 @@ pub fn skeleton_polylines(skeleton: &Skeleton) -> Vec<DebugPolyline> {
     lines
 }
 
-pub fn run(args: &SkeletonArgs) -> anyhow::Result<ExitCode> {
+pub fn run(args: &SkeletonArgs, sandbox: &Sandbox) -> anyhow::Result<ExitCode> {
     let t_all = Instant::now();
     let t = Instant::now();
-    let settings = args.skeleton.settings()?;
-    let (loaded, mesh_report, weld) = load_with_warnings(&args.mesh, args.skeleton.weld_tolerance)?;
+    let settings = args.skeleton.settings(sandbox)?;
+    let (loaded, mesh_report, weld) =
+        load_with_warnings(&args.mesh, args.skeleton.weld_tolerance, sandbox)?;
     let load_ms = t.elapsed().as_secs_f64() * 1e3;
+    check_outputs(
+        sandbox,
+        &[
+            ("--out", Some(&args.out)),
+            ("--report", args.report.as_deref()),
+        ],
+    )?;
     let skeleton = extract_skeleton_of_welded(&weld.mesh, &settings)
         .with_context(|| format!("extracting the skeleton of {}", args.mesh.display()))?
         .in_input_order(&weld);
@@ -105,6 +115,7 @@ pub fn run(args: &SkeletonArgs) -> anyhow::Result<ExitCode> {
         write_report(path, &Value::Object(report))?;
     }
     let s = &skeleton.stats;
+    super::flush_notes();
     eprintln!(
         "tubemorph: {} sections over length {:.4}; violating before {}, after {}; {} smoothing iterations, {} interpolated",
         skeleton.sections.len(),

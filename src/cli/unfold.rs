@@ -7,7 +7,8 @@
 //! the input's own, and `--index-map` says which is which.
 
 use super::report::{
-    load_with_warnings, skeleton_report, timings, warn_sections, write_report, SkeletonOpts,
+    check_outputs, load_with_warnings, skeleton_report, timings, warn_sections, write_report,
+    SkeletonOpts,
 };
 use super::EXIT_REFUSED;
 use anyhow::{bail, Context};
@@ -21,6 +22,7 @@ use tubemorph::deform::unfold::{unfold_positions, Slit, SlitChoice};
 use tubemorph::deform::{Rig, RigSettings};
 use tubemorph::mesh::{intersect, write_surface, Surface};
 use tubemorph::render::{self, Camera, ColorMode, RenderSettings};
+use tubemorph::sandbox::Sandbox;
 
 /// How to choose the slit line when no angle is given.
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
@@ -37,7 +39,7 @@ pub struct UnfoldArgs {
     #[arg(long)]
     pub out: PathBuf,
     /// Opening, 0 (the straightened tube) to 1 (a half-cylinder).
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
     pub opening: f64,
     /// Slit angle in degrees, in the first cross section's frame (from u toward v).
     #[arg(long, allow_negative_numbers = true, conflicts_with = "slit")]
@@ -65,7 +67,7 @@ fn ms(t: Instant) -> f64 {
     t.elapsed().as_secs_f64() * 1e3
 }
 
-pub fn run(args: &UnfoldArgs) -> anyhow::Result<ExitCode> {
+pub fn run(args: &UnfoldArgs, sandbox: &Sandbox) -> anyhow::Result<ExitCode> {
     let t_all = Instant::now();
     if !(args.opening.is_finite() && (0.0..=1.0).contains(&args.opening)) {
         bail!(
@@ -97,12 +99,22 @@ pub fn run(args: &UnfoldArgs) -> anyhow::Result<ExitCode> {
     }
     let mut stages: Vec<(String, f64)> = Vec::new();
     let settings = RigSettings {
-        skeleton: args.skeleton.settings()?,
+        skeleton: args.skeleton.settings(sandbox)?,
         ..Default::default()
     };
     let t = Instant::now();
-    let (loaded, mesh_report, weld) = load_with_warnings(&args.mesh, args.skeleton.weld_tolerance)?;
+    let (loaded, mesh_report, weld) =
+        load_with_warnings(&args.mesh, args.skeleton.weld_tolerance, sandbox)?;
     stages.push(("load".into(), ms(t)));
+    check_outputs(
+        sandbox,
+        &[
+            ("--out", Some(&args.out)),
+            ("--index-map", args.index_map.as_deref()),
+            ("--report", args.report.as_deref()),
+            ("--render", args.render.as_deref()),
+        ],
+    )?;
     let t = Instant::now();
     let rig = Rig::from_weld(weld, &settings, t)
         .with_context(|| format!("building the rig of {}", args.mesh.display()))?;
@@ -115,6 +127,7 @@ pub fn run(args: &UnfoldArgs) -> anyhow::Result<ExitCode> {
     let straight = rig.deform(&line, &|_| 0.0, 1.0)?;
     stages.push(("straighten".into(), ms(t)));
     if straight.safety.refused() {
+        super::flush_notes();
         eprintln!(
             "tubemorph: refused: {}: {}; nothing written",
             args.mesh.display(),
@@ -143,6 +156,12 @@ pub fn run(args: &UnfoldArgs) -> anyhow::Result<ExitCode> {
 
     let t = Instant::now();
     let surface = slit.surface(&loaded.attributes);
+    if args.render.is_some() {
+        // The render's height follows the sheet: check its size before writing anything.
+        let (_, height) = inside_camera(&slit, &unfolded, args.render_width);
+        tubemorph::limits::check_image(args.render_width, height, 4)
+            .map_err(|e| anyhow::anyhow!("--render: {e}"))?;
+    }
     write_surface(&args.out, &surface, &unfolded)?;
     if let Some(path) = &args.index_map {
         write_index_map(path, &slit)?;
@@ -219,6 +238,7 @@ pub fn run(args: &UnfoldArgs) -> anyhow::Result<ExitCode> {
         report.insert("timings_ms".into(), timings(&stages));
         write_report(path, &Value::Object(report))?;
     }
+    super::flush_notes();
     eprintln!(
         "tubemorph: {}: slit at {:.1}°, {} vertices duplicated ({} in, {} out)",
         args.mesh.display(),

@@ -105,8 +105,10 @@ impl Target {
         };
         let target: Target = ron::from_str(normalized).map_err(|e| {
             format!(
-                "error parsing target '{text}': {} at column {} (expected e.g. Line(), Arc(radius: 4.0), Helix(radius: 2.0, pitch: 3.0), Sine(amplitude: 1.0, wavelength: 6.0), Spline(points: [(0,0,0), (1,1,0), (2,0,0)]), Polyline(file: \"curve.txt\"), Source, Geodesic(from: Source, to: Line(), t: 0.5))",
-                e.code, e.span.start.col
+                "error parsing target '{}': {} at column {} (expected e.g. Line(), Arc(radius: 4.0), Helix(radius: 2.0, pitch: 3.0), Sine(amplitude: 1.0, wavelength: 6.0), Spline(points: [(0,0,0), (1,1,0), (2,0,0)]), Polyline(file: \"curve.txt\"), Source, Geodesic(from: Source, to: Line(), t: 0.5))",
+                crate::error::excerpt(text, 80),
+                crate::error::excerpt(&e.code.to_string(), 120),
+                e.span.start.col
             )
         })?;
         target.validate()?;
@@ -118,19 +120,29 @@ impl Target {
     /// # Errors
     /// A message naming the parameter.
     pub fn validate(&self) -> Result<(), String> {
+        // Beyond ±1e12 (or below 1e-12 for a size) the sampled curves lose
+        // all precision (a sine of amplitude 1e300 overflows).
+        const MAX: f64 = 1e12;
+        let num = crate::limits::num;
         let finite = |name: &str, v: f64| {
-            if v.is_finite() {
+            if v.is_finite() && v.abs() <= MAX {
                 Ok(())
             } else {
-                Err(format!("target parameter {name} must be finite, got {v}"))
+                Err(format!(
+                    "target parameter {name} must be a finite number within ±1e12, got {}",
+                    num(v)
+                ))
             }
         };
         let positive = |name: &str, v: f64| {
             finite(name, v)?;
-            if v > 0.0 {
+            if v >= 1e-12 {
                 Ok(())
             } else {
-                Err(format!("target parameter {name} must be > 0, got {v}"))
+                Err(format!(
+                    "target parameter {name} must be at least 1e-12, got {}",
+                    num(v)
+                ))
             }
         };
         match self {
@@ -167,8 +179,11 @@ impl Target {
                     ));
                 }
                 for (i, p) in points.iter().enumerate() {
-                    if !(p.0.is_finite() && p.1.is_finite() && p.2.is_finite()) {
-                        return Err(format!("Spline point {i} is not finite"));
+                    if ![p.0, p.1, p.2]
+                        .iter()
+                        .all(|c| c.is_finite() && c.abs() <= MAX)
+                    {
+                        return Err(format!("Spline point {i} must be finite, within ±1e12"));
                     }
                 }
                 Ok(())
@@ -177,23 +192,32 @@ impl Target {
     }
 
     /// Resolve a `Polyline(file)` relative to `base_dir` and read it into a `Spline`-like point list.
-    /// Other targets are returned unchanged.
+    /// Other targets are returned unchanged. The file must lie in
+    /// `base_dir`'s folder tree (see [`crate::sandbox`]).
     ///
     /// # Errors
     /// The file could not be read or has a malformed line (named with its line number).
     pub fn load_files(&self, base_dir: &Path) -> Result<ResolvedTarget, String> {
+        self.load_files_in(base_dir, &crate::sandbox::Sandbox::new())
+    }
+
+    /// [`Target::load_files`] through `sandbox`, which may allow more folders.
+    ///
+    /// # Errors
+    /// As [`Target::load_files`], and a file outside the sandbox.
+    pub fn load_files_in(
+        &self,
+        base_dir: &Path,
+        sandbox: &crate::sandbox::Sandbox,
+    ) -> Result<ResolvedTarget, String> {
         match self {
             Target::Polyline { file } => {
-                let path = if file.is_absolute() {
-                    file.clone()
-                } else {
-                    base_dir.join(file)
-                };
-                let points = read_polyline_file(&path)?;
+                let path = sandbox.resolve(base_dir, file).map_err(|e| e.to_string())?;
+                let points = read_polyline_file_in(&path, sandbox)?;
                 if points.len() < 2 {
                     return Err(format!(
                         "{}: a polyline needs at least 2 points, found {}",
-                        path.display(),
+                        crate::error::printable(&path.display().to_string()),
                         points.len()
                     ));
                 }
@@ -214,8 +238,8 @@ impl Target {
                 method,
                 align,
             } => Ok(ResolvedTarget::Geodesic {
-                from: Box::new(from.load_files(base_dir)?),
-                to: Box::new(to.load_files(base_dir)?),
+                from: Box::new(from.load_files_in(base_dir, sandbox)?),
+                to: Box::new(to.load_files_in(base_dir, sandbox)?),
                 t: *t,
                 method: *method,
                 align: *align,
@@ -523,30 +547,70 @@ fn orthogonal_or_any(t: &Vector3<f64>, n: Vector3<f64>) -> Vector3<f64> {
 /// # Errors
 /// The file cannot be read, or a line does not hold three finite numbers.
 pub fn read_polyline_file(path: &Path) -> Result<Vec<Point3<f64>>, String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    read_polyline_file_in(path, &crate::sandbox::Sandbox::new())
+}
+
+/// [`read_polyline_file`], read through `sandbox` (which records the file).
+/// Only regular files of at most [`crate::limits::MAX_TEXT_FILE_BYTES`],
+/// with at most [`crate::limits::MAX_POLYLINE_POINTS`] points. A bad line
+/// is reported by its number and field, never quoted, so that naming an
+/// unrelated file does not echo its contents.
+///
+/// # Errors
+/// A message naming the file (and line).
+pub fn read_polyline_file_in(
+    path: &Path,
+    sandbox: &crate::sandbox::Sandbox,
+) -> Result<Vec<Point3<f64>>, String> {
+    use crate::limits::MAX_TEXT_FILE_BYTES;
+    let bytes = sandbox
+        .read(path, MAX_TEXT_FILE_BYTES)
+        .map_err(|e| e.to_string())?;
+    parse_polyline(&String::from_utf8_lossy(&bytes), path)
+}
+
+/// Parse polyline text (one `x y z` per line, `,` also separates, `#`
+/// comments) read from `path` (for messages), as [`read_polyline_file_in`].
+///
+/// # Errors
+/// A message naming the file and line.
+pub fn parse_polyline(text: &str, path: &Path) -> Result<Vec<Point3<f64>>, String> {
+    use crate::limits::MAX_POLYLINE_POINTS;
+    let shown = crate::error::printable(&path.display().to_string());
     let mut points = Vec::new();
     for (lineno, line) in text.lines().enumerate() {
         let line = line.split('#').next().unwrap_or("").trim();
         if line.is_empty() {
             continue;
         }
-        let nums: Result<Vec<f64>, _> = line
+        let fields: Vec<&str> = line
             .split(|c: char| c.is_whitespace() || c == ',')
             .filter(|s| !s.is_empty())
-            .map(str::parse::<f64>)
             .collect();
-        match nums {
-            Ok(v) if v.len() == 3 && v.iter().all(|x| x.is_finite()) => {
-                points.push(Point3::new(v[0], v[1], v[2]))
-            }
-            _ => {
-                return Err(format!(
-                    "{}:{}: expected three numbers 'x y z', got '{line}'",
-                    path.display(),
-                    lineno + 1
-                ))
-            }
+        let nums: Vec<Option<f64>> = fields.iter().map(|s| s.parse::<f64>().ok()).collect();
+        let bad = |what: String| format!("{shown}:{}: {what}", lineno + 1);
+        if let Some(k) = nums.iter().position(Option::is_none) {
+            return Err(bad(format!(
+                "expected three numbers 'x y z'; field {} is not a number",
+                k + 1
+            )));
         }
+        if fields.len() != 3 {
+            return Err(bad(format!(
+                "expected three numbers 'x y z', found {}",
+                fields.len()
+            )));
+        }
+        let v: Vec<f64> = nums.into_iter().flatten().collect();
+        if !v.iter().all(|x| x.is_finite()) {
+            return Err(bad("a coordinate is not finite".into()));
+        }
+        if points.len() >= MAX_POLYLINE_POINTS {
+            return Err(format!(
+                "{shown}: more than {MAX_POLYLINE_POINTS} points, the limit for a polyline"
+            ));
+        }
+        points.push(Point3::new(v[0], v[1], v[2]));
     }
     Ok(points)
 }

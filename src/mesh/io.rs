@@ -34,6 +34,9 @@ use super::attributes::Attributes;
 use super::io_attributes::{GltfAttributes, ObjAttributes, PlyLayout};
 use super::surface::Surface;
 use super::{MeshError, TriMesh};
+use crate::error::excerpt;
+use crate::limits::{self, MAX_TRIANGLES, MAX_VERTICES};
+use crate::sandbox::Sandbox;
 use nalgebra::{Matrix4, Point3};
 use std::path::{Path, PathBuf};
 
@@ -117,34 +120,67 @@ pub(super) fn format_of(path: &Path) -> Option<Format> {
 /// Triangles with a repeated index are kept (see
 /// [`analyze`](super::topology::analyze)).
 ///
+/// The file itself may be anywhere; the files it names (glTF buffer URIs)
+/// are read through a default [`Sandbox`]: only inside the file's own
+/// folder tree. Every count in a header is checked against the bytes
+/// present and against [`limits::MAX_VERTICES`] / [`limits::MAX_TRIANGLES`]
+/// before anything is allocated for it.
+///
 /// # Errors
 /// [`MeshError::UnsupportedFormat`] for an unknown extension,
-/// [`MeshError::Io`] if the file cannot be read, [`MeshError::Parse`] for
+/// [`MeshError::Io`] if the file cannot be read, [`MeshError::Refused`] for
+/// a file that is not regular, too large, or names a file outside its
+/// sandbox, [`MeshError::Parse`] for
 /// content that is not valid in its format (with a line number for the text
 /// formats), [`MeshError::BadIndex`], [`MeshError::NonFinite`], and
 /// [`MeshError::Empty`] when there are no triangles.
 pub fn load_mesh(path: &Path) -> Result<LoadedMesh, MeshError> {
+    load_mesh_in(path, &Sandbox::new())
+}
+
+/// [`load_mesh`] with the files the mesh names read through `sandbox`
+/// (which may allow more folders, and records every file read).
+///
+/// # Errors
+/// As [`load_mesh`].
+pub fn load_mesh_in(path: &Path, sandbox: &Sandbox) -> Result<LoadedMesh, MeshError> {
+    format_of(path).ok_or_else(|| MeshError::UnsupportedFormat {
+        path: path.to_path_buf(),
+    })?;
+    let bytes = sandbox.read(path, limits::MAX_MESH_FILE_BYTES)?;
+    load_mesh_bytes(path, &bytes, sandbox)
+}
+
+/// Parse `bytes` as the mesh file `path` (the extension chooses the
+/// format; a glTF's relative URIs resolve against `path`'s folder through
+/// `sandbox`). What [`load_mesh_in`] does once it has read the file; the
+/// entry point of the loader fuzz targets.
+///
+/// # Errors
+/// As [`load_mesh`].
+pub fn load_mesh_bytes(
+    path: &Path,
+    bytes: &[u8],
+    sandbox: &Sandbox,
+) -> Result<LoadedMesh, MeshError> {
     let format = format_of(path).ok_or_else(|| MeshError::UnsupportedFormat {
         path: path.to_path_buf(),
     })?;
-    let bytes = std::fs::read(path).map_err(|error| MeshError::Io {
-        path: path.to_path_buf(),
-        error,
-    })?;
-    let ctx = Ctx { path };
+    let ctx = Ctx { path, sandbox };
     let raw = match format {
-        Format::Obj => read_obj(&ctx, &bytes)?,
-        Format::Ply => read_ply(&ctx, &bytes)?,
-        Format::Stl => read_stl(&ctx, &bytes)?,
-        Format::Off => read_off(&ctx, &bytes)?,
-        Format::Gltf | Format::Glb => read_gltf(&ctx, &bytes)?,
+        Format::Obj => read_obj(&ctx, bytes)?,
+        Format::Ply => read_ply(&ctx, bytes)?,
+        Format::Stl => read_stl(&ctx, bytes)?,
+        Format::Off => read_off(&ctx, bytes)?,
+        Format::Gltf | Format::Glb => read_gltf(&ctx, bytes)?,
     };
     raw.finish(&ctx)
 }
 
-/// The file being read, for error messages.
+/// The file being read (for error messages), and how to read the files it names.
 struct Ctx<'a> {
     path: &'a Path,
+    sandbox: &'a Sandbox,
 }
 
 impl Ctx<'_> {
@@ -157,6 +193,30 @@ impl Ctx<'_> {
 
     fn at_line(&self, line: usize, detail: impl std::fmt::Display) -> MeshError {
         self.parse(format!("line {line}: {detail}"))
+    }
+
+    /// Refuse `vertices` / `triangles` over the limits.
+    fn check_size(&self, vertices: u64, triangles: u64) -> Result<(), MeshError> {
+        limits::check_mesh_size("the mesh", vertices, triangles).map_err(|e| MeshError::Refused {
+            path: self.path.to_path_buf(),
+            reason: e.to_string(),
+        })
+    }
+
+    /// A mesh that passes [`MAX_VERTICES`] or [`MAX_TRIANGLES`] while it is
+    /// read: `vertices` / `triangles` are the counts it reached or declares.
+    fn over_limit(&self, vertices: u64, triangles: u64) -> MeshError {
+        let reason = match limits::check_mesh_size("the mesh", vertices, triangles) {
+            Err(e) => e.to_string(),
+            Ok(()) => format!(
+                "the mesh has more than {MAX_VERTICES} vertices or {MAX_TRIANGLES} triangles, \
+                 the limits"
+            ),
+        };
+        MeshError::Refused {
+            path: self.path.to_path_buf(),
+            reason,
+        }
     }
 
     fn bad_index(&self, face: usize, index: u64, vertices: usize) -> MeshError {
@@ -188,8 +248,14 @@ impl Raw {
         }
     }
 
+    /// Refuse a mesh that has grown past [`MAX_VERTICES`] / [`MAX_TRIANGLES`].
+    fn check_size(&self, ctx: &Ctx) -> Result<(), MeshError> {
+        ctx.check_size(self.positions.len() as u64, self.triangles.len() as u64)
+    }
+
     /// Common checks: finite coordinates, at least one triangle.
     fn finish(self, ctx: &Ctx) -> Result<LoadedMesh, MeshError> {
+        self.check_size(ctx)?;
         if let Some(vertex) = self
             .positions
             .iter()
@@ -312,12 +378,20 @@ fn read_obj(ctx: &Ctx, bytes: &[u8]) -> Result<Raw, MeshError> {
                     let token = tokens.next().ok_or_else(|| {
                         ctx.at_line(
                             line_no,
-                            format!("vertex has {k} coordinates, expected 3: `{}`", line.trim()),
+                            format!(
+                                "vertex has {k} coordinates, expected 3: `{}`",
+                                excerpt(line.trim(), 40)
+                            ),
                         )
                     })?;
                     *c = parse_f64(token).ok_or_else(|| {
-                        ctx.at_line(line_no, format!("`{token}` is not a number"))
+                        ctx.at_line(line_no, format!("`{}` is not a number", excerpt(token, 24)))
                     })?;
+                }
+                if raw.positions.len() >= MAX_VERTICES {
+                    return Err(
+                        ctx.over_limit(raw.positions.len() as u64 + 1, raw.triangles.len() as u64)
+                    );
                 }
                 raw.positions.push(Point3::from(xyz));
                 attributes.vertex(tokens);
@@ -330,7 +404,10 @@ fn read_obj(ctx: &Ctx, bytes: &[u8]) -> Result<Raw, MeshError> {
                 for token in tokens {
                     let first = token.split('/').next().unwrap_or("");
                     let index: i64 = first.parse().map_err(|_| {
-                        ctx.at_line(line_no, format!("`{token}` is not a vertex reference"))
+                        ctx.at_line(
+                            line_no,
+                            format!("`{}` is not a vertex reference", excerpt(token, 24)),
+                        )
                     })?;
                     let defined = raw.positions.len() as i64;
                     let resolved = if index > 0 {
@@ -363,6 +440,12 @@ fn read_obj(ctx: &Ctx, bytes: &[u8]) -> Result<Raw, MeshError> {
                         format!("face has {} vertices, at least 3 needed", polygon.len()),
                     ));
                 }
+                if raw.triangles.len() + polygon.len() - 2 > MAX_TRIANGLES {
+                    return Err(ctx.over_limit(
+                        raw.positions.len() as u64,
+                        (raw.triangles.len() + polygon.len() - 2) as u64,
+                    ));
+                }
                 raw.push_polygon(&polygon);
                 attributes.end_face();
                 face_of_triangle.resize(raw.triangles.len(), faces as u32);
@@ -373,7 +456,7 @@ fn read_obj(ctx: &Ctx, bytes: &[u8]) -> Result<Raw, MeshError> {
             k => {
                 unknown += 1;
                 if first_unknown.is_none() {
-                    first_unknown = Some((line_no, k.chars().take(40).collect()));
+                    first_unknown = Some((line_no, excerpt(k, 24)));
                 }
             }
         }
@@ -442,10 +525,7 @@ fn read_off(ctx: &Ctx, bytes: &[u8]) -> Result<Raw, MeshError> {
     ) {
         return Err(ctx.at_line(
             header_line,
-            format!(
-                "expected an `OFF` header, found `{}`",
-                magic.chars().take(40).collect::<String>()
-            ),
+            format!("expected an `OFF` header, found `{}`", excerpt(magic, 24)),
         ));
     }
     let rest: Vec<&str> = header_tokens.collect();
@@ -469,13 +549,31 @@ fn read_off(ctx: &Ctx, bytes: &[u8]) -> Result<Raw, MeshError> {
             .parse::<usize>()
             .ok()
             .filter(|&c| c <= u32::MAX as usize)
-            .ok_or_else(|| ctx.at_line(counts_line, format!("bad {what} count `{token}`")))
+            .ok_or_else(|| {
+                ctx.at_line(
+                    counts_line,
+                    format!("bad {what} count `{}`", excerpt(token, 24)),
+                )
+            })
     };
     let nv = count(0, "vertex")?;
     let nf = count(1, "face")?;
+    // Each vertex line holds at least `0 0 0\n`, each face line `3 0 0 0\n`.
+    let present = bytes.len() as u64;
+    if nv as u64 * 6 + nf as u64 * 8 > present {
+        return Err(ctx.at_line(
+            counts_line,
+            format!(
+                "the header promises {nv} vertices and {nf} faces, which need at least {} \
+                 bytes, but the file has {present}",
+                nv as u64 * 6 + nf as u64 * 8
+            ),
+        ));
+    }
+    ctx.check_size(nv as u64, nf as u64)?;
 
     let mut raw = Raw::default();
-    raw.positions.reserve(nv.min(1 << 24));
+    raw.positions.reserve(nv);
     let mut last_line = counts_line;
     for v in 0..nv {
         let (line_no, line) = lines.next().ok_or_else(|| {
@@ -494,8 +592,9 @@ fn read_off(ctx: &Ctx, bytes: &[u8]) -> Result<Raw, MeshError> {
                     format!("vertex {v} has {k} coordinates, expected 3"),
                 )
             })?;
-            *c = parse_f64(token)
-                .ok_or_else(|| ctx.at_line(line_no, format!("`{token}` is not a number")))?;
+            *c = parse_f64(token).ok_or_else(|| {
+                ctx.at_line(line_no, format!("`{}` is not a number", excerpt(token, 24)))
+            })?;
         }
         raw.positions.push(Point3::from(xyz));
     }
@@ -513,7 +612,7 @@ fn read_off(ctx: &Ctx, bytes: &[u8]) -> Result<Raw, MeshError> {
         let k: usize = first.parse().map_err(|_| {
             ctx.at_line(
                 line_no,
-                format!("face {f}: `{first}` is not a vertex count"),
+                format!("face {f}: `{}` is not a vertex count", excerpt(first, 24)),
             )
         })?;
         if k < 3 {
@@ -521,6 +620,9 @@ fn read_off(ctx: &Ctx, bytes: &[u8]) -> Result<Raw, MeshError> {
                 line_no,
                 format!("face {f} has {k} vertices, at least 3 needed"),
             ));
+        }
+        if raw.triangles.len() + k - 2 > MAX_TRIANGLES {
+            ctx.check_size(nv as u64, (raw.triangles.len() + k - 2) as u64)?;
         }
         polygon.clear();
         for j in 0..k {
@@ -533,7 +635,7 @@ fn read_off(ctx: &Ctx, bytes: &[u8]) -> Result<Raw, MeshError> {
             let index: i64 = token.parse().map_err(|_| {
                 ctx.at_line(
                     line_no,
-                    format!("face {f}: `{token}` is not a vertex index"),
+                    format!("face {f}: `{}` is not a vertex index", excerpt(token, 24)),
                 )
             })?;
             polygon.push(checked_index(ctx, f, index, nv)?);
@@ -677,8 +779,13 @@ fn read_ply(ctx: &Ctx, bytes: &[u8]) -> Result<Raw, MeshError> {
     let parser = Parser::<PlyRecord>::new();
     let mut reader = Reader::new(std::io::Cursor::new(bytes));
     let ply_error =
-        |e: ply_rs_bw::parser::ParseError| ctx.parse(format!("PLY: {}", one_line(&e.to_string())));
+        |e: ply_rs_bw::parser::ParseError| ctx.parse(format!("PLY: {}", ply_message(&e)));
     let header = parser.read_header(&mut reader).map_err(ply_error)?;
+    check_ply_budget(
+        ctx,
+        &header,
+        bytes.len() as u64 - reader.get_ref().position(),
+    )?;
 
     let vertex = header
         .elements
@@ -746,6 +853,12 @@ fn read_ply(ctx: &Ctx, bytes: &[u8]) -> Result<Raw, MeshError> {
             }
             "face" => {
                 for (f, r) in records.iter().enumerate() {
+                    if raw.triangles.len() + r.indices().count() > MAX_TRIANGLES + 2 {
+                        return Err(ctx.over_limit(
+                            raw.positions.len() as u64,
+                            (raw.triangles.len() + r.indices().count()) as u64 - 2,
+                        ));
+                    }
                     polygon.clear();
                     for index in r.indices() {
                         polygon.push(checked_index(ctx, f, index, nv)?);
@@ -759,7 +872,7 @@ fn read_ply(ctx: &Ctx, bytes: &[u8]) -> Result<Raw, MeshError> {
                     raw.push_polygon(&polygon);
                 }
             }
-            other => skipped.push(format!("`{other}` ({})", element.count)),
+            other => skipped.push(format!("`{}` ({})", excerpt(other, 24), element.count)),
         }
     }
     if !skipped.is_empty() {
@@ -767,6 +880,83 @@ fn read_ply(ctx: &Ctx, bytes: &[u8]) -> Result<Raw, MeshError> {
             .push(format!("ignored PLY elements {}", skipped.join(", ")));
     }
     Ok(raw)
+}
+
+/// A ply-rs error as one line, without the copy of the offending line it
+/// includes (which could be any bytes of the file).
+fn ply_message(e: &ply_rs_bw::parser::ParseError) -> String {
+    let text = e.to_string();
+    let kept: Vec<&str> = text
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty() && !l.starts_with("String:"))
+        .collect();
+    excerpt(&one_line(&kept.join(" ")), 200)
+}
+
+/// Check every element count of a PLY header against the bytes after the
+/// header (each record needs at least its fixed-size properties and list
+/// counts in binary, two characters per property in ascii) and against the
+/// mesh limits, before ply-rs allocates a record for each.
+fn check_ply_budget(
+    ctx: &Ctx,
+    header: &ply_rs_bw::ply::Header,
+    payload: u64,
+) -> Result<(), MeshError> {
+    use ply_rs_bw::ply::{Encoding, PropertyType, ScalarType};
+    let size = |t: &ScalarType| -> u64 {
+        match t {
+            ScalarType::Char | ScalarType::UChar => 1,
+            ScalarType::Short | ScalarType::UShort => 2,
+            ScalarType::Int | ScalarType::UInt | ScalarType::Float => 4,
+            ScalarType::Double => 8,
+        }
+    };
+    let ascii = matches!(header.encoding, Encoding::Ascii);
+    let mut needed: u64 = 0;
+    for (name, element) in &header.elements {
+        let count = element.count as u64;
+        let min_record: u64 = if ascii {
+            (2 * element.properties.len() as u64).max(1)
+        } else {
+            element
+                .properties
+                .values()
+                .map(|p| match &p.data_type {
+                    PropertyType::Scalar(t) => size(t),
+                    PropertyType::List(index, _) => size(index),
+                })
+                .sum()
+        };
+        let name = excerpt(name, 24);
+        if count > 0 && min_record == 0 {
+            return Err(ctx.parse(format!(
+                "PLY element `{name}` has no properties but declares {count} records"
+            )));
+        }
+        let limit = if name == "vertex" {
+            MAX_VERTICES
+        } else {
+            MAX_TRIANGLES
+        };
+        if count > limit as u64 {
+            return Err(MeshError::Refused {
+                path: ctx.path.to_path_buf(),
+                reason: format!(
+                    "PLY element `{name}` declares {count} records, more than the limit of \
+                     {limit}"
+                ),
+            });
+        }
+        needed = needed.saturating_add(count.saturating_mul(min_record));
+        if needed > payload {
+            return Err(ctx.parse(format!(
+                "PLY header declares {count} `{name}` records (at least {min_record} bytes \
+                 each), but only {payload} bytes follow the header"
+            )));
+        }
+    }
+    Ok(())
 }
 
 // ---------------------------------------------------------------- STL
@@ -801,6 +991,9 @@ fn read_stl(ctx: &Ctx, bytes: &[u8]) -> Result<Raw, MeshError> {
             )));
         };
         let expected = binary_size(n);
+        if n as usize > MAX_TRIANGLES {
+            return Err(ctx.over_limit(0, u64::from(n)));
+        }
         if (bytes.len() as u64) < expected {
             return Err(ctx.parse(format!(
                 "truncated binary STL: the header declares {n} triangles ({expected} bytes), \
@@ -821,7 +1014,10 @@ fn read_stl(ctx: &Ctx, bytes: &[u8]) -> Result<Raw, MeshError> {
     let mut cursor = std::io::Cursor::new(data);
     let stl_error = |e: std::io::Error| {
         let kind = if ascii { "ascii" } else { "binary" };
-        ctx.parse(format!("{kind} STL: {}", one_line(&e.to_string())))
+        ctx.parse(format!(
+            "{kind} STL: {}",
+            excerpt(&one_line(&e.to_string()), 200)
+        ))
     };
     let triangles = stl_io::create_stl_reader(&mut cursor).map_err(stl_error)?;
 
@@ -830,6 +1026,9 @@ fn read_stl(ctx: &Ctx, bytes: &[u8]) -> Result<Raw, MeshError> {
     let mut corners = TriMesh::default();
     for t in triangles {
         let t = t.map_err(stl_error)?;
+        if corners.triangles.len() >= MAX_TRIANGLES {
+            return Err(ctx.over_limit(0, corners.triangles.len() as u64 + 1));
+        }
         let first = corners.positions.len() as u32;
         for v in &t.vertices {
             corners
@@ -865,25 +1064,120 @@ fn read_stl(ctx: &Ctx, bytes: &[u8]) -> Result<Raw, MeshError> {
 
 // ---------------------------------------------------------------- glTF
 
-fn read_gltf(ctx: &Ctx, bytes: &[u8]) -> Result<Raw, MeshError> {
-    use gltf::mesh::Mode;
+/// Most JSON objects in a glTF file's JSON: each becomes a struct of a few
+/// hundred bytes, so `{},` repeated would otherwise grow 100× in memory.
+const MAX_GLTF_JSON_OBJECTS: usize = 1_000_000;
 
-    if bytes.starts_with(b"glTF") {
+/// Parse glTF or GLB `bytes` (the file `path`) and read its buffers: the
+/// GLB binary chunk, base64 `data:` URIs, and relative URIs through
+/// `sandbox` (never outside the glTF's folder tree unless allowed; at most
+/// [`limits::MAX_GLTF_BUFFER_BYTES`] in all). Each buffer must hold its
+/// declared `byteLength`. Images are not read.
+///
+/// # Errors
+/// [`MeshError::Parse`] for a malformed file, [`MeshError::Refused`] for a
+/// URI the sandbox refuses or a size over a limit.
+pub fn import_gltf(
+    path: &Path,
+    bytes: &[u8],
+    sandbox: &Sandbox,
+) -> Result<(gltf::Document, Vec<gltf::buffer::Data>), MeshError> {
+    let ctx = Ctx { path, sandbox };
+    let json: &[u8] = if bytes.starts_with(b"glTF") {
         // Check the GLB header ourselves: gltf trusts its length field.
         if bytes.len() < 20 {
             return Err(ctx.parse(format!("truncated GLB: {} bytes", bytes.len())));
         }
-        let length = u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]) as usize;
+        let word =
+            |i: usize| u32::from_le_bytes([bytes[i], bytes[i + 1], bytes[i + 2], bytes[i + 3]]);
+        let length = word(8) as usize;
         if length < 20 || length > bytes.len() {
             return Err(ctx.parse(format!(
                 "truncated GLB: the header declares {length} bytes, the file has {}",
                 bytes.len()
             )));
         }
+        let json_len = word(12) as usize;
+        bytes
+            .get(20..20usize.saturating_add(json_len))
+            .ok_or_else(|| {
+                ctx.parse(format!(
+                    "truncated GLB: the JSON chunk declares {json_len} bytes, the file has {}",
+                    bytes.len()
+                ))
+            })?
+    } else {
+        bytes
+    };
+    let objects = json_object_count(json);
+    if objects > MAX_GLTF_JSON_OBJECTS {
+        return Err(MeshError::Refused {
+            path: path.to_path_buf(),
+            reason: format!(
+                "the glTF JSON holds {objects} objects, more than the limit of \
+                 {MAX_GLTF_JSON_OBJECTS}"
+            ),
+        });
     }
-    let gltf_error = |e: gltf::Error| ctx.parse(format!("glTF: {}", one_line(&e.to_string())));
-    let gltf::Gltf { document, blob } = gltf::Gltf::from_slice(bytes).map_err(gltf_error)?;
-    let buffers = gltf_buffers(ctx, &document, blob)?;
+    let gltf_error =
+        |e: gltf::Error| ctx.parse(format!("glTF: {}", excerpt(&one_line(&e.to_string()), 200)));
+    // gltf's validation indexes the accessors with POSITION's index before
+    // checking it (a panic on a bad index): check that first, then validate.
+    let gltf::Gltf { document, blob } =
+        gltf::Gltf::from_slice_without_validation(bytes).map_err(gltf_error)?;
+    let root = document.into_json();
+    let accessors = root.accessors.len();
+    for (m, mesh) in root.meshes.iter().enumerate() {
+        for (p, primitive) in mesh.primitives.iter().enumerate() {
+            let targets = primitive.targets.iter().flatten().flat_map(|t| {
+                [&t.positions, &t.normals, &t.tangents]
+                    .into_iter()
+                    .flatten()
+                    .map(|i| i.value())
+            });
+            let bad = primitive
+                .attributes
+                .values()
+                .map(|i| i.value())
+                .chain(targets)
+                .find(|&i| i >= accessors);
+            if let Some(i) = bad {
+                return Err(ctx.parse(format!(
+                    "glTF mesh {m} primitive {p} refers to accessor {i}, but there are {accessors}"
+                )));
+            }
+        }
+    }
+    let document = gltf::Document::from_json(root).map_err(gltf_error)?;
+    let buffers = gltf_buffers(&ctx, &document, blob)?;
+    Ok((document, buffers))
+}
+
+/// Number of `{` outside JSON strings.
+fn json_object_count(json: &[u8]) -> usize {
+    let (mut count, mut in_string, mut escaped) = (0usize, false, false);
+    for &b in json {
+        if in_string {
+            if escaped {
+                escaped = false;
+            } else if b == b'\\' {
+                escaped = true;
+            } else if b == b'"' {
+                in_string = false;
+            }
+        } else if b == b'"' {
+            in_string = true;
+        } else if b == b'{' {
+            count += 1;
+        }
+    }
+    count
+}
+
+fn read_gltf(ctx: &Ctx, bytes: &[u8]) -> Result<Raw, MeshError> {
+    use gltf::mesh::Mode;
+
+    let (document, buffers) = import_gltf(ctx.path, bytes, ctx.sandbox)?;
 
     // Roots: the default scene, else the first scene, else all parentless nodes.
     let roots: Vec<gltf::Node> = match document
@@ -910,16 +1204,21 @@ fn read_gltf(ctx: &Ctx, bytes: &[u8]) -> Result<Raw, MeshError> {
     let mut skipped: Vec<String> = Vec::new();
     let mut converted = 0usize;
     let mut primitives = 0usize;
-    // Depth-first, children in order; a depth bound guards against cycles.
-    let max_depth = document.nodes().len();
-    let mut stack: Vec<(gltf::Node, Matrix4<f64>, usize)> = roots
+    // Depth-first, children in order. Each node is visited once: a node
+    // reached again (a cycle, or a node with two parents, which glTF
+    // forbids) is an error, so a small file cannot expand exponentially.
+    let mut visited = vec![false; document.nodes().len()];
+    let mut stack: Vec<(gltf::Node, Matrix4<f64>)> = roots
         .into_iter()
         .rev()
-        .map(|n| (n, Matrix4::identity(), 0))
+        .map(|n| (n, Matrix4::identity()))
         .collect();
-    while let Some((node, parent, depth)) = stack.pop() {
-        if depth > max_depth {
-            return Err(ctx.parse("glTF node hierarchy contains a cycle"));
+    while let Some((node, parent)) = stack.pop() {
+        if std::mem::replace(&mut visited[node.index()], true) {
+            return Err(ctx.parse(format!(
+                "glTF node {} is reached twice (a cycle, or a node with two parents)",
+                node.index()
+            )));
         }
         let local = node.transform().matrix();
         let local = Matrix4::from_fn(|r, c| local[c][r] as f64);
@@ -930,8 +1229,10 @@ fn read_gltf(ctx: &Ctx, bytes: &[u8]) -> Result<Raw, MeshError> {
                 let label = || {
                     format!(
                         "mesh {} primitive {} ({:?})",
-                        mesh.name()
-                            .map_or(mesh.index().to_string(), |s| format!("`{s}`")),
+                        mesh.name().map_or(mesh.index().to_string(), |s| format!(
+                            "`{}`",
+                            excerpt(s, 40)
+                        )),
                         primitive.index(),
                         primitive.mode()
                     )
@@ -948,6 +1249,12 @@ fn read_gltf(ctx: &Ctx, bytes: &[u8]) -> Result<Raw, MeshError> {
                     skipped.push(format!("{} without POSITION", label()));
                     continue;
                 };
+                if raw.positions.len() + accessor.count() > MAX_VERTICES {
+                    return Err(ctx.over_limit(
+                        (raw.positions.len() + accessor.count()) as u64,
+                        raw.triangles.len() as u64,
+                    ));
+                }
                 let local_positions = read_accessor(&accessor, &buffers, 3)
                     .map_err(|d| ctx.parse(format!("glTF {} POSITION: {d}", label())))?;
                 let count = local_positions.len() / 3;
@@ -958,13 +1265,27 @@ fn read_gltf(ctx: &Ctx, bytes: &[u8]) -> Result<Raw, MeshError> {
                                 ctx.parse(format!("glTF {} indices are not scalars", label()))
                             );
                         }
+                        if raw.triangles.len() + triangles_from(mode, a.count()) > MAX_TRIANGLES {
+                            return Err(ctx.over_limit(
+                                raw.positions.len() as u64,
+                                (raw.triangles.len() + triangles_from(mode, a.count())) as u64,
+                            ));
+                        }
                         read_accessor(&a, &buffers, 1)
                             .map_err(|d| ctx.parse(format!("glTF {} indices: {d}", label())))?
                             .into_iter()
                             .map(|i| i as u32)
                             .collect()
                     }
-                    None => (0..count as u32).collect(),
+                    None => {
+                        if raw.triangles.len() + triangles_from(mode, count) > MAX_TRIANGLES {
+                            return Err(ctx.over_limit(
+                                raw.positions.len() as u64,
+                                (raw.triangles.len() + triangles_from(mode, count)) as u64,
+                            ));
+                        }
+                        (0..count as u32).collect()
+                    }
                 };
                 let mut key: Vec<(String, usize)> = primitive
                     .attributes()
@@ -1022,6 +1343,19 @@ fn read_gltf(ctx: &Ctx, bytes: &[u8]) -> Result<Raw, MeshError> {
                         .push(if flip { [t[0], t[2], t[1]] } else { t });
                 }
                 let vertices = if shared.is_none() { count } else { 0 };
+                // Every texture coordinate set costs 16 bytes per vertex of
+                // the whole mesh: a file may not declare thousands.
+                let sets = primitive
+                    .attributes()
+                    .filter(|(s, _)| matches!(s, gltf::Semantic::TexCoords(_)))
+                    .count();
+                if sets > MAX_TEXCOORD_SETS {
+                    return Err(ctx.parse(format!(
+                        "glTF {} has {sets} texture coordinate sets, more than the limit of \
+                         {MAX_TEXCOORD_SETS}",
+                        label()
+                    )));
+                }
                 attributes
                     .primitive(&primitive, vertices, face_base, faces, &|a, dims| {
                         read_accessor(a, &buffers, dims)
@@ -1031,7 +1365,7 @@ fn read_gltf(ctx: &Ctx, bytes: &[u8]) -> Result<Raw, MeshError> {
             }
         }
         for child in node.children().collect::<Vec<_>>().into_iter().rev() {
-            stack.push((child, world_from_local, depth + 1));
+            stack.push((child, world_from_local));
         }
     }
     let materials = gltf_materials(ctx, bytes, &document, &buffers)?;
@@ -1047,23 +1381,30 @@ fn read_gltf(ctx: &Ctx, bytes: &[u8]) -> Result<Raw, MeshError> {
         ));
     }
     if !skipped.is_empty() {
+        let more = skipped.len().saturating_sub(8);
         raw.notes.push(format!(
-            "skipped {} non-triangle glTF primitives: {}",
+            "skipped {} non-triangle glTF primitives: {}{}",
             skipped.len(),
-            skipped.join(", ")
+            skipped[..skipped.len() - more].join(", "),
+            if more > 0 {
+                format!(" and {more} more")
+            } else {
+                String::new()
+            }
         ));
     }
     Ok(raw)
 }
 
 /// The data of every buffer of a glTF document: the GLB's binary chunk, or
-/// what [`read_uri`] reads.
+/// what [`read_uri`] reads (at most [`limits::MAX_GLTF_BUFFER_BYTES`] in all).
 fn gltf_buffers(
     ctx: &Ctx,
     document: &gltf::Document,
     mut blob: Option<Vec<u8>>,
 ) -> Result<Vec<gltf::buffer::Data>, MeshError> {
     let mut buffers = Vec::new();
+    let mut total = 0u64;
     for buffer in document.buffers() {
         let mut data = match buffer.source() {
             gltf::buffer::Source::Bin => blob.take().ok_or_else(|| {
@@ -1072,8 +1413,12 @@ fn gltf_buffers(
                     buffer.index()
                 ))
             })?,
-            gltf::buffer::Source::Uri(uri) => read_uri(ctx, uri)
-                .map_err(|e| ctx.parse(format!("glTF buffer {}: {e}", buffer.index())))?,
+            gltf::buffer::Source::Uri(uri) => {
+                let left = limits::MAX_GLTF_BUFFER_BYTES.saturating_sub(total);
+                read_uri(ctx, uri, left).map_err(|e| {
+                    e.with_context(ctx.path, &format!("glTF buffer {}", buffer.index()))
+                })?
+            }
         };
         if data.len() < buffer.length() {
             return Err(ctx.parse(format!(
@@ -1083,6 +1428,16 @@ fn gltf_buffers(
                 data.len()
             )));
         }
+        total += data.len() as u64;
+        if total > limits::MAX_GLTF_BUFFER_BYTES {
+            return Err(MeshError::Refused {
+                path: ctx.path.to_path_buf(),
+                reason: format!(
+                    "the glTF buffers hold more than the limit of {}",
+                    limits::human_bytes(limits::MAX_GLTF_BUFFER_BYTES.into())
+                ),
+            });
+        }
         while !data.len().is_multiple_of(4) {
             data.push(0);
         }
@@ -1091,34 +1446,30 @@ fn gltf_buffers(
     Ok(buffers)
 }
 
-/// The bytes a glTF URI refers to: a `data:` URI's (base64), or a file's,
-/// relative to the input's folder. Every file a glTF input refers to
-/// (buffers and images) is read here.
-fn read_uri(ctx: &Ctx, uri: &str) -> Result<Vec<u8>, String> {
-    if let Some(rest) = uri.strip_prefix("data:") {
-        let (_, data) = rest
-            .split_once(',')
-            .ok_or_else(|| "a data: URI without data".to_string())?;
-        if !rest[..rest.len() - data.len()].contains(";base64") {
-            return Err("a data: URI that is not base64".into());
+/// The bytes a glTF URI refers to, through the sandbox
+/// ([`Sandbox::read_gltf_uri`]): a base64 `data:` URI's, or a file's,
+/// relative to the input's folder and inside its folder tree (or an allowed
+/// folder), a regular file of at most `max` bytes. Every file a glTF input
+/// refers to (buffers and images) is read here.
+fn read_uri(ctx: &Ctx, uri: &str, max: u64) -> Result<Vec<u8>, crate::sandbox::ReadError> {
+    ctx.sandbox.read_gltf_uri(ctx.path, uri, max)
+}
+
+impl crate::sandbox::ReadError {
+    /// As a [`MeshError`] about `path`, the reason prefixed with `what`.
+    fn with_context(self, path: &Path, what: &str) -> MeshError {
+        let reason = match self {
+            crate::sandbox::ReadError::Refused { reason, .. } => reason,
+            crate::sandbox::ReadError::Io { path: p, error } => format!(
+                "{}: {error}",
+                crate::error::printable(&p.display().to_string())
+            ),
+        };
+        MeshError::Refused {
+            path: path.to_path_buf(),
+            reason: format!("{what}: {reason}"),
         }
-        return base64::decode(data).map_err(|e| format!("bad base64 in a data: URI: {e}"));
     }
-    if uri.contains(':') {
-        return Err(format!(
-            "unsupported URI `{}` (only relative paths and data: URIs)",
-            uri.chars().take(60).collect::<String>()
-        ));
-    }
-    let relative = urlencoding::decode(uri)
-        .map_err(|_| format!("`{uri}` is not a valid percent-encoded path"))?;
-    let base = ctx
-        .path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let path = base.join(&*relative);
-    std::fs::read(&path).map_err(|e| format!("{}: {e}", path.display()))
 }
 
 /// The glTF's materials, textures, samplers and images (images read
@@ -1135,18 +1486,37 @@ fn gltf_materials(
     // The raw JSON keeps what gltf-json's typed structs would drop (extensions).
     let json_bytes: std::borrow::Cow<[u8]> = if bytes.starts_with(b"glTF") {
         gltf::binary::Glb::from_slice(bytes)
-            .map_err(|e| ctx.parse(format!("glTF: {}", one_line(&e.to_string()))))?
+            .map_err(|e| ctx.parse(format!("glTF: {}", excerpt(&one_line(&e.to_string()), 200))))?
             .json
     } else {
         std::borrow::Cow::Borrowed(bytes)
     };
-    let json: serde_json::Value =
-        serde_json::from_slice(&json_bytes).map_err(|e| ctx.parse(format!("glTF JSON: {e}")))?;
+    let json: serde_json::Value = serde_json::from_slice(&json_bytes).map_err(|e| {
+        ctx.parse(format!(
+            "glTF JSON: {}",
+            excerpt(&one_line(&e.to_string()), 200)
+        ))
+    })?;
+    // All images together, embedded or not, read at most this much: many
+    // images naming one large view or file would otherwise copy it each time.
+    let budget = std::cell::Cell::new(limits::MAX_GLTF_BUFFER_BYTES);
+    let spend = |n: usize| -> Result<(), String> {
+        let left = budget.get();
+        if n as u64 > left {
+            return Err(format!(
+                "the images hold more than the limit of {}",
+                limits::human_bytes(limits::MAX_GLTF_BUFFER_BYTES.into())
+            ));
+        }
+        budget.set(left - n as u64);
+        Ok(())
+    };
     let view_bytes = |k: usize| -> Result<Vec<u8>, String> {
         let view = document
             .views()
             .nth(k)
             .ok_or_else(|| format!("buffer view {k} does not exist"))?;
+        spend(view.length())?;
         let data = buffers
             .get(view.buffer().index())
             .ok_or("missing buffer data")?;
@@ -1156,8 +1526,32 @@ fn gltf_materials(
             .map(<[u8]>::to_vec)
             .ok_or_else(|| format!("buffer view {k} runs past its buffer"))
     };
-    super::io_attributes::gltf_materials(&json, &view_bytes, &mut |uri| read_uri(ctx, uri))
-        .map_err(|e| ctx.parse(format!("glTF {e}")))
+    super::io_attributes::gltf_materials(&json, &view_bytes, &mut |uri| {
+        let bytes = read_uri(ctx, uri, budget.get()).map_err(|e| match e {
+            crate::sandbox::ReadError::Refused { reason, .. } => reason,
+            crate::sandbox::ReadError::Io { path, error } => format!(
+                "{}: {error}",
+                crate::error::printable(&path.display().to_string())
+            ),
+        })?;
+        spend(bytes.len())?;
+        Ok(bytes)
+    })
+    .map_err(|e| ctx.parse(format!("glTF {}", excerpt(&e, 300))))
+}
+
+/// Most TEXCOORD_n sets of one glTF primitive.
+const MAX_TEXCOORD_SETS: usize = 8;
+
+/// Most elements in one glTF accessor (indices of the largest allowed mesh).
+const MAX_ACCESSOR_ELEMENTS: usize = 3 * MAX_TRIANGLES;
+
+/// Most triangles `n` indices of a primitive in `mode` make.
+fn triangles_from(mode: gltf::mesh::Mode, n: usize) -> usize {
+    match mode {
+        gltf::mesh::Mode::Triangles => n / 3,
+        _ => n.saturating_sub(2),
+    }
 }
 
 /// Read an accessor's components as f64, `count × dims` values, applying
@@ -1219,14 +1613,29 @@ fn read_accessor(
         data.get(view.offset()..end)
             .ok_or_else(|| format!("buffer view {} runs past its buffer", view.index()))
     };
-    let mut out = vec![0.0f64; count.checked_mul(dims).ok_or("accessor count overflows")?];
-    if let Some(view) = accessor.view() {
-        let bytes = view_bytes(&view)?;
-        let stride = view.stride().unwrap_or(element).max(element);
-        for (i, e) in strided(bytes, accessor.offset(), stride, count, element)?
-            .into_iter()
-            .enumerate()
-        {
+    // Budget first: an accessor without a buffer view (zeros, perhaps with
+    // sparse values) has a count that no bytes in the file back.
+    if count > MAX_ACCESSOR_ELEMENTS {
+        return Err(format!(
+            "accessor {} has {count} elements, more than the limit of {MAX_ACCESSOR_ELEMENTS}",
+            accessor.index()
+        ));
+    }
+    // Then the view's bytes, before allocating anything for them.
+    let dense = match accessor.view() {
+        Some(view) => {
+            let bytes = view_bytes(&view)?;
+            let stride = view.stride().unwrap_or(element).max(element);
+            Some(strided(bytes, accessor.offset(), stride, count, element)?)
+        }
+        None => None,
+    };
+    let mut out = Vec::new();
+    out.try_reserve_exact(count * dims)
+        .map_err(|_| format!("not enough memory for {count} accessor elements"))?;
+    out.resize(count * dims, 0.0f64);
+    if let Some(elements) = dense {
+        for (i, e) in elements.into_iter().enumerate() {
             for k in 0..dims {
                 out[i * dims + k] = decode(&e[k * component..]);
             }

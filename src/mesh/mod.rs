@@ -22,7 +22,7 @@ mod write;
 use nalgebra::{Point3, Vector3};
 use std::path::PathBuf;
 
-pub use io::{load_mesh, write_mesh, write_surface, LoadedMesh};
+pub use io::{load_mesh, load_mesh_in, write_mesh, write_surface, LoadedMesh};
 pub use surface::Surface;
 pub use topology::{analyze, analyze_welded, MeshReport};
 pub use weld::Weld;
@@ -69,6 +69,21 @@ pub enum MeshError {
     /// The file extension names no format tubemorph writes.
     #[error("{path}: cannot write this mesh format (expected .obj, .ply, .stl, .off or .glb)")]
     UnsupportedWriteFormat { path: PathBuf },
+    /// The file (or one it names) is not read: outside the sandbox, not a
+    /// regular file, or over a size limit (see [`crate::sandbox`], [`crate::limits`]).
+    #[error("{path}: {reason}")]
+    Refused { path: PathBuf, reason: String },
+}
+
+impl From<crate::sandbox::ReadError> for MeshError {
+    fn from(e: crate::sandbox::ReadError) -> MeshError {
+        match e {
+            crate::sandbox::ReadError::Io { path, error } => MeshError::Io { path, error },
+            crate::sandbox::ReadError::Refused { path, reason } => {
+                MeshError::Refused { path, reason }
+            }
+        }
+    }
 }
 
 impl TriMesh {

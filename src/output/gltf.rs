@@ -124,7 +124,12 @@ pub fn write_external_images(
             continue;
         };
         let path = dir.join(name);
-        let same = std::fs::read(&path).is_ok_and(|old| old == img.bytes);
+        // Compare with what is there only if it is a regular file of at most
+        // this size (never block on a FIFO or read a device).
+        let same = matches!(crate::output::atomic::check_destination(&path), Ok(Some(_)))
+            && crate::sandbox::Sandbox::new()
+                .read(&path, img.bytes.len() as u64)
+                .is_ok_and(|old| old == img.bytes);
         if !same {
             crate::output::atomic::write_atomic(&path, &img.bytes)
                 .map_err(|e| (path.clone(), e))?;
@@ -327,6 +332,29 @@ impl MorphSequenceWriter {
         self
     }
 
+    /// Reserve, fallibly and at once, the memory for `frames` frames and the
+    /// rest of the file ([`crate::limits::morph_glb_bytes`]), so that a
+    /// sequence too large for the machine fails before the first frame
+    /// instead of aborting half-way.
+    ///
+    /// # Errors
+    /// The allocator's refusal.
+    pub fn try_reserve_frames(
+        &mut self,
+        frames: usize,
+    ) -> Result<(), std::collections::TryReserveError> {
+        let bytes = crate::limits::morph_glb_bytes(
+            self.rest_layout.len() as u64,
+            self.surface.triangles.len() as u64,
+            frames as u64,
+            self.normals,
+        );
+        let bytes = usize::try_from(bytes).unwrap_or(usize::MAX);
+        self.bin
+            .try_reserve_exact(bytes.saturating_sub(self.bin.len()))?;
+        self.frames.try_reserve_exact(frames)
+    }
+
     /// Number of frames added so far.
     pub fn frame_count(&self) -> usize {
         self.frames.len()
@@ -475,8 +503,42 @@ impl MorphSequenceWriter {
 /// # Errors
 /// A message naming `path` if the file cannot be read or holds no positions.
 pub fn read_glb_positions(path: &Path) -> Result<Vec<Point3<f64>>, String> {
-    let (doc, buffers, _) = gltf::import(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    read_glb_positions_in(path, &crate::sandbox::Sandbox::new())
+}
+
+/// [`read_glb_positions`] with the file and the buffers it names read through
+/// `sandbox` (buffers only inside the file's folder tree unless allowed;
+/// every size capped; every accessor range checked before it is read).
+///
+/// # Errors
+/// A message naming `path`.
+pub fn read_glb_positions_in(
+    path: &Path,
+    sandbox: &crate::sandbox::Sandbox,
+) -> Result<Vec<Point3<f64>>, String> {
+    let bytes = sandbox
+        .read(path, crate::limits::MAX_CHECK_FILE_BYTES)
+        .map_err(|e| e.to_string())?;
+    glb_positions_from_bytes(path, &bytes, sandbox)
+}
+
+/// [`read_glb_positions_in`] on `bytes` already read from `path` (the
+/// entry point of the `check` fuzz target).
+///
+/// # Errors
+/// A message naming `path`.
+pub fn glb_positions_from_bytes(
+    path: &Path,
+    bytes: &[u8],
+    sandbox: &crate::sandbox::Sandbox,
+) -> Result<Vec<Point3<f64>>, String> {
+    let (doc, buffers) =
+        crate::mesh::io::import_gltf(path, bytes, sandbox).map_err(|e| e.to_string())?;
     let prim = first_primitive(&doc, path)?;
+    let accessor = prim
+        .get(&gltf::Semantic::Positions)
+        .ok_or_else(|| format!("{}: the first primitive has no POSITION", path.display()))?;
+    check_accessor(&accessor, &buffers, path)?;
     let reader = prim.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
     let positions = reader
         .read_positions()
@@ -492,8 +554,16 @@ pub fn read_glb_positions(path: &Path) -> Result<Vec<Point3<f64>>, String> {
 /// # Errors
 /// A message naming `path` if the file cannot be read or is not shaped so.
 pub fn read_glb_morph_frames(path: &Path) -> Result<Vec<MorphFrame>, String> {
-    let (doc, buffers, _) = gltf::import(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let (doc, buffers) = import_checked(path, &crate::sandbox::Sandbox::new())?;
     let prim = first_primitive(&doc, path)?;
+    if let Some(a) = prim.get(&gltf::Semantic::Positions) {
+        check_accessor(&a, &buffers, path)?;
+    }
+    for target in prim.morph_targets() {
+        if let Some(a) = target.positions() {
+            check_accessor(&a, &buffers, path)?;
+        }
+    }
     let names: Vec<String> = doc
         .meshes()
         .next()
@@ -544,6 +614,54 @@ pub struct MorphFrame {
     pub name: String,
     /// Base + delta, `#V`.
     pub positions: Vec<Point3<f64>>,
+}
+
+/// Read and parse a glTF/GLB file and its buffers through `sandbox` (see
+/// [`crate::mesh::io::import_gltf`]).
+fn import_checked(
+    path: &Path,
+    sandbox: &crate::sandbox::Sandbox,
+) -> Result<(gltf::Document, Vec<gltf::buffer::Data>), String> {
+    let bytes = sandbox
+        .read(path, crate::limits::MAX_CHECK_FILE_BYTES)
+        .map_err(|e| e.to_string())?;
+    crate::mesh::io::import_gltf(path, &bytes, sandbox).map_err(|e| e.to_string())
+}
+
+/// Refuse an accessor that is sparse, has no buffer view, or whose elements
+/// run past its view: gltf's reader would otherwise allocate or read
+/// from the header's count alone.
+fn check_accessor(
+    accessor: &gltf::Accessor,
+    buffers: &[gltf::buffer::Data],
+    path: &Path,
+) -> Result<(), String> {
+    let err = |what: String| format!("{}: accessor {}: {what}", path.display(), accessor.index());
+    if accessor.sparse().is_some() {
+        return Err(err("sparse accessors are not read here".into()));
+    }
+    let view = accessor
+        .view()
+        .ok_or_else(|| err("no buffer view".into()))?;
+    let element = accessor.size();
+    let stride = view.stride().unwrap_or(element).max(element);
+    let count = accessor.count();
+    let data_len = buffers.get(view.buffer().index()).map_or(0, |d| d.len());
+    let view_end = view.offset().checked_add(view.length());
+    let needed = match count {
+        0 => Some(0),
+        n => (n - 1)
+            .checked_mul(stride)
+            .and_then(|x| x.checked_add(accessor.offset()))
+            .and_then(|x| x.checked_add(element)),
+    };
+    match (view_end, needed) {
+        (Some(end), Some(need)) if end <= data_len && need <= view.length() => Ok(()),
+        _ => Err(err(format!(
+            "{count} elements of {element} bytes do not fit its buffer view ({} bytes)",
+            view.length()
+        ))),
+    }
 }
 
 fn first_primitive<'a>(

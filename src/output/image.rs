@@ -249,9 +249,12 @@ pub fn contact_sheet(frames: &[RgbaImage], columns: u32, thumb_width: u32) -> Rg
 }
 
 fn read_png(path: &Path) -> Result<RgbaImage, RenderError> {
-    Ok(image::open(path)
-        .map_err(|e| output_error(path, format!("reading frame: {e}")))?
-        .to_rgba8())
+    let bytes = crate::sandbox::Sandbox::new()
+        .read(path, crate::limits::MAX_IMAGE_FILE_BYTES)
+        .map_err(|e| output_error(path, format!("reading frame: {e}")))?;
+    let (w, h, px) = decode_rgba8(path, &bytes, false)
+        .map_err(|e| output_error(path, format!("reading frame: {e}")))?;
+    RgbaImage::from_raw(w, h, px).ok_or_else(|| output_error(path, "reading frame: bad size"))
 }
 
 /// Write a contact sheet of the PNG files `frames` (in order) with `columns`
@@ -356,6 +359,103 @@ pub fn write_gif_rgba8(
         enc.encode_frames(gif_frames).map_err(std::io::Error::other)
     })
     .map_err(|e| output_error(path, e))
+}
+
+/// Decode a PNG (or any format `image` reads) or, with `exr`, an EXR's
+/// first RGBA layer into 8-bit RGBA (EXR values clamped to [0, 1]), for
+/// comparisons. `path` is for messages. The header is checked before any
+/// pixel is decoded: at most [`MAX_IMAGE_PIXELS`](crate::limits::MAX_IMAGE_PIXELS)
+/// pixels, and for EXR no more chunks than the bytes can hold.
+///
+/// # Errors
+/// A one-line message naming `path`.
+pub fn decode_rgba8(path: &Path, bytes: &[u8], exr: bool) -> Result<(u32, u32, Vec<u8>), String> {
+    use crate::limits::{MAX_IMAGE_PIXELS, MAX_IMAGE_SIDE};
+    let too_big = |w: u64, h: u64| {
+        format!(
+            "{}: image {w}×{h} is more than the limit of {MAX_IMAGE_PIXELS} pixels",
+            path.display()
+        )
+    };
+    if exr {
+        use exr::prelude::*;
+        let bad = |e: exr::error::Error| {
+            format!(
+                "{}: {}",
+                path.display(),
+                crate::error::excerpt(&e.to_string(), 160)
+            )
+        };
+        let meta = exr::meta::MetaData::read_from_buffered(std::io::Cursor::new(bytes), false)
+            .map_err(bad)?;
+        let mut chunks = 0u64;
+        for h in &meta.headers {
+            let (w, hh) = (h.layer_size.0 as u64, h.layer_size.1 as u64);
+            if w > u64::from(MAX_IMAGE_SIDE)
+                || hh > u64::from(MAX_IMAGE_SIDE)
+                || w.saturating_mul(hh) > MAX_IMAGE_PIXELS
+            {
+                return Err(too_big(w, hh));
+            }
+            chunks = chunks.saturating_add(h.chunk_count as u64);
+        }
+        if chunks.saturating_mul(8) > bytes.len() as u64 {
+            return Err(format!(
+                "{}: the header promises {chunks} chunks, more than its {} bytes can hold",
+                path.display(),
+                bytes.len()
+            ));
+        }
+        let img = read()
+            .no_deep_data()
+            .largest_resolution_level()
+            .rgba_channels(
+                |res, _| {
+                    (
+                        res.width() as u32,
+                        res.height() as u32,
+                        vec![0u8; res.width() * res.height() * 4],
+                    )
+                },
+                |(w, _, px): &mut (u32, u32, Vec<u8>), pos, (r, g, b, a): (f32, f32, f32, f32)| {
+                    let i = (pos.y() * *w as usize + pos.x()) * 4;
+                    for (k, v) in [r, g, b, a].into_iter().enumerate() {
+                        if let Some(p) = px.get_mut(i + k) {
+                            *p = (v.clamp(0.0, 1.0) * 255.0 + 0.5) as u8;
+                        }
+                    }
+                },
+            )
+            .first_valid_layer()
+            .all_attributes()
+            .from_buffered(std::io::Cursor::new(bytes))
+            .map_err(bad)?;
+        return Ok(img.layer_data.channel_data.pixels);
+    }
+    let bad = |e: image::ImageError| {
+        format!(
+            "{}: {}",
+            path.display(),
+            crate::error::excerpt(&e.to_string(), 160)
+        )
+    };
+    let mut limits = image::Limits::default();
+    limits.max_image_width = Some(MAX_IMAGE_SIDE);
+    limits.max_image_height = Some(MAX_IMAGE_SIDE);
+    limits.max_alloc = Some(MAX_IMAGE_PIXELS * 8);
+    let reader = |limits: image::Limits| -> Result<image::ImageReader<_>, String> {
+        let mut r = image::ImageReader::new(std::io::Cursor::new(bytes))
+            .with_guessed_format()
+            .map_err(|e| format!("{}: {e}", path.display()))?;
+        r.limits(limits);
+        Ok(r)
+    };
+    let (w, h) = reader(limits.clone())?.into_dimensions().map_err(bad)?;
+    if u64::from(w) * u64::from(h) > MAX_IMAGE_PIXELS {
+        return Err(too_big(w.into(), h.into()));
+    }
+    let img = reader(limits)?.decode().map_err(bad)?.to_rgba8();
+    Ok((img.width(), img.height(), img.into_raw()))
 }
 
 #[cfg(test)]

@@ -19,7 +19,7 @@
 
 use nalgebra::Point3;
 use std::io::{BufWriter, Seek, SeekFrom, Write};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// The 12-byte signature at the start of every PC2 file.
 pub const MAGIC: &[u8; 12] = b"POINTCACHE2\0";
@@ -53,8 +53,7 @@ pub fn yup_to_blender(p: &Point3<f64>) -> [f32; 3] {
 /// # Ok::<(), std::io::Error>(())
 /// ```
 pub struct Pc2Writer {
-    out: BufWriter<tempfile::NamedTempFile>,
-    path: PathBuf,
+    out: BufWriter<crate::output::atomic::TempFile>,
     vertex_count: usize,
     samples: u32,
 }
@@ -78,14 +77,7 @@ impl Pc2Writer {
                 format!("{vertex_count} vertices do not fit a PC2 header"),
             )
         })?;
-        let dir = match path.parent() {
-            Some(d) if !d.as_os_str().is_empty() => d,
-            _ => Path::new("."),
-        };
-        let tmp = tempfile::Builder::new()
-            .prefix(".tubemorph-")
-            .suffix(".part")
-            .tempfile_in(dir)?;
+        let tmp = crate::output::atomic::TempFile::beside(path)?;
         let mut out = BufWriter::with_capacity(1 << 20, tmp);
         out.write_all(MAGIC)?;
         out.write_all(&1i32.to_le_bytes())?;
@@ -95,7 +87,6 @@ impl Pc2Writer {
         out.write_all(&0i32.to_le_bytes())?;
         Ok(Pc2Writer {
             out,
-            path: path.to_owned(),
             vertex_count,
             samples: 0,
         })
@@ -165,9 +156,7 @@ impl Pc2Writer {
         tmp.seek(SeekFrom::Start(SAMPLE_COUNT_OFFSET))?;
         tmp.write_all(&(self.samples as i32).to_le_bytes())?;
         tmp.flush()?;
-        crate::output::atomic::publish_permissions(tmp.as_file())?;
-        tmp.persist(&self.path).map_err(|e| e.error)?;
-        Ok(())
+        tmp.persist()
     }
 }
 
@@ -184,18 +173,111 @@ pub struct Pc2 {
     pub frames: Vec<Vec<[f32; 3]>>,
 }
 
-/// Read a whole PC2 file.
+/// Read a whole PC2 file (at most [`crate::limits::MAX_CHECK_FILE_BYTES`]).
 ///
 /// # Errors
 /// A message naming `path`: I/O failure, wrong signature or version,
 /// negative counts, or a length that does not match the header.
 pub fn read_pc2(path: &Path) -> Result<Pc2, String> {
     let err = |what: String| format!("{}: {what}", path.display());
-    let bytes = std::fs::read(path).map_err(|e| err(e.to_string()))?;
+    let bytes = crate::sandbox::Sandbox::new()
+        .read(path, crate::limits::MAX_CHECK_FILE_BYTES)
+        .map_err(|e| e.to_string())?;
     parse_pc2(&bytes).map_err(err)
 }
 
-fn parse_pc2(bytes: &[u8]) -> Result<Pc2, String> {
+/// A PC2 file opened for reading one sample at a time: the header is
+/// checked against the file's size when it is opened, and each
+/// [`Pc2Reader::frame`] reads exactly one sample, so memory does not depend
+/// on what the header claims.
+#[derive(Debug)]
+pub struct Pc2Reader {
+    file: std::fs::File,
+    path: std::path::PathBuf,
+    /// Vertices per sample.
+    pub vertex_count: usize,
+    /// Number of samples.
+    pub samples: usize,
+    pub start_frame: f32,
+    pub sample_rate: f32,
+}
+
+impl Pc2Reader {
+    /// Open `path` through `sandbox` (a regular file) and check its header.
+    ///
+    /// # Errors
+    /// A message naming `path`.
+    pub fn open(path: &Path, sandbox: &crate::sandbox::Sandbox) -> Result<Pc2Reader, String> {
+        use std::io::Read;
+        let err = |what: String| format!("{}: {what}", path.display());
+        let (mut file, len) = sandbox.open(path).map_err(|e| e.to_string())?;
+        let mut header = [0u8; HEADER_LEN];
+        if len < HEADER_LEN as u64 {
+            return Err(err(format!(
+                "{len} bytes is too short for a PC2 header ({HEADER_LEN})"
+            )));
+        }
+        file.read_exact(&mut header)
+            .map_err(|e| err(e.to_string()))?;
+        let (vertex_count, samples, start_frame, sample_rate) =
+            parse_header(&header, len).map_err(err)?;
+        Ok(Pc2Reader {
+            file,
+            path: path.to_path_buf(),
+            vertex_count,
+            samples,
+            start_frame,
+            sample_rate,
+        })
+    }
+
+    /// Sample `k` (from 0): `vertex_count` f32 triples.
+    ///
+    /// # Errors
+    /// A message naming the file for `k` out of range or a failed read.
+    pub fn frame(&self, k: usize) -> Result<Vec<[f32; 3]>, String> {
+        let err = |what: String| format!("{}: {what}", self.path.display());
+        if k >= self.samples {
+            return Err(err(format!(
+                "no sample {k} (the file has {})",
+                self.samples
+            )));
+        }
+        let size = self.vertex_count * 12;
+        let mut bytes = Vec::new();
+        bytes
+            .try_reserve_exact(size)
+            .map_err(|_| err(format!("not enough memory for a sample of {size} bytes")))?;
+        bytes.resize(size, 0);
+        let offset = HEADER_LEN as u64 + k as u64 * size as u64;
+        read_at(&self.file, &mut bytes, offset).map_err(|e| err(e.to_string()))?;
+        Ok(bytes
+            .chunks_exact(12)
+            .map(|v| {
+                let f = |i: usize| f32::from_le_bytes([v[i], v[i + 1], v[i + 2], v[i + 3]]);
+                [f(0), f(4), f(8)]
+            })
+            .collect())
+    }
+}
+
+#[cfg(unix)]
+fn read_at(file: &std::fs::File, buf: &mut [u8], offset: u64) -> std::io::Result<()> {
+    use std::os::unix::fs::FileExt;
+    file.read_exact_at(buf, offset)
+}
+
+#[cfg(not(unix))]
+fn read_at(file: &std::fs::File, buf: &mut [u8], offset: u64) -> std::io::Result<()> {
+    use std::io::{Read, Seek};
+    let mut f = file.try_clone()?;
+    f.seek(SeekFrom::Start(offset))?;
+    f.read_exact(buf)
+}
+
+/// Check a PC2 header against the file length `len`: `(vertices, samples,
+/// start frame, sample rate)`.
+fn parse_header(bytes: &[u8], len: u64) -> Result<(usize, usize, f32, f32), String> {
     if bytes.len() < HEADER_LEN {
         return Err(format!(
             "{} bytes is too short for a PC2 header ({HEADER_LEN})",
@@ -205,7 +287,7 @@ fn parse_pc2(bytes: &[u8]) -> Result<Pc2, String> {
     if &bytes[..12] != MAGIC {
         return Err("not a PC2 file (missing POINTCACHE2 signature)".to_owned());
     }
-    let word = |i: usize| -> [u8; 4] { bytes[i..i + 4].try_into().expect("4 bytes") };
+    let word = |i: usize| -> [u8; 4] { [bytes[i], bytes[i + 1], bytes[i + 2], bytes[i + 3]] };
     let version = i32::from_le_bytes(word(12));
     if version != 1 {
         return Err(format!("PC2 version {version}, expected 1"));
@@ -221,12 +303,33 @@ fn parse_pc2(bytes: &[u8]) -> Result<Pc2, String> {
         ));
     };
     let expected = (vertex_count as u128) * (samples as u128) * 12 + HEADER_LEN as u128;
-    if bytes.len() as u128 != expected {
+    if u128::from(len) != expected {
         return Err(format!(
-            "{} bytes, but the header promises {samples} samples of {vertex_count} vertices ({expected} bytes)",
-            bytes.len()
+            "{len} bytes, but the header promises {samples} samples of {vertex_count} vertices ({expected} bytes)"
         ));
     }
+    if samples > crate::limits::MAX_FRAMES {
+        return Err(format!(
+            "{samples} samples, more than the limit of {} frames",
+            crate::limits::MAX_FRAMES
+        ));
+    }
+    if vertex_count > crate::limits::MAX_VERTICES {
+        return Err(format!(
+            "{vertex_count} vertices per sample, more than the limit of {}",
+            crate::limits::MAX_VERTICES
+        ));
+    }
+    Ok((vertex_count, samples, start_frame, sample_rate))
+}
+
+/// Parse the bytes of a whole PC2 file (header checked against their length).
+///
+/// # Errors
+/// A message saying what is wrong.
+pub fn parse_pc2(bytes: &[u8]) -> Result<Pc2, String> {
+    let (vertex_count, samples, start_frame, sample_rate) =
+        parse_header(bytes, bytes.len() as u64)?;
     let frames = if vertex_count == 0 {
         vec![Vec::new(); samples]
     } else {

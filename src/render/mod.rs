@@ -116,7 +116,8 @@ pub enum Filter {
 /// Everything about a render except geometry and camera.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RenderSettings {
-    /// Image size in pixels, 1..=16384 each.
+    /// Image size in pixels, 1..=16384 each, at most
+    /// [`MAX_IMAGE_PIXELS`](crate::limits::MAX_IMAGE_PIXELS) in all.
     pub width: u32,
     pub height: u32,
     /// Samples per pixel, 1..=64 (1, 4, 16 are the usual choices).
@@ -187,18 +188,8 @@ impl RenderSettings {
     /// [`RenderError::Settings`] repeating the offending value.
     pub fn validate(&self) -> Result<(), RenderError> {
         let s = self;
-        if !(1..=16384).contains(&s.width) || !(1..=16384).contains(&s.height) {
-            return Err(RenderError::Settings(format!(
-                "image size {}×{} must be 1..=16384 on each side",
-                s.width, s.height
-            )));
-        }
-        if !(1..=64).contains(&s.samples) {
-            return Err(RenderError::Settings(format!(
-                "samples {} must be 1..=64",
-                s.samples
-            )));
-        }
+        crate::limits::check_image(s.width, s.height, s.samples)
+            .map_err(|e| RenderError::Settings(e.to_string()))?;
         if s.background.iter().any(|x| !x.is_finite()) {
             return Err(RenderError::Settings(format!(
                 "background {:?} must be finite",

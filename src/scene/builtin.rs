@@ -45,6 +45,50 @@ impl Builtin {
         }
     }
 
+    /// `(around, rings)` of the swept tube.
+    fn resolution(&self) -> (usize, usize) {
+        match self {
+            Builtin::Snake(p) => (p.around, p.rings),
+            Builtin::Colon(p) => (p.around, p.rings),
+            Builtin::Cuboid(p) => (p.around, p.rings),
+            Builtin::Hose(p) => (p.around, p.rings),
+        }
+    }
+
+    /// Check the size against [`crate::limits`]: at most
+    /// [`MAX_VERTICES`](crate::limits::MAX_VERTICES) vertices (about
+    /// `around × rings`), and at most
+    /// [`MAX_BUILTIN_FEATURES`](crate::limits::MAX_BUILTIN_FEATURES)
+    /// haustral folds or hose ribs. [`Builtin::mesh`] does not check.
+    ///
+    /// # Errors
+    /// A message naming the parameters and the limit.
+    pub fn check_size(&self) -> Result<(), String> {
+        use crate::limits::{human_bytes, MAX_BUILTIN_FEATURES, MAX_VERTICES};
+        let (around, rings) = self.resolution();
+        let vertices = (around as u128) * (rings as u128) + 2;
+        if vertices > MAX_VERTICES as u128 {
+            return Err(format!(
+                "around: {around} × rings: {rings} is {vertices} vertices, more than the limit \
+                 of {MAX_VERTICES} (it would take about {} for the mesh and its rig)",
+                human_bytes(vertices * 1200)
+            ));
+        }
+        let features = match self {
+            Builtin::Colon(p) => Some(("haustra", p.haustra)),
+            Builtin::Hose(p) => Some(("ribs", p.ribs)),
+            _ => None,
+        };
+        if let Some((name, n)) = features {
+            if n > MAX_BUILTIN_FEATURES {
+                return Err(format!(
+                    "{name}: {n} is more than the limit of {MAX_BUILTIN_FEATURES}"
+                ));
+            }
+        }
+        Ok(())
+    }
+
     /// A short description for reports, e.g. `Snake(length: 30, …)` as RON.
     pub fn describe(&self) -> String {
         ron::to_string(self).unwrap_or_else(|_| format!("{self:?}"))

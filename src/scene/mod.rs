@@ -97,12 +97,13 @@ pub mod track;
 
 use crate::curve::frames::{rotation_minimizing_frames, Frame};
 use crate::curve::polyline;
-use crate::curve::target::{read_polyline_file, ResolvedTarget};
+use crate::curve::target::{read_polyline_file_in, ResolvedTarget};
 use crate::curve::Target;
 use crate::deform::unfold::SlitChoice;
 use crate::deform::{safety, DeformError, Deformed, Rig, RigSettings};
 use crate::mesh::{LoadedMesh, MeshError};
 use crate::render::{self, Camera, ColorMode, LightRig, RenderSettings};
+use crate::sandbox::Sandbox;
 use builtin::Builtin;
 use nalgebra::{Point3, Rotation3, Unit, UnitQuaternion, Vector3};
 use raw::{RawCamera, RawColor, RawImage, RawLights, RawOutputs, RawOverlay, RawScene, RawTarget};
@@ -242,6 +243,36 @@ pub struct Scene {
     pub outputs: RawOutputs,
     /// Slit open and unroll the straightened tube (`None`: no unfolding).
     pub unfold: Option<Unfold>,
+    /// How the files the scene names are read (its folder tree, plus any
+    /// folders allowed on the command line); records every file read.
+    pub sandbox: Sandbox,
+    /// Where fields sit in the scene text, for errors found while rendering.
+    pub locations: SceneLocations,
+}
+
+/// `line:column` of a scene's fields, for errors found only when a frame is
+/// evaluated (after parsing). `(0, 0)` for a field the text does not have.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct SceneLocations {
+    pub target: (usize, usize),
+    pub camera: (usize, usize),
+    pub twist: (usize, usize),
+    pub stretch: (usize, usize),
+    pub mesh: (usize, usize),
+}
+
+impl Scene {
+    /// `file:line:column: frame k: message` for an error found at frame `k`
+    /// about the field at `at` (one of [`Scene::locations`]).
+    pub fn frame_error(&self, at: (usize, usize), frame: usize, message: &str) -> SceneError {
+        let (line, column) = if at == (0, 0) { (1, 1) } else { at };
+        SceneError::At {
+            path: self.path.clone(),
+            line,
+            column,
+            message: format!("frame {frame}: {message}"),
+        }
+    }
 }
 
 /// The evaluated target of one frame.
@@ -295,11 +326,27 @@ impl Scene {
     /// [`SceneError::File`] if it cannot be read; [`SceneError::At`] for
     /// anything wrong inside it.
     pub fn load(path: &Path) -> Result<Scene, SceneError> {
-        let text = std::fs::read_to_string(path).map_err(|e| SceneError::File {
-            path: path.to_path_buf(),
-            message: e.to_string(),
-        })?;
-        Scene::parse(&text, path)
+        Scene::load_in(path, &Sandbox::new())
+    }
+
+    /// [`Scene::load`] with the files the scene names resolved through
+    /// `sandbox` (the scene's own folder tree and the folders it allows).
+    /// The scene file itself must be a regular file of at most
+    /// [`crate::limits::MAX_TEXT_FILE_BYTES`].
+    ///
+    /// # Errors
+    /// As [`Scene::load`].
+    pub fn load_in(path: &Path, sandbox: &Sandbox) -> Result<Scene, SceneError> {
+        let text = sandbox
+            .read_text(path, crate::limits::MAX_TEXT_FILE_BYTES)
+            .map_err(|e| SceneError::File {
+                path: path.to_path_buf(),
+                message: match e {
+                    crate::sandbox::ReadError::Io { error, .. } => error.to_string(),
+                    crate::sandbox::ReadError::Refused { reason, .. } => reason,
+                },
+            })?;
+        Scene::parse_in(&text, path, sandbox)
     }
 
     /// Parse and validate scene `text` read from `path` (relative files are
@@ -308,6 +355,14 @@ impl Scene {
     /// # Errors
     /// [`SceneError::At`] with the position of the offending item.
     pub fn parse(text: &str, path: &Path) -> Result<Scene, SceneError> {
+        Scene::parse_in(text, path, &Sandbox::new())
+    }
+
+    /// [`Scene::parse`] with the files it names resolved through `sandbox`.
+    ///
+    /// # Errors
+    /// As [`Scene::parse`]; a file outside the sandbox is an error at its literal.
+    pub fn parse_in(text: &str, path: &Path, sandbox: &Sandbox) -> Result<Scene, SceneError> {
         let at = |offset: usize, message: String| {
             let (line, column) = line_col(text, offset);
             SceneError::At {
@@ -331,7 +386,7 @@ impl Scene {
             path: path.to_path_buf(),
             line: e.span.start.line,
             column: e.span.start.col,
-            message: e.code.to_string(),
+            message: crate::error::excerpt(&e.code.to_string(), 200),
         })?;
         if let Some((offset, name)) = raw::check_call_names(text) {
             return Err(at(
@@ -340,13 +395,30 @@ impl Scene {
             ));
         }
         let base = path.parent().unwrap_or(Path::new("")).to_path_buf();
-        let resolve = |p: &str| {
-            let p = PathBuf::from(p);
-            if p.is_absolute() {
-                p
-            } else {
-                base.join(p)
-            }
+        // A file the scene names: inside its folder tree (or an allowed folder).
+        let resolve = |p: &str, what: &str, fallback: &str| {
+            sandbox.resolve(&base, Path::new(p)).map_err(|e| {
+                let message = match e {
+                    crate::sandbox::ReadError::Io { path: looked, error }
+                        if error.kind() == std::io::ErrorKind::NotFound =>
+                    {
+                        format!(
+                            "{what} '{}' not found (looked for {}; paths are relative to the scene file)",
+                            crate::error::excerpt(p, 80),
+                            crate::error::printable(&looked.display().to_string())
+                        )
+                    }
+                    crate::sandbox::ReadError::Io { error, .. } => format!(
+                        "{what} '{}': {error}",
+                        crate::error::excerpt(p, 80)
+                    ),
+                    crate::sandbox::ReadError::Refused { reason, .. } => format!(
+                        "{what} '{}': {reason}",
+                        crate::error::excerpt(p, 80)
+                    ),
+                };
+                at(literal(p, fallback), message)
+            })
         };
 
         let name = match &raw.name {
@@ -363,33 +435,33 @@ impl Scene {
         };
 
         let mesh = match &raw.mesh {
-            raw::RawMesh::File(f) => {
-                let p = resolve(f);
-                if !p.is_file() {
-                    return Err(at(
-                        literal(f, "File("),
-                        format!(
-                            "mesh file '{f}' not found (looked for {}; mesh paths are relative to the scene file)",
-                            p.display()
-                        ),
-                    ));
-                }
-                MeshSource::File(p)
-            }
+            raw::RawMesh::File(f) => MeshSource::File(resolve(f, "mesh file", "File(")?),
             raw::RawMesh::Snake(p) => MeshSource::Builtin(Builtin::Snake(p.clone())),
             raw::RawMesh::Colon(p) => MeshSource::Builtin(Builtin::Colon(p.clone())),
             raw::RawMesh::Cuboid(p) => MeshSource::Builtin(Builtin::Cuboid(p.clone())),
             raw::RawMesh::Hose(p) => MeshSource::Builtin(Builtin::Hose(p.clone())),
         };
 
+        if let MeshSource::Builtin(b) = &mesh {
+            b.check_size().map_err(|e| {
+                at(
+                    raw::find_identifier(text, "mesh", Some(1), true).unwrap_or(0),
+                    e,
+                )
+            })?;
+        }
+
         let sk = &raw.skeleton;
         let centerline = match &sk.centerline {
-            Some(f) => Some(read_polyline_file(&resolve(f)).map_err(|e| {
-                at(
-                    literal(f, "centerline"),
-                    format!("skeleton centerline: {e}"),
-                )
-            })?),
+            Some(f) => {
+                let p = resolve(f, "skeleton centerline", "centerline")?;
+                Some(read_polyline_file_in(&p, sandbox).map_err(|e| {
+                    at(
+                        literal(f, "centerline"),
+                        format!("skeleton centerline: {e}"),
+                    )
+                })?)
+            }
             None => None,
         };
         let to_point = |p: (f64, f64, f64)| Point3::new(p.0, p.1, p.2);
@@ -427,7 +499,7 @@ impl Scene {
                         points: points.clone(),
                     };
                     let resolved = target
-                        .load_files(&base)
+                        .load_files_in(&base, sandbox)
                         .map_err(|e| at(literal("Spline", "Spline"), e))?;
                     TargetTrack::Fixed { target, resolved }
                 }
@@ -435,7 +507,7 @@ impl Scene {
                     let target = Target::Polyline {
                         file: PathBuf::from(file),
                     };
-                    let resolved = target.load_files(&base).map_err(|e| {
+                    let resolved = target.load_files_in(&base, sandbox).map_err(|e| {
                         at(literal(file, "Polyline"), format!("target polyline: {e}"))
                     })?;
                     TargetTrack::Fixed { target, resolved }
@@ -530,6 +602,16 @@ impl Scene {
             specular: m.specular,
             back_face: m.back_face,
         };
+        let field_at = |name: &str| {
+            raw::find_identifier(text, name, Some(1), true).map_or((0, 0), |o| line_col(text, o))
+        };
+        let locations = SceneLocations {
+            target: field_at("target"),
+            camera: field_at("camera"),
+            twist: field_at("twist"),
+            stretch: field_at("stretch"),
+            mesh: field_at("mesh"),
+        };
         let scene = Scene {
             name,
             path: path.to_path_buf(),
@@ -549,7 +631,18 @@ impl Scene {
             overlay: raw.overlay,
             outputs: raw.outputs,
             unfold,
+            sandbox: sandbox.clone(),
+            locations,
         };
+        scene.check_frames().map_err(|(field, message)| {
+            let (line, column) = field;
+            SceneError::At {
+                path: path.to_path_buf(),
+                line,
+                column,
+                message,
+            }
+        })?;
         scene.render_settings(None).validate().map_err(|e| {
             at(
                 text.find("image")
@@ -561,13 +654,60 @@ impl Scene {
         Ok(scene)
     }
 
+    /// Checks of every frame that need no mesh: the stretch stays in
+    /// [`crate::limits::STRETCH_RANGE`], the twist within
+    /// [`crate::limits::MAX_TWIST_DEGREES`], and a `LookAt` camera can form
+    /// an image (eye off its target, up not along the view). Errors carry
+    /// the field's `(line, column)`.
+    fn check_frames(&self) -> Result<(), ((usize, usize), String)> {
+        let loc = |at: (usize, usize)| if at == (0, 0) { (1, 1) } else { at };
+        for k in 1..=self.frames {
+            let f = k as f64;
+            let stretch = self.stretch.value_at(f);
+            crate::limits::check_stretch(stretch)
+                .map_err(|e| (loc(self.locations.stretch), format!("frame {k}: {e}")))?;
+            let twist = self.twist.value_at(f);
+            if !(twist.is_finite() && twist.abs() <= crate::limits::MAX_TWIST_DEGREES) {
+                return Err((
+                    loc(self.locations.twist),
+                    format!(
+                        "frame {k}: twist must be finite and within ±{} degrees, got {}",
+                        crate::limits::num(crate::limits::MAX_TWIST_DEGREES),
+                        crate::limits::num(twist)
+                    ),
+                ));
+            }
+            let ends: Vec<&TargetTrack> = match &self.target {
+                SceneTarget::Plain(t) => vec![t],
+                SceneTarget::Morph { from, to, .. } => vec![from, to],
+                SceneTarget::Path { through, .. } => through.iter().collect(),
+            };
+            for t in ends {
+                // A fixed target (spline, polyline, source) is the same every frame.
+                if matches!(t, TargetTrack::Fixed { .. }) && k > 1 {
+                    continue;
+                }
+                t.at(f)
+                    .0
+                    .validate()
+                    .map_err(|e| (loc(self.locations.target), format!("frame {k}: {e}")))?;
+            }
+            if let RawCamera::LookAt(_) = &self.camera {
+                self.camera(k, &[], None)
+                    .camera_from_world()
+                    .map_err(|e| (loc(self.locations.camera), format!("frame {k}: {e}")))?;
+            }
+        }
+        Ok(())
+    }
+
     /// Load or generate the mesh.
     ///
     /// # Errors
     /// The loader's error for a mesh file.
     pub fn load_mesh(&self) -> Result<LoadedMesh, MeshError> {
         match &self.mesh {
-            MeshSource::File(p) => crate::mesh::load_mesh(p),
+            MeshSource::File(p) => crate::mesh::load_mesh_in(p, &self.sandbox),
             MeshSource::Builtin(b) => Ok(LoadedMesh {
                 mesh: b.mesh(),
                 path: PathBuf::from(format!("<built-in {}>", b.describe())),

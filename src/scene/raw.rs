@@ -101,6 +101,7 @@ pub struct RawSkeleton {
     pub ends: Option<(Vec3, Vec3)>,
     /// A centerline polyline file, relative to the scene file.
     pub centerline: Option<String>,
+    #[serde(deserialize_with = "opt_iterations")]
     pub max_iterations: Option<usize>,
     /// ε as a multiple of the section spacing (paper: 0.1).
     #[serde(deserialize_with = "positive_f64")]
@@ -514,7 +515,10 @@ pub(crate) fn positive_f64<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Er
     if v.is_finite() && v > 0.0 {
         Ok(v)
     } else {
-        Err(D::Error::custom(format!("expected a number > 0, got {v}")))
+        Err(D::Error::custom(format!(
+            "expected a number > 0, got {}",
+            crate::limits::num(v)
+        )))
     }
 }
 
@@ -524,7 +528,8 @@ fn finite_f64<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
         Ok(v)
     } else {
         Err(D::Error::custom(format!(
-            "expected a finite number, got {v}"
+            "expected a finite number, got {}",
+            crate::limits::num(v)
         )))
     }
 }
@@ -534,7 +539,10 @@ pub(crate) fn non_negative_f64<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D
     if v.is_finite() && v >= 0.0 {
         Ok(v)
     } else {
-        Err(D::Error::custom(format!("expected a number ≥ 0, got {v}")))
+        Err(D::Error::custom(format!(
+            "expected a number ≥ 0, got {}",
+            crate::limits::num(v)
+        )))
     }
 }
 
@@ -544,7 +552,8 @@ pub(crate) fn unit_fraction<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::E
         Ok(v)
     } else {
         Err(D::Error::custom(format!(
-            "expected a number in [0, 1), got {v}"
+            "expected a number in [0, 1), got {}",
+            crate::limits::num(v)
         )))
     }
 }
@@ -568,9 +577,20 @@ fn opt_weld_tolerance<'de, D: Deserializer<'de>>(d: D) -> Result<Option<f64>, D:
 }
 
 fn opt_at_least_3<'de, D: Deserializer<'de>>(d: D) -> Result<Option<usize>, D::Error> {
+    use crate::limits::MAX_SECTIONS;
     match Option::<usize>::deserialize(d)? {
-        Some(v) if !(3..=100_000).contains(&v) => Err(D::Error::custom(format!(
-            "sections must be in 3..=100000, got {v}"
+        Some(v) if !(3..=MAX_SECTIONS).contains(&v) => Err(D::Error::custom(format!(
+            "sections must be in 3..={MAX_SECTIONS} (the limit), got {v}"
+        ))),
+        other => Ok(other),
+    }
+}
+
+fn opt_iterations<'de, D: Deserializer<'de>>(d: D) -> Result<Option<usize>, D::Error> {
+    use crate::limits::MAX_SMOOTHING_ITERATIONS;
+    match Option::<usize>::deserialize(d)? {
+        Some(v) if v > MAX_SMOOTHING_ITERATIONS => Err(D::Error::custom(format!(
+            "max_iterations must be in 0..={MAX_SMOOTHING_ITERATIONS} (the limit), got {v}"
         ))),
         other => Ok(other),
     }
@@ -630,7 +650,8 @@ pub(crate) fn check_scene_name(n: &str) -> Result<(), String> {
         Ok(())
     } else {
         Err(format!(
-            "scene name '{n}' must be 1–128 letters, digits, '_', '-' or '.', not starting with '.'"
+            "scene name '{}' must be 1–128 letters, digits, '_', '-' or '.', not starting with '.'",
+            crate::error::excerpt(n, 40)
         ))
     }
 }
@@ -647,7 +668,10 @@ fn track_in<'de, D: Deserializer<'de>>(
         } else {
             String::new()
         };
-        return Err(D::Error::custom(format!("expected {what}, got {v}{at}")));
+        return Err(D::Error::custom(format!(
+            "expected {what}, got {}{at}",
+            crate::limits::num(v)
+        )));
     }
     Ok(t)
 }

@@ -41,6 +41,18 @@
 //! (`<scene>.glb`, `.pc2`, `_rest.glb`, contact sheet, `report.json`) are
 //! written only by full renders.
 //!
+//! Safety: the output folder is locked for the render ([`crate::output::lock`]),
+//! so a second render into it fails with one line; `.part` files left by a
+//! killed render are removed first; no file of the render may be one of its
+//! inputs (the scene, the mesh and what it names); every frame's target is
+//! evaluated before anything is written, so a parameter that breaks at
+//! frame 40 fails with `scene.ron:line:column: frame 40: …` and no output;
+//! and a render that still fails half-way (a full disk) removes the files it
+//! wrote and writes no report, so the folder never looks complete. The
+//! morph-target GLB is refused up front when it would pass 4 GiB
+//! ([`crate::limits::check_morph_glb`]), and the contact sheet shows at most
+//! [`crate::limits::MAX_CONTACT_THUMBNAILS`] frames (every k-th).
+//!
 //! A frame whose target would fold the surface (the relative curvature
 //! condition fails on the deformed skeleton) is *refused*: none of its files
 //! are written (stale ones from an earlier run are removed) and the
@@ -82,15 +94,19 @@ use crate::mesh::{intersect, MeshError, Surface, TriMesh};
 use crate::output::atomic::write_atomic;
 use crate::output::gltf::{surface_glb_bytes, write_external_images, MorphSequenceWriter};
 use crate::output::image::{contact_sheet, frame_file_name, to_rgba8, write_exr, write_png};
+use crate::output::lock::{remove_stale_temporaries, FolderLock};
 use crate::output::pc2::{yup_to_blender, Pc2Writer};
 use crate::render::{self, overlay::Polyline, RenderError};
-use crate::scene::{FrameParams, Scene};
+use crate::sandbox::FileId;
+use crate::scene::{FrameParams, Scene, SceneError};
 use image::RgbaImage;
 use nalgebra::{Point3, Vector3};
 use rayon::prelude::*;
 use serde_json::{json, Value};
+use std::collections::HashSet;
 use std::ops::RangeInclusive;
 use std::path::{Path, PathBuf};
+use std::sync::Mutex;
 use std::time::Instant;
 
 /// Errors while rendering a sequence; each names the frame or file.
@@ -120,6 +136,12 @@ pub enum SequenceError {
         end: usize,
         frames: usize,
     },
+    /// An error found while evaluating a frame, placed in the scene file.
+    #[error(transparent)]
+    Scene(#[from] SceneError),
+    /// An output over a size limit (see [`crate::limits`]).
+    #[error("{0}")]
+    Limit(String),
 }
 
 fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> SequenceError + '_ {
@@ -173,6 +195,15 @@ pub fn prepare(scene: Scene) -> Result<Prepared, SequenceError> {
     let loaded = scene.load_mesh()?;
     let load_ms = ms(t);
     let mesh_name = loaded.path.display().to_string();
+    if scene.outputs.morph {
+        crate::limits::check_morph_glb(
+            loaded.mesh.positions.len(),
+            loaded.mesh.triangles.len(),
+            scene.frames,
+            scene.outputs.morph_normals,
+        )
+        .map_err(|e| SequenceError::Limit(format!("{}: {e}", scene.path.display())))?;
+    }
     let t = Instant::now();
     let rig = Rig::build(&loaded.mesh, &scene.rig).map_err(|error| SequenceError::Rig {
         mesh: mesh_name.clone(),
@@ -394,6 +425,12 @@ struct Job<'a> {
     images: bool,
     keep_positions: bool,
     thumb_width: Option<u32>,
+    /// Thumbnails for frames `1, 1 + k, 1 + 2k, …`.
+    thumb_every: usize,
+    /// Files this render wrote (removed again if it fails).
+    written: &'a Mutex<Vec<PathBuf>>,
+    /// The render's inputs, which no output may replace.
+    inputs: &'a HashSet<FileId>,
     sequence_spheres: Option<Vec<(Point3<f64>, f64)>>,
     /// `(view direction, up)` of a `Plane` or `Unfold` view.
     view: Option<(Vector3<f64>, Vector3<f64>)>,
@@ -520,7 +557,9 @@ impl Prepared {
         {
             return Err(SequenceError::Deform {
                 frame: k,
-                error: DeformError::Internal(format!("vertex {v} has a non-finite position")),
+                error: DeformError::Target(format!(
+                    "vertex {v} gets a non-finite position (is a target parameter too large?)"
+                )),
             });
         }
         if let Some(slit) = &self.slit {
@@ -535,6 +574,9 @@ impl Prepared {
     /// Bounding spheres over every frame of the scene (all of them, whatever
     /// range is rendered, so shards frame alike; at most 64 per frame), and
     /// the plane view of all their centerlines (see [`crate::scene::plane_view`]).
+    /// A scene of more than [`crate::limits::MAX_FRAMING_FRAMES`] frames is
+    /// framed from that many frames evenly spread over it (the first and
+    /// last included), so memory does not grow with the frame count.
     ///
     /// # Errors
     /// A frame whose target cannot be sampled.
@@ -549,7 +591,17 @@ impl Prepared {
         SequenceError,
     > {
         let step = self.rig.skeleton.centerline.len().div_ceil(64);
-        let per_frame: Vec<_> = (1..=self.scene.frames)
+        let n = self.scene.frames;
+        let m = crate::limits::MAX_FRAMING_FRAMES;
+        let mut frames: Vec<usize> = if n <= m {
+            (1..=n).collect()
+        } else {
+            (0..m)
+                .map(|i| 1 + ((i as u128 * (n - 1) as u128) / (m - 1) as u128) as usize)
+                .collect()
+        };
+        frames.dedup();
+        let per_frame: Vec<_> = frames
             .into_par_iter()
             .map(|k| {
                 let params = self.scene.frame(k);
@@ -627,7 +679,8 @@ impl Prepared {
         let mut new_faces = None;
         if refused {
             for p in [&mesh_path, &exr_path, &png_path] {
-                if p.exists() {
+                if std::fs::symlink_metadata(p).is_ok_and(|m| m.is_file()) {
+                    guard(job, p)?;
                     std::fs::remove_file(p).map_err(io_err(p))?;
                 }
             }
@@ -635,7 +688,9 @@ impl Prepared {
             let t = Instant::now();
             if scene.outputs.frame_meshes {
                 let bytes = surface_glb_bytes(&self.surface, &d.positions, name);
+                guard(job, &mesh_path)?;
                 write_atomic(&mesh_path, &bytes).map_err(io_err(&mesh_path))?;
+                wrote(job, &mesh_path);
             }
             timings.write = ms(t);
             if let Some(rest) = &self.rest_intersections {
@@ -679,12 +734,19 @@ impl Prepared {
                     r.map_err(|error| SequenceError::Render { frame: k, error })
                 };
                 if scene.outputs.exr {
+                    guard(job, &exr_path)?;
                     write(write_exr(&exr_path, &image))?;
+                    wrote(job, &exr_path);
                 }
                 if scene.outputs.png {
+                    guard(job, &png_path)?;
                     write(write_png(&png_path, &image))?;
+                    wrote(job, &png_path);
                 }
-                if let Some(tw) = job.thumb_width {
+                if let Some(tw) = job
+                    .thumb_width
+                    .filter(|_| (k - 1).is_multiple_of(job.thumb_every))
+                {
                     let rgba = to_rgba8(&image);
                     let th = ((u64::from(rgba.height()) * u64::from(tw))
                         / u64::from(rgba.width().max(1)))
@@ -730,12 +792,99 @@ impl Prepared {
     /// Render `options.range` (or every frame) into `options.out_dir`.
     /// `progress` is called once per frame, in frame order.
     ///
+    /// The folder is locked for the render; see the module docs for what is
+    /// checked before and cleaned up after.
+    ///
     /// # Errors
-    /// A frame that cannot be deformed or rendered, or a file that cannot be written.
+    /// A frame that cannot be deformed or rendered (placed in the scene file
+    /// as [`SequenceError::Scene`]), a file that cannot be written, another
+    /// render holding the folder.
     pub fn render(
         &self,
         options: &RenderOptions,
         progress: &mut dyn FnMut(&FrameRecord),
+    ) -> Result<Summary, SequenceError> {
+        let out = &options.out_dir;
+        let lock = FolderLock::acquire(out).map_err(io_err(out))?;
+        let written = Mutex::new(Vec::new());
+        let result = self.render_locked(options, progress, &written);
+        if result.is_err() {
+            // Leave no half-written render that looks complete.
+            for p in written.lock().unwrap_or_else(|e| e.into_inner()).iter() {
+                let _ = std::fs::remove_file(p);
+            }
+        }
+        drop(lock);
+        result.map_err(|e| self.locate(e))
+    }
+
+    /// Place a frame's deformation or camera error in the scene file.
+    fn locate(&self, e: SequenceError) -> SequenceError {
+        let scene = &self.scene;
+        match e {
+            SequenceError::Deform { frame, error } => SequenceError::Scene(scene.frame_error(
+                scene.locations.target,
+                frame,
+                &error.to_string(),
+            )),
+            SequenceError::Render {
+                frame,
+                error: RenderError::Camera(m),
+            } => SequenceError::Scene(scene.frame_error(
+                scene.locations.camera,
+                frame,
+                &format!("camera: {m}"),
+            )),
+            other => other,
+        }
+    }
+
+    /// The files this render read, which none of its outputs may replace.
+    fn input_ids(&self) -> HashSet<FileId> {
+        let mut ids: HashSet<FileId> = self
+            .scene
+            .sandbox
+            .files_read()
+            .into_iter()
+            .map(|(id, _)| id)
+            .collect();
+        ids.extend(FileId::of(&self.scene.path));
+        if let crate::scene::MeshSource::File(p) = &self.scene.mesh {
+            ids.extend(FileId::of(p));
+        }
+        ids
+    }
+
+    /// Evaluate every frame's target before anything is written: it must
+    /// sample and give finite points.
+    fn check_targets(&self, range: &RangeInclusive<usize>) -> Result<(), SequenceError> {
+        let frames: Vec<usize> = range.clone().collect();
+        frames.par_iter().try_for_each(|&k| {
+            let params = self.scene.frame(k);
+            let (c, f) = self
+                .scene
+                .target_skeleton(&self.rig, &params)
+                .map_err(|error| SequenceError::Deform { frame: k, error })?;
+            let finite = c.iter().all(|p| p.coords.iter().all(|x| x.is_finite()))
+                && f.iter().all(|f| f.matrix().iter().all(|x| x.is_finite()));
+            if finite {
+                Ok(())
+            } else {
+                Err(SequenceError::Deform {
+                    frame: k,
+                    error: DeformError::Target(
+                        "the target curve is not finite there (is a parameter too large?)".into(),
+                    ),
+                })
+            }
+        })
+    }
+
+    fn render_locked(
+        &self,
+        options: &RenderOptions,
+        progress: &mut dyn FnMut(&FrameRecord),
+        written: &Mutex<Vec<PathBuf>>,
     ) -> Result<Summary, SequenceError> {
         let t_all = Instant::now();
         let scene = &self.scene;
@@ -764,27 +913,95 @@ impl Prepared {
         for d in &dirs {
             std::fs::create_dir_all(d).map_err(io_err(d))?;
         }
+        remove_stale_temporaries(&dirs);
+        let inputs = self.input_ids();
         let name = &scene.name;
         let o = &scene.outputs;
         let rest = self.output_rest();
-        let mut sequence_files = Vec::new();
-        if let Some(slit) = &self.slit {
-            let path = out.join(format!("{name}_index_map.json"));
-            let text = serde_json::to_string(&index_map_json(slit)).expect("plain JSON");
-            write_atomic(&path, text.as_bytes()).map_err(io_err(&path))?;
+        let triangles = self.output_triangles();
+        let morph_vertices = self.surface.layout_vertex_count();
+        if full && o.morph {
+            crate::limits::check_morph_glb(morph_vertices, triangles.len(), n, o.morph_normals)
+                .map_err(|e| SequenceError::Limit(format!("{}: {e}", scene.path.display())))?;
         }
-
+        let report_path = if full {
+            out.join("report.json")
+        } else {
+            out.join(format!(
+                "report.{:04}-{:04}.json",
+                range.start(),
+                range.end()
+            ))
+        };
         // Single-file outputs: only for a full render.
         let morph_path = out.join(format!("{name}.glb"));
         let pc2_path = out.join(format!("{name}.pc2"));
         let rest_path = out.join(format!("{name}_rest.glb"));
         let sheet_path = out.join(format!("{name}_contact.png"));
-        let mut morph = (full && o.morph).then(|| {
-            MorphSequenceWriter::for_surface(self.surface.clone(), rest, scene.fps, name)
-                .with_normals(o.morph_normals)
-        });
+        let job = Job {
+            out_dir: out,
+            images,
+            keep_positions: false,
+            thumb_width: None,
+            thumb_every: 1,
+            written,
+            inputs: &inputs,
+            sequence_spheres: None,
+            view: None,
+        };
+        // Every frame's target first: a bad parameter fails before anything
+        // in the folder changes.
+        self.check_targets(&range)?;
+        // A report from an earlier render would describe other frames: it
+        // goes first, and comes back only when this render completes. So do
+        // a full render's single-file outputs.
+        let mut stale = vec![&report_path];
+        if full {
+            stale.extend([&morph_path, &pc2_path, &rest_path, &sheet_path]);
+        }
+        for p in stale {
+            if std::fs::symlink_metadata(p).is_ok_and(|m| m.is_file()) {
+                guard(&job, p)?;
+                std::fs::remove_file(p).map_err(io_err(p))?;
+            }
+        }
+
+        let mut sequence_files = Vec::new();
+        if let Some(slit) = &self.slit {
+            let path = out.join(format!("{name}_index_map.json"));
+            let text = serde_json::to_string(&index_map_json(slit)).expect("plain JSON");
+            guard(&job, &path)?;
+            write_atomic(&path, text.as_bytes()).map_err(io_err(&path))?;
+            wrote(&job, &path);
+        }
+
+        let mut morph = match full && o.morph {
+            true => {
+                let mut m =
+                    MorphSequenceWriter::for_surface(self.surface.clone(), rest, scene.fps, name)
+                        .with_normals(o.morph_normals);
+                m.try_reserve_frames(n).map_err(|_| {
+                    SequenceError::Limit(format!(
+                        "{}: not enough memory for the morph-target GLB of {n} frames ({}); \
+                         set outputs: (morph: false)",
+                        scene.path.display(),
+                        crate::limits::human_bytes(crate::limits::morph_glb_bytes(
+                            morph_vertices as u64,
+                            triangles.len() as u64,
+                            n as u64,
+                            o.morph_normals
+                        ))
+                    ))
+                })?;
+                guard(&job, &morph_path)?;
+                Some(m)
+            }
+            false => None,
+        };
         let pc2_vertices = self.surface.layout_vertex_count();
         let mut pc2 = if full && o.pc2 {
+            guard(&job, &pc2_path)?;
+            guard(&job, &rest_path)?;
             Some(Pc2Writer::create(&pc2_path, pc2_vertices, 0.0, 1.0).map_err(io_err(&pc2_path))?)
         } else {
             None
@@ -804,7 +1021,11 @@ impl Prepared {
             }
         }
         let contact = full && images && o.contact_sheet;
+        if contact {
+            guard(&job, &sheet_path)?;
+        }
         let thumb_width = contact.then_some(if n <= 64 { 320 } else { 160 });
+        let thumb_every = n.div_ceil(crate::limits::MAX_CONTACT_THUMBNAILS);
 
         let (sequence_spheres, view) = if images {
             let (s, plane) = self.sequence_framing()?;
@@ -819,12 +1040,12 @@ impl Prepared {
             (None, None)
         };
         let job = Job {
-            out_dir: out,
-            images,
             keep_positions: morph.is_some() || pc2.is_some(),
             thumb_width,
+            thumb_every,
             sequence_spheres,
             view,
+            ..job
         };
 
         let t_frames = Instant::now();
@@ -869,12 +1090,15 @@ impl Prepared {
         if refused.is_empty() && full {
             if let Some(m) = morph.take() {
                 m.finish(&morph_path).map_err(io_err(&morph_path))?;
+                wrote(&job, &morph_path);
                 sequence_files.push(morph_path);
             }
             if let Some(w) = pc2.take() {
                 w.finish().map_err(io_err(&pc2_path))?;
+                wrote(&job, &pc2_path);
                 write_atomic(&rest_path, &surface_glb_bytes(&self.surface, rest, name))
                     .map_err(io_err(&rest_path))?;
+                wrote(&job, &rest_path);
                 sequence_files.push(pc2_path);
                 sequence_files.push(rest_path);
             }
@@ -887,21 +1111,13 @@ impl Prepared {
                     .clamp(1.0, thumbs.len() as f64) as u32;
                 let sheet = contact_sheet(&thumbs, columns, tw);
                 write_png_rgba8(&sheet_path, &sheet)?;
+                wrote(&job, &sheet_path);
                 sequence_files.push(sheet_path);
             }
         }
         drop(pc2);
         let finish_ms = ms(t_finish);
 
-        let report_path = if full {
-            out.join("report.json")
-        } else {
-            out.join(format!(
-                "report.{:04}-{:04}.json",
-                range.start(),
-                range.end()
-            ))
-        };
         let total_ms = ms(t_all);
         let summary = Summary {
             records,
@@ -916,6 +1132,7 @@ impl Prepared {
         };
         let report = self.report(&summary, &range, images);
         let text = serde_json::to_string_pretty(&report).expect("a report is plain JSON");
+        guard(&job, &report_path)?;
         write_atomic(&report_path, text.as_bytes()).map_err(io_err(&report_path))?;
         Ok(summary)
     }
@@ -1007,6 +1224,29 @@ impl Prepared {
             "frames": s.records,
         })
     }
+}
+
+/// Refuse to replace or remove one of the render's inputs.
+fn guard(job: &Job, path: &Path) -> Result<(), SequenceError> {
+    match FileId::of(path) {
+        Some(id) if job.inputs.contains(&id) => Err(SequenceError::Io {
+            path: path.to_path_buf(),
+            error: std::io::Error::new(
+                std::io::ErrorKind::AlreadyExists,
+                "is an input of this render (the scene, its mesh or a file they name); \
+                 refusing to overwrite it (choose another --out)",
+            ),
+        }),
+        _ => Ok(()),
+    }
+}
+
+/// Remember that this render wrote `path`.
+fn wrote(job: &Job, path: &Path) {
+    job.written
+        .lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .push(path.to_path_buf());
 }
 
 fn write_png_rgba8(path: &Path, img: &RgbaImage) -> Result<(), SequenceError> {

@@ -161,7 +161,17 @@ pub fn extract_skeleton_of_welded(
                 "--sections must be at least 3, got {n}"
             )));
         }
+        crate::limits::check_sections(n).map_err(|e| SkeletonError::Input(e.to_string()))?;
     }
+    if let Some(n) = settings.max_iterations {
+        crate::limits::check_iterations(n).map_err(|e| SkeletonError::Input(e.to_string()))?;
+    }
+    crate::limits::check_mesh_size(
+        "the mesh",
+        mesh.positions.len() as u64,
+        mesh.triangles.len() as u64,
+    )
+    .map_err(|e| SkeletonError::Input(e.to_string()))?;
     // The tube: the largest component.
     let t = Instant::now();
     let components = topology::connected_components(mesh);

@@ -1,0 +1,7 @@
+#![no_main]
+//! The off loader on arbitrary bytes.
+use libfuzzer_sys::fuzz_target;
+
+fuzz_target!(|data: &[u8]| {
+    tubemorph_fuzz::fuzz_mesh("fuzz.off", data);
+});
