@@ -331,7 +331,10 @@ impl Sandbox {
         let base = gltf_file.parent().unwrap_or(Path::new(""));
         let path = self.resolve(base, &reference).map_err(|e| match e {
             ReadError::Refused { reason, .. } => refuse(format!("URI `{shown}`: {reason}")),
-            ReadError::Io { error, .. } => refuse(format!("URI `{shown}`: {error}")),
+            ReadError::Io { path, error } => refuse(format!(
+                "URI `{shown}`: {}: {error}",
+                crate::error::printable(&path.display().to_string())
+            )),
         })?;
         self.read(&path, max)
     }

@@ -1096,3 +1096,44 @@ fn issue_11_fuzz_target_text_is_escaped() {
     );
     refused(&r, &["error parsing target", "\\n"]);
 }
+
+#[test]
+fn gltf_image_uris_are_sandboxed_too() {
+    let (root, job) = job();
+    let p = gltf_with_uri(&job, "tex.gltf", "tube.bin");
+    let mut j: serde_json::Value = serde_json::from_slice(&std::fs::read(&p).unwrap()).unwrap();
+    j["meshes"][0]["primitives"][0]["material"] = serde_json::json!(0);
+    j["materials"] =
+        serde_json::json!([{"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}}]);
+    j["textures"] = serde_json::json!([{"source": 0}]);
+    for (uri, why) in [
+        (
+            format!("{}", root.path().join("secret.txt").display()),
+            "absolute path",
+        ),
+        ("../secret.txt".to_string(), "`..`"),
+        ("file:///etc/passwd".to_string(), "file: URIs"),
+    ] {
+        j["images"] = serde_json::json!([{"uri": uri, "mimeType": "image/png"}]);
+        std::fs::write(&p, serde_json::to_vec(&j).unwrap()).unwrap();
+        let r = run(
+            &job,
+            &["deform", "tex.gltf", "--target", "Line()", "--out", "o.glb"],
+        );
+        refused(&r, &["tex.gltf", why]);
+    }
+    // Many images naming one file do not copy it without bound.
+    std::fs::write(job.join("big.png"), vec![0u8; 4 << 20]).unwrap();
+    let images: Vec<serde_json::Value> = (0..400)
+        .map(|_| serde_json::json!({"uri": "big.png", "mimeType": "image/png"}))
+        .collect();
+    j["images"] = serde_json::Value::Array(images);
+    std::fs::write(&p, serde_json::to_vec(&j).unwrap()).unwrap();
+    let r = run(
+        &job,
+        &["deform", "tex.gltf", "--target", "Line()", "--out", "o.glb"],
+    );
+    refused(&r, &["tex.gltf", "limit"]);
+    assert!(!job.join("o.glb").exists());
+    assert_no_secret_anywhere(&job);
+}
