@@ -27,8 +27,8 @@ seed() { # seed TARGET FILE...
     return 0
 }
 if [ ! -d "$corpus" ]; then
-    cargo build --release --quiet
-    bin=target/release/tubemorph
+    bin=${TUBEMORPH_BIN:-target/release/tubemorph}
+    [ -n "${TUBEMORPH_BIN:-}" ] || cargo build --release --quiet
     s=$(mktemp -d)
     trap 'rm -rf "$s"' EXIT
     m=tests/data/meshes/trunk_tapered.stl
