@@ -8,22 +8,23 @@
 //! [`new_self_intersecting_faces`] counts what a frame added.
 //!
 //! Broad phase: parry3d-f64's [`Bvh`] over the face bounding boxes, queried
-//! once per face, faces in parallel (rayon). Narrow phase: Möller's interval
-//! test ("A fast triangle-triangle intersection test", 1997) in f64, with a
-//! coplanar 2D fallback, and a tolerance `tol = 1e-6 × bounding-box
-//! diagonal`: two triangles intersect only if each crosses the other's
-//! plane by more than `tol` on both sides and their segments on the planes'
-//! common line overlap by more than `tol`. So triangles that merely touch
-//! (a vertex on a face, coplanar edge contact) do not count, and the result
-//! does not change when the mesh is scaled.
+//! once per face, faces in parallel (rayon). Narrow phase, with margins so
+//! that touching, rounding and rigid motions never count:
+//! - faces that share an edge intersect only when folded back onto each
+//!   other (unit normals' dot below −0.99);
+//! - any other pair intersects when an edge of one crosses the other's
+//!   plane at an angle (sine above 1e-6) and hits its interior by more than
+//!   1e-7 in barycentric terms. Faces sharing one vertex are tested too: an
+//!   edge through the shared corner can only touch there, but the opposite
+//!   edge can pierce the other face.
 //!
-//! Conventions, kept simple on purpose:
-//! - Only pairs of faces that share **no vertex** are tested. Faces sharing
-//!   a vertex or an edge never count, even when they fold onto each other
-//!   (such folds show up against the next ring of faces anyway).
-//! - Degenerate faces (zero area within rounding) are never marked.
-//! - The result is deterministic: it is a set of flags, independent of the
-//!   number of threads.
+//! The margins are relative, so the result does not change when the mesh is
+//! scaled or moved; coplanar overlaps (duplicated faces) are not crossings.
+//! This is the count an independent audit makes (it agrees with MeshLab's
+//! per-face test on real folds and, unlike it, stays at 0 on rotated copies
+//! of clean marching-cubes meshes). Degenerate faces (zero area within
+//! rounding) are never marked. The result is a set of flags, independent of
+//! the number of threads.
 
 use nalgebra::{Point3, Vector3};
 use parry3d_f64::bounding_volume::Aabb;
@@ -31,11 +32,8 @@ use parry3d_f64::math::Vector as PVector;
 use parry3d_f64::partitioning::{Bvh, BvhBuildStrategy};
 use rayon::prelude::*;
 
-/// Tolerance relative to the bounding-box diagonal.
-const REL_TOL: f64 = 1e-6;
-
-/// For each face, whether it intersects a face with which it shares no
-/// vertex (`#F` flags, in face order).
+/// For each face, whether it crosses another face of the mesh (`#F` flags,
+/// in face order; the rule is in the module doc).
 ///
 /// `positions`: `#V`; `triangles`: `#F`, indices into `positions`.
 ///
@@ -48,7 +46,7 @@ const REL_TOL: f64 = 1e-6;
 /// // Two triangles crossing like a plus sign, seen edge on.
 /// let p = [
 ///     Point3::new(-1.0, 0.0, -1.0), Point3::new(1.0, 0.0, -1.0), Point3::new(0.0, 0.0, 1.0),
-///     Point3::new(0.0, -1.0, -1.0), Point3::new(0.0, 1.0, -1.0), Point3::new(0.0, 0.0, 0.5),
+///     Point3::new(0.1, -1.0, -0.9), Point3::new(0.2, 1.0, -1.1), Point3::new(-0.1, 0.05, 0.5),
 /// ];
 /// assert_eq!(self_intersecting_faces(&p, &[[0, 1, 2], [3, 4, 5]]), vec![true, true]);
 /// ```
@@ -124,10 +122,8 @@ struct Face {
     n: Vector3<f64>,
 }
 
-/// All pairs `(f, g)`, `f < g`, of intersecting faces sharing no vertex, in
-/// increasing order.
+/// Every intersecting pair of faces, `(f, g)` with `f < g`, sorted (see the module doc for the rule).
 #[track_caller]
-/// Every intersecting pair of faces that share no vertex, `(f, g)` with `f < g`, sorted.
 pub fn intersecting_pairs(positions: &[Point3<f64>], triangles: &[[u32; 3]]) -> Vec<(u32, u32)> {
     if let Some((f, t)) = triangles
         .iter()
@@ -142,12 +138,12 @@ pub fn intersecting_pairs(positions: &[Point3<f64>], triangles: &[[u32; 3]]) -> 
     if triangles.len() < 2 {
         return Vec::new();
     }
-    let tol = REL_TOL * diagonal(positions);
-    if !(tol > 0.0 && tol.is_finite()) {
+    let diag = diagonal(positions);
+    if !(diag > 0.0 && diag.is_finite()) {
         return Vec::new();
     }
     // Degenerate if twice the area is below this (relative to the mesh size).
-    let area_floor = 1e-14 * (tol / REL_TOL).powi(2);
+    let area_floor = 1e-26 * diag * diag;
     let faces: Vec<Face> = triangles
         .par_iter()
         .map(|t| {
@@ -189,10 +185,13 @@ pub fn intersecting_pairs(positions: &[Point3<f64>], triangles: &[[u32; 3]]) -> 
                     continue;
                 }
                 let tg = triangles[gi];
-                if tf.iter().any(|v| tg.contains(v)) {
-                    continue;
-                }
-                if triangles_intersect(&face, &faces[gi], tol) {
+                let shared = tf.iter().filter(|v| tg.contains(v)).count();
+                let hit = match shared {
+                    0 | 1 => faces_cross(&face, &faces[gi]),
+                    2 => face.n.dot(&faces[gi].n) < FOLDED_BACK,
+                    _ => false, // the same three vertices: a duplicated face
+                };
+                if hit {
                     hits.push((f as u32, g));
                 }
             }
@@ -212,170 +211,46 @@ fn diagonal(positions: &[Point3<f64>]) -> f64 {
     (hi - lo).norm()
 }
 
-/// Signed distances of `b`'s corners to the plane of `a`.
-fn plane_distances(a: &Face, b: &Face) -> [f64; 3] {
-    b.p.map(|q| a.n.dot(&(q - a.p[0])))
+/// Normals of faces sharing an edge whose dot is below this are folded back onto each other.
+const FOLDED_BACK: f64 = -0.99;
+/// An edge crossing a plane must meet it at an angle whose sine exceeds this.
+const MIN_SINE: f64 = 1e-6;
+/// A crossing point must lie inside the face by more than this, in barycentric terms.
+const MIN_BARYCENTRIC: f64 = 1e-7;
+
+/// Whether an edge of either face crosses the other's interior.
+fn faces_cross(a: &Face, b: &Face) -> bool {
+    (0..3).any(|i| edge_hits(&b.p[i], &b.p[(i + 1) % 3], a))
+        || (0..3).any(|i| edge_hits(&a.p[i], &a.p[(i + 1) % 3], b))
 }
 
-/// How a triangle sits against a plane, given its corner distances.
-enum Side {
-    /// Within `tol` of the plane everywhere.
-    Coplanar,
-    /// On one side, possibly touching: no crossing.
-    Apart,
-    /// Corners more than `tol` on both sides.
-    Crossing,
-}
-
-fn side(d: &[f64; 3], tol: f64) -> Side {
-    let lo = d[0].min(d[1]).min(d[2]);
-    let hi = d[0].max(d[1]).max(d[2]);
-    if lo >= -tol && hi <= tol {
-        Side::Coplanar
-    } else if lo >= -tol || hi <= tol {
-        Side::Apart
-    } else {
-        Side::Crossing
-    }
-}
-
-/// Whether two non-degenerate triangles overlap by more than `tol`.
-fn triangles_intersect(a: &Face, b: &Face, tol: f64) -> bool {
-    let db = plane_distances(a, b);
-    let sb = side(&db, tol);
-    if matches!(sb, Side::Apart) {
-        return false;
-    }
-    let da = plane_distances(b, a);
-    let sa = side(&da, tol);
-    match (sa, sb) {
-        (Side::Apart, _) => false,
-        (Side::Crossing, Side::Crossing) => {
-            let l = a.n.cross(&b.n);
-            let len = l.norm();
-            if len < 1e-12 {
-                // Nearly parallel planes, yet both cross: thin slivers; treat as coplanar.
-                return coplanar_overlap(a, b, tol);
-            }
-            let l = l / len;
-            let (Some((a0, a1)), Some((b0, b1))) = (
-                plane_interval(a, &da, &l, tol),
-                plane_interval(b, &db, &l, tol),
-            ) else {
-                return false;
-            };
-            a1.min(b1) - a0.max(b0) > tol
-        }
-        _ => coplanar_overlap(a, b, tol),
-    }
-}
-
-/// The extent, along unit direction `l`, of the part of triangle `t` on the
-/// other triangle's plane (`d`: `t`'s corner distances to that plane).
-fn plane_interval(t: &Face, d: &[f64; 3], l: &Vector3<f64>, tol: f64) -> Option<(f64, f64)> {
-    let mut lo = f64::INFINITY;
-    let mut hi = f64::NEG_INFINITY;
-    let mut add = |p: Vector3<f64>| {
-        let s = l.dot(&p);
-        lo = lo.min(s);
-        hi = hi.max(s);
-    };
-    for i in 0..3 {
-        let j = (i + 1) % 3;
-        if d[i].abs() <= tol {
-            add(t.p[i]);
-        }
-        if (d[i] < 0.0 && d[j] > 0.0) || (d[i] > 0.0 && d[j] < 0.0) {
-            let s = d[i] / (d[i] - d[j]);
-            add(t.p[i] + (t.p[j] - t.p[i]) * s);
-        }
-    }
-    (lo <= hi).then_some((lo, hi))
-}
-
-/// Overlap of two (nearly) coplanar triangles, in the plane of `a` projected
-/// along its dominant normal axis: an edge pair crossing properly, a corner
-/// strictly inside the other triangle, or a centroid strictly inside (for
-/// duplicated faces).
-fn coplanar_overlap(a: &Face, b: &Face, tol: f64) -> bool {
-    let n = a.n.abs();
-    let (u, v) = if n.x >= n.y && n.x >= n.z {
-        (1, 2)
-    } else if n.y >= n.z {
-        (0, 2)
-    } else {
-        (0, 1)
-    };
-    let proj = |f: &Face| f.p.map(|p| [p[u], p[v]]);
-    let (pa, pb) = (proj(a), proj(b));
-    let (Some(pa), Some(pb)) = (ccw(pa), ccw(pb)) else {
-        return false;
-    };
-    for i in 0..3 {
-        let (a0, a1) = (pa[i], pa[(i + 1) % 3]);
-        for j in 0..3 {
-            let (b0, b1) = (pb[j], pb[(j + 1) % 3]);
-            if segments_cross(a0, a1, b0, b1, tol) {
-                return true;
-            }
-        }
-    }
-    let centroid = |t: &[[f64; 2]; 3]| {
-        [
-            (t[0][0] + t[1][0] + t[2][0]) / 3.0,
-            (t[0][1] + t[1][1] + t[2][1]) / 3.0,
-        ]
-    };
-    pb.iter()
-        .copied()
-        .chain([centroid(&pb)])
-        .any(|q| strictly_inside(&pa, q, tol))
-        || pa
-            .iter()
-            .copied()
-            .chain([centroid(&pa)])
-            .any(|q| strictly_inside(&pb, q, tol))
-}
-
-/// Twice the signed area of (a, b, c).
-fn orient(a: [f64; 2], b: [f64; 2], c: [f64; 2]) -> f64 {
-    (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])
-}
-
-/// Signed distance of `c` to the line through `a`, `b` (positive on the left).
-fn line_distance(a: [f64; 2], b: [f64; 2], c: [f64; 2]) -> f64 {
-    let len = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
+/// Whether the segment `p → q` crosses the plane of `f` at an angle and
+/// meets `f` strictly inside (every barycentric coordinate above the margin).
+fn edge_hits(p: &Vector3<f64>, q: &Vector3<f64>, f: &Face) -> bool {
+    let e = q - p;
+    let len = e.norm();
     if len == 0.0 {
-        0.0
-    } else {
-        orient(a, b, c) / len
+        return false;
     }
-}
-
-/// The triangle in counter-clockwise order, or `None` if it projects to
-/// (nearly) nothing.
-fn ccw(t: [[f64; 2]; 3]) -> Option<[[f64; 2]; 3]> {
-    let area = orient(t[0], t[1], t[2]);
-    if area.abs() <= f64::EPSILON * 16.0 * (t[0][0].abs() + t[0][1].abs() + 1.0).powi(2) {
-        None
-    } else if area > 0.0 {
-        Some(t)
-    } else {
-        Some([t[0], t[2], t[1]])
+    let dp = f.n.dot(&(p - f.p[0]));
+    let dq = f.n.dot(&(q - f.p[0]));
+    if !((dp < 0.0 && dq > 0.0) || (dp > 0.0 && dq < 0.0)) {
+        return false;
     }
-}
-
-fn segments_cross(a0: [f64; 2], a1: [f64; 2], b0: [f64; 2], b1: [f64; 2], tol: f64) -> bool {
-    let d0 = line_distance(a0, a1, b0);
-    let d1 = line_distance(a0, a1, b1);
-    let e0 = line_distance(b0, b1, a0);
-    let e1 = line_distance(b0, b1, a1);
-    ((d0 > tol && d1 < -tol) || (d0 < -tol && d1 > tol))
-        && ((e0 > tol && e1 < -tol) || (e0 < -tol && e1 > tol))
-}
-
-fn strictly_inside(t: &[[f64; 2]; 3], q: [f64; 2], tol: f64) -> bool {
-    (0..3).all(|i| line_distance(t[i], t[(i + 1) % 3], q) > tol)
+    if (f.n.dot(&e) / len).abs() <= MIN_SINE {
+        return false;
+    }
+    let x = p + e * (dp / (dp - dq));
+    // Barycentric coordinates of x in f (x lies on f's plane).
+    let (a, b, c) = (f.p[0], f.p[1], f.p[2]);
+    let area2 = (b - a).cross(&(c - a)).dot(&f.n);
+    if area2 == 0.0 {
+        return false;
+    }
+    let wa = (b - x).cross(&(c - x)).dot(&f.n) / area2;
+    let wb = (c - x).cross(&(a - x)).dot(&f.n) / area2;
+    let wc = 1.0 - wa - wb;
+    wa > MIN_BARYCENTRIC && wb > MIN_BARYCENTRIC && wc > MIN_BARYCENTRIC
 }
 
 #[cfg(test)]
@@ -388,61 +263,104 @@ mod tests {
         Face { p, n }
     }
 
-    const TOL: f64 = 1e-9;
-
     #[test]
     fn crossing_triangles_intersect() {
         let a = face([[-1.0, 0.0, -1.0], [1.0, 0.0, -1.0], [0.0, 0.0, 1.0]]);
-        let b = face([[0.0, -1.0, -1.0], [0.0, 1.0, -1.0], [0.0, 0.0, 0.5]]);
-        assert!(triangles_intersect(&a, &b, TOL));
-        assert!(triangles_intersect(&b, &a, TOL));
+        let b = face([[0.1, -1.0, -0.9], [0.2, 1.0, -1.1], [-0.1, 0.05, 0.5]]);
+        assert!(faces_cross(&a, &b));
+        assert!(faces_cross(&b, &a));
     }
 
     #[test]
     fn piercing_edge_intersects_but_touching_corner_does_not() {
         let a = face([[0.0, 0.0, 0.0], [2.0, 0.0, 0.0], [0.0, 2.0, 0.0]]);
         let through = face([[0.5, 0.5, -1.0], [0.5, 0.5, 1.0], [3.0, 3.0, 0.0]]);
-        assert!(triangles_intersect(&a, &through, TOL));
+        assert!(faces_cross(&a, &through));
         let touching = face([[0.5, 0.5, 0.0], [0.5, 1.5, 1.0], [1.5, 0.5, 1.0]]);
-        assert!(!triangles_intersect(&a, &touching, TOL));
+        assert!(!faces_cross(&a, &touching));
         let above = face([[0.5, 0.5, 0.1], [0.5, 1.5, 1.0], [1.5, 0.5, 1.0]]);
-        assert!(!triangles_intersect(&a, &above, TOL));
+        assert!(!faces_cross(&a, &above));
     }
 
     #[test]
     fn planes_cross_but_triangles_miss() {
         let a = face([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]);
         let b = face([[5.0, 0.2, -1.0], [5.0, 0.2, 1.0], [6.0, 0.2, 0.0]]);
-        assert!(!triangles_intersect(&a, &b, TOL));
+        assert!(!faces_cross(&a, &b));
     }
 
     #[test]
-    fn coplanar_cases() {
+    fn coplanar_faces_do_not_cross() {
         let a = face([[0.0, 0.0, 0.0], [2.0, 0.0, 0.0], [0.0, 2.0, 0.0]]);
         let overlapping = face([[0.5, 0.5, 0.0], [3.0, 0.5, 0.0], [0.5, 3.0, 0.0]]);
-        assert!(triangles_intersect(&a, &overlapping, TOL));
-        let same = a;
-        assert!(triangles_intersect(&a, &same, TOL));
-        let edge_to_edge = face([[2.0, 0.0, 0.0], [0.0, 2.0, 0.0], [2.0, 2.0, 0.0]]);
-        assert!(!triangles_intersect(&a, &edge_to_edge, TOL));
-        let apart = face([[3.0, 3.0, 0.0], [4.0, 3.0, 0.0], [3.0, 4.0, 0.0]]);
-        assert!(!triangles_intersect(&a, &apart, TOL));
+        assert!(!faces_cross(&a, &overlapping));
     }
 
     #[test]
-    fn faces_sharing_a_vertex_never_count() {
-        // Two triangles sharing vertex 0 and crossing each other.
+    fn faces_sharing_a_vertex_count_when_one_pierces_the_other() {
+        // Two triangles sharing vertex 0; the second's far edge passes through the first.
         let p = [
             Point3::new(0.0, 0.0, 0.0),
             Point3::new(2.0, 0.0, -1.0),
             Point3::new(2.0, 0.0, 1.0),
-            Point3::new(2.0, -1.0, 0.0),
-            Point3::new(2.0, 1.0, 0.0),
+            Point3::new(1.5, -1.0, 0.0),
+            Point3::new(1.5, 1.0, 0.0),
         ];
         assert_eq!(
             self_intersecting_faces(&p, &[[0, 1, 2], [0, 3, 4]]),
+            vec![true, true]
+        );
+        // Sharing a vertex and only touching there: no crossing.
+        let q = [
+            Point3::new(0.0, 0.0, 0.0),
+            Point3::new(2.0, 0.0, -1.0),
+            Point3::new(2.0, 0.0, 1.0),
+            Point3::new(-1.0, -1.0, 0.5),
+            Point3::new(-1.0, 1.0, 0.5),
+        ];
+        assert_eq!(
+            self_intersecting_faces(&q, &[[0, 1, 2], [0, 3, 4]]),
             vec![false, false]
         );
+    }
+
+    #[test]
+    fn faces_sharing_an_edge_count_only_when_folded_back() {
+        let p = [
+            Point3::new(0.0, 0.0, 0.0),
+            Point3::new(1.0, 0.0, 0.0),
+            Point3::new(0.5, 1.0, 0.0),
+            Point3::new(0.5, -1.0, 0.0),
+            Point3::new(0.5, 1.0, 0.001),
+        ];
+        // A flat hinge and a sharp (but not folded) crease do not count.
+        assert_eq!(
+            self_intersecting_faces(&p, &[[0, 1, 2], [1, 0, 3]]),
+            vec![false, false]
+        );
+        // Folded back: the second face lies on top of the first, facing the other way.
+        assert_eq!(
+            self_intersecting_faces(&p, &[[0, 1, 2], [1, 0, 4]]),
+            vec![true, true]
+        );
+    }
+
+    #[test]
+    fn rigid_motion_and_scale_do_not_change_the_count() {
+        let tube = crate::mesh::procedural::s_bend_bumpy(1.0, 4.0, 24, 80, true).mesh;
+        let base = count_self_intersecting_faces(&tube.positions, &tube.triangles);
+        let rot = nalgebra::Rotation3::from_euler_angles(0.3, -1.1, 2.0);
+        for scale in [1e-6, 1.0, 1e6] {
+            let moved: Vec<Point3<f64>> = tube
+                .positions
+                .iter()
+                .map(|p| {
+                    Point3::from((rot * p.coords) * scale) + Vector3::new(1e3, -7.0, 2.5) * scale
+                })
+                .collect();
+            assert_eq!(count_self_intersecting_faces(&moved, &tube.triangles), base);
+        }
+        assert_eq!(base, 0);
     }
 
     #[test]

@@ -17,6 +17,77 @@ pub struct ProceduralTube {
     pub frames: Vec<frames::Frame>,
     /// Vertices per ring.
     pub around: usize,
+    /// Where each vertex sits in the sweep, `#V` (empty for shapes that are not sweeps).
+    pub sweep: Vec<SweepCoord>,
+}
+
+/// A vertex's place in a swept tube: `x = axis(s) + along·t(s) + a·u(s) + b·v(s)`
+/// with `(t, u, v)` the RMF at arc length `s` (clamped to the axis; `along`
+/// is non-zero only on domed caps, which reach past the axis ends).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SweepCoord {
+    /// Arc length along the axis, in `[0, L]`.
+    pub s: f64,
+    /// Offset along the tangent (caps past the ends).
+    pub along: f64,
+    /// Offsets along the frame's `u` and `v`.
+    pub a: f64,
+    pub b: f64,
+    /// True for vertices of a cap (not of the tube wall).
+    pub cap: bool,
+}
+
+/// How a swept tube ends.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Caps {
+    /// Open ends (boundary loops).
+    Open,
+    /// One centre vertex per end, fanned to the last ring (a flat cap of long thin triangles).
+    Fan,
+    /// Flat discs with `rings` concentric rings, as CAD exports and scanners close tubes.
+    Flat { rings: usize },
+    /// Hemispherical domes with `rings` latitude rings (a snake's head, a rounded hose end).
+    Dome { rings: usize },
+}
+
+impl ProceduralTube {
+    /// The analytic image of every vertex when the axis is mapped onto the
+    /// uniformly sampled curve `points` (`#N ≥ 2`, same length as the axis)
+    /// carrying frames `frames` (`#N`): each vertex keeps its sweep offsets
+    /// in the new frame at the same arc length (linear interpolation between
+    /// samples, frames by slerp). `None` when the tube is not a sweep.
+    pub fn ideal_on(
+        &self,
+        points: &[Point3<f64>],
+        frames: &[frames::Frame],
+    ) -> Option<Vec<Point3<f64>>> {
+        if self.sweep.len() != self.mesh.positions.len() || points.len() < 2 {
+            return None;
+        }
+        let n = points.len();
+        let length = polyline::length(points);
+        let h = length / (n - 1) as f64;
+        Some(
+            self.sweep
+                .iter()
+                .map(|c| {
+                    let x = (c.s / h).clamp(0.0, (n - 1) as f64);
+                    let i = (x.floor() as usize).min(n - 2);
+                    let w = x - i as f64;
+                    let p = points[i] + (points[i + 1] - points[i]) * w;
+                    let f = frames::Frame::slerp(&frames[i], &frames[i + 1], w);
+                    p + f.t * c.along + f.u * c.a + f.v * c.b
+                })
+                .collect(),
+        )
+    }
+
+    /// Indices of the wall vertices (not on a cap), `#wall`.
+    pub fn wall_vertices(&self) -> Vec<usize> {
+        (0..self.sweep.len())
+            .filter(|&v| !self.sweep[v].cap)
+            .collect()
+    }
 }
 
 /// Sweep a tube along the polyline `axis` (resampled to `rings` uniform
@@ -31,17 +102,44 @@ pub fn sweep_tube(
     rings: usize,
     capped: bool,
 ) -> ProceduralTube {
+    let caps = if capped { Caps::Fan } else { Caps::Open };
+    sweep_tube_with_caps(axis, radius, around, rings, caps)
+}
+
+/// [`sweep_tube`] with a choice of ends. Vertex `k·around + j` is wall ring
+/// `k`, angle `j`; cap vertices follow (start cap, then end cap; each from
+/// the ring next to the wall inward to its centre or pole). Every vertex's
+/// [`SweepCoord`] is recorded, so [`ProceduralTube::ideal_on`] gives the
+/// analytic deformation.
+pub fn sweep_tube_with_caps(
+    axis: &[Point3<f64>],
+    radius: &dyn Fn(f64, f64) -> f64,
+    around: usize,
+    rings: usize,
+    caps: Caps,
+) -> ProceduralTube {
     let axis = polyline::resample_uniform(axis, rings);
     let t = polyline::tangents(&axis);
     let u0 = frames::any_perpendicular(&t[0]);
     let fr = frames::rotation_minimizing_frames(&axis, &t, u0);
+    let length = polyline::length(&axis);
+    let h = length / (rings - 1) as f64;
     let mut positions = Vec::with_capacity(rings * around + 2);
+    let mut sweep = Vec::with_capacity(rings * around + 2);
     for (k, (c, f)) in axis.iter().zip(&fr).enumerate() {
         let s = k as f64 / (rings - 1) as f64;
         for j in 0..around {
             let th = TAU * j as f64 / around as f64;
             let r = radius(s, th);
-            positions.push(c + (f.u * th.cos() + f.v * th.sin()) * r);
+            let (a, b) = (r * th.cos(), r * th.sin());
+            positions.push(c + f.u * a + f.v * b);
+            sweep.push(SweepCoord {
+                s: h * k as f64,
+                along: 0.0,
+                a,
+                b,
+                cap: false,
+            });
         }
     }
     let idx = |k: usize, j: usize| (k * around + j % around) as u32;
@@ -52,24 +150,115 @@ pub fn sweep_tube(
             triangles.push([idx(k + 1, j), idx(k, j + 1), idx(k + 1, j + 1)]);
         }
     }
-    if capped {
+    if caps == Caps::Fan {
+        // One centre vertex per end (kept in this exact order: scenes and goldens depend on it).
         let c0 = positions.len() as u32;
         positions.push(axis[0]);
         let c1 = positions.len() as u32;
         positions.push(axis[rings - 1]);
+        for k in [0, rings - 1] {
+            sweep.push(SweepCoord {
+                s: h * k as f64,
+                along: 0.0,
+                a: 0.0,
+                b: 0.0,
+                cap: true,
+            });
+        }
         for j in 0..around {
             triangles.push([c0, idx(0, j + 1), idx(0, j)]);
             triangles.push([c1, idx(rings - 1, j), idx(rings - 1, j + 1)]);
         }
     }
+    let mut mesh = TriMesh {
+        positions,
+        triangles,
+    };
+    for end in [0usize, 1] {
+        let (ring, s_frac, dir) = if end == 0 {
+            (0, 0.0, -1.0)
+        } else {
+            (rings - 1, 1.0, 1.0)
+        };
+        let (c, f) = (axis[ring], fr[ring]);
+        // Cap rings from the wall inward: (scale of the wall radius, offset along t).
+        let layers: Vec<(f64, f64)> = match caps {
+            Caps::Open | Caps::Fan => continue,
+            Caps::Flat { rings: m } => (1..m.max(1))
+                .map(|q| (1.0 - q as f64 / m as f64, 0.0))
+                .collect(),
+            Caps::Dome { rings: m } => (1..m.max(1))
+                .map(|q| {
+                    let phi = std::f64::consts::FRAC_PI_2 * q as f64 / m as f64;
+                    (phi.cos(), phi.sin())
+                })
+                .collect(),
+        };
+        let dome_height = match caps {
+            Caps::Dome { .. } => {
+                (0..around)
+                    .map(|j| radius(s_frac, TAU * j as f64 / around as f64))
+                    .sum::<f64>()
+                    / around as f64
+            }
+            _ => 0.0,
+        };
+        let mut previous: Vec<u32> = (0..around).map(|j| idx(ring, j)).collect();
+        for &(scale, lift) in &layers {
+            let first = mesh.positions.len() as u32;
+            for j in 0..around {
+                let th = TAU * j as f64 / around as f64;
+                let r = radius(s_frac, th) * scale;
+                let (a, b) = (r * th.cos(), r * th.sin());
+                let along = dir * lift * dome_height;
+                mesh.positions.push(c + f.t * along + f.u * a + f.v * b);
+                sweep.push(SweepCoord {
+                    s: h * ring as f64,
+                    along,
+                    a,
+                    b,
+                    cap: true,
+                });
+            }
+            let current: Vec<u32> = (0..around as u32).map(|j| first + j).collect();
+            for j in 0..around {
+                let (o0, o1) = (previous[j], previous[(j + 1) % around]);
+                let (i0, i1) = (current[j], current[(j + 1) % around]);
+                if end == 0 {
+                    mesh.triangles.push([o0, i0, o1]);
+                    mesh.triangles.push([o1, i0, i1]);
+                } else {
+                    mesh.triangles.push([o0, o1, i0]);
+                    mesh.triangles.push([o1, i1, i0]);
+                }
+            }
+            previous = current;
+        }
+        let along = dir * dome_height;
+        let pole = mesh.positions.len() as u32;
+        mesh.positions.push(c + f.t * along);
+        sweep.push(SweepCoord {
+            s: h * ring as f64,
+            along,
+            a: 0.0,
+            b: 0.0,
+            cap: true,
+        });
+        for j in 0..around {
+            let (o0, o1) = (previous[j], previous[(j + 1) % around]);
+            if end == 0 {
+                mesh.triangles.push([pole, o1, o0]);
+            } else {
+                mesh.triangles.push([pole, o0, o1]);
+            }
+        }
+    }
     ProceduralTube {
-        mesh: TriMesh {
-            positions,
-            triangles,
-        },
+        mesh,
         axis,
         frames: fr,
         around,
+        sweep,
     }
 }
 
@@ -276,5 +465,6 @@ pub fn mitred_elbow(radius: f64, leg: f64, around: usize, rings_per_leg: usize) 
         frames: Vec::new(),
         axis,
         around,
+        sweep: Vec::new(),
     }
 }

@@ -17,6 +17,7 @@
 
 pub mod centerline;
 pub mod rcc;
+pub mod recentre;
 pub mod sections;
 pub mod smoothing;
 
@@ -91,6 +92,9 @@ pub struct SkeletonStats {
     /// Typical (median) inscribed radius.
     pub typical_radius: f64,
     pub open_ends: usize,
+    /// Re-centring iterations, and the last one's largest move (fraction of the typical radius).
+    pub recentre_iterations: usize,
+    pub recentre_last_move: f64,
     /// Milliseconds per stage, in order.
     pub timings_ms: Vec<(String, f64)>,
 }
@@ -275,37 +279,23 @@ pub fn extract_skeleton(
         })
         .collect();
     let cutter = sections::SectionCutter::new(&tube.positions, tube.triangles.clone());
-    let local_radius: Vec<f64> = reach.iter().map(|x| x / 2.5).collect();
     let mut ctx = smoothing::CutContext {
         cutter: &cutter,
         reach,
     };
-    // Re-centre on the section centroids twice (the medial path is noisy on real scans).
+    // Re-centre on the section centroids until the centerline stops moving.
     if settings.centerline.is_none() {
-        for _ in 0..2 {
-            let mut secs = Vec::new();
-            smoothing::cut_sections(&ctl, &ctx, &mut secs, None);
-            ctx.reach = tighter_reach(&secs, &ctx.reach, 0.5 * r);
-            let moved: Vec<Point3<f64>> = (0..n)
-                .map(|i| {
-                    let s = &secs[i];
-                    if i == 0 || i + 1 == n || s.loop_points.len() < 3 {
-                        return ctl[i];
-                    }
-                    let c = sections::loop_centroid(&s.loop_points, &s.normal);
-                    if (c - ctl[i]).norm() < 2.0 * local_radius[i] {
-                        c
-                    } else {
-                        ctl[i]
-                    }
-                })
-                .collect();
-            let mask = vec![true; n];
-            let sigma = (0.25 * r / (length / (n - 1) as f64)).max(0.5);
-            let smoothed = smooth_points(&moved, &mask, sigma);
-            let capped = [!initial.ends[0].open, !initial.ends[1].open];
-            ctl = polyline::resample_uniform(&reach_caps(&smoothed, capped, &tube, r), n);
-        }
+        let mut secs = Vec::new();
+        smoothing::cut_sections(&ctl, &ctx, &mut secs, None);
+        ctx.reach = tighter_reach(&secs, &ctx.reach, 0.5 * r);
+        let shapes = [0, 1].map(|k| end_shape(&initial.ends[k], &tube, &loops));
+        let ray = |o: &Point3<f64>, d: &Vector3<f64>, max_t: f64| {
+            centerline::ray_hit(&tube.positions, &tube.triangles, o, d, max_t)
+        };
+        let (recentred, rs) = recentre::converge(&ctl, n, r, &shapes, &ctx, &ray);
+        ctl = recentred;
+        stats.recentre_iterations = rs.iterations;
+        stats.recentre_last_move = rs.last_move;
     }
     let initial_centerline = ctl.clone();
     stats.timings_ms.push(("resample_recentre".into(), ms(t)));
@@ -367,6 +357,49 @@ pub fn extract_skeleton(
     })
 }
 
+/// How a tube end closes: an open end is the plane of its boundary loop
+/// (the loop whose centroid the end point is), otherwise a cap.
+fn end_shape(end: &centerline::TubeEnd, tube: &TriMesh, loops: &[Vec<u32>]) -> recentre::EndShape {
+    if !end.open {
+        return recentre::EndShape::Capped;
+    }
+    let best = loops
+        .iter()
+        .filter(|l| l.len() >= 3)
+        .map(|l| {
+            let c = l.iter().fold(Vector3::zeros(), |a, &v| {
+                a + tube.positions[v as usize].coords
+            }) / l.len() as f64;
+            (Point3::from(c), l)
+        })
+        .min_by(|a, b| {
+            (a.0 - end.point)
+                .norm()
+                .total_cmp(&(b.0 - end.point).norm())
+        });
+    let Some((c, l)) = best else {
+        return recentre::EndShape::Capped;
+    };
+    let mut cov = nalgebra::Matrix3::<f64>::zeros();
+    for &v in l {
+        let d = tube.positions[v as usize] - c;
+        cov += d * d.transpose();
+    }
+    let eig = cov.symmetric_eigen();
+    let k = (0..3)
+        .min_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]))
+        .unwrap_or(0);
+    let normal: Vector3<f64> = eig.eigenvectors.column(k).into();
+    recentre::EndShape::Open {
+        point: end.point,
+        normal: if normal.norm() > 0.0 {
+            normal.normalize()
+        } else {
+            Vector3::x()
+        },
+    }
+}
+
 /// Search radii fitted to the loops found: 1.3 × the largest loop extent
 /// within three sections (cuts that reach the bound are redone in full).
 fn tighter_reach(sections: &[CrossSection], old: &[f64], floor: f64) -> Vec<f64> {
@@ -392,66 +425,6 @@ fn tighter_reach(sections: &[CrossSection], old: &[f64], floor: f64) -> Vec<f64>
             }
         })
         .collect()
-}
-
-/// At each capped end, replace the last radius of the centerline (where the
-/// medial path veers toward the cap's rim) by its straight continuation to
-/// the cap surface, found by casting a ray along the end direction.
-fn reach_caps(
-    points: &[Point3<f64>],
-    capped: [bool; 2],
-    tube: &TriMesh,
-    r: f64,
-) -> Vec<Point3<f64>> {
-    let mut pts = points.to_vec();
-    for (side, &is_capped) in capped.iter().enumerate() {
-        if !is_capped {
-            continue;
-        }
-        if side == 1 {
-            pts.reverse();
-        }
-        let arc = polyline::arc_lengths(&pts);
-        let total = *arc.last().unwrap_or(&0.0);
-        if total > 4.0 * r {
-            let cut = arc.partition_point(|&a| a < r);
-            let anchor = pts[cut];
-            // End direction: the tangent at the anchor of a quadratic least-squares fit of the
-            // centerline between 1 and 3 radii from the end, pointing toward the end.
-            let far = arc
-                .partition_point(|&a| a < 3.0 * r)
-                .max(cut + 3)
-                .min(pts.len() - 1);
-            let s0 = arc[cut];
-            let mut ata = nalgebra::Matrix3::<f64>::zeros();
-            let mut atb = nalgebra::Matrix3::<f64>::zeros();
-            for k in cut..=far {
-                let ds = (arc[k] - s0) / r;
-                let row = Vector3::new(1.0, ds, ds * ds);
-                ata += row * row.transpose();
-                atb += row * pts[k].coords.transpose();
-            }
-            let coeffs = ata.try_inverse().map(|inv| inv * atb);
-            let dir: Vector3<f64> = match coeffs {
-                Some(c) => -Vector3::new(c[(1, 0)], c[(1, 1)], c[(1, 2)]),
-                None => anchor - pts[far],
-            };
-            if dir.norm() > 0.0 {
-                let dir = dir.normalize();
-                if let Some(hit) =
-                    centerline::ray_hit(&tube.positions, &tube.triangles, &anchor, &dir, 4.0 * r)
-                {
-                    let mut fresh = vec![hit];
-                    fresh.extend_from_slice(&pts[cut..]);
-                    pts = fresh;
-                }
-            }
-        }
-        if side == 1 {
-            pts.reverse();
-        }
-    }
-    pts
 }
 
 /// Gaussian smoothing of a polyline at masked points; endpoints fixed.

@@ -58,6 +58,45 @@ impl<'a> SectionCutter<'a> {
         }
     }
 
+    /// The fraction of a loop's length that runs over faces nearly parallel
+    /// to its plane (|n_face · normal| > 0.95): a plane that cuts a flat cap
+    /// or the very tip of a dome, not the tube's wall.
+    pub fn parallel_fraction(&self, l: &CutLoop, normal: &Vector3<f64>) -> f64 {
+        let m = l.points.len();
+        let (mut along, mut total) = (0.0, 0.0);
+        for i in 0..m {
+            let j = (i + 1) % m;
+            let len = (l.points[j] - l.points[i]).norm();
+            total += len;
+            let (a, b) = (l.edges[i], l.edges[j]);
+            // The face holding the segment has the vertices of both edges.
+            let mut v = [a[0], a[1], b[0], b[1]];
+            v.sort_unstable();
+            let mut face = [v[0], 0, 0];
+            let mut k = 1;
+            for &x in &v[1..] {
+                if x != face[k - 1] && k < 3 {
+                    face[k] = x;
+                    k += 1;
+                }
+            }
+            if k < 3 {
+                continue;
+            }
+            let [p, q, r] = face.map(|x| self.positions[x as usize]);
+            let n = (q - p).cross(&(r - p));
+            let nn = n.norm();
+            if nn > 0.0 && (n.dot(normal) / nn).abs() > 0.95 {
+                along += len;
+            }
+        }
+        if total > 0.0 {
+            along / total
+        } else {
+            0.0
+        }
+    }
+
     /// All closed loops where the plane through `center` with unit `normal`
     /// cuts the triangles within `radius` of `center` (`None`: every triangle).
     pub fn loops(
