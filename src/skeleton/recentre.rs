@@ -46,13 +46,19 @@ pub struct RecentreStats {
     pub iterations: usize,
     /// Largest move of the last iteration, as a fraction of the typical radius.
     pub last_move: f64,
+    /// When the iteration stopped on its residual rather than settling: the
+    /// mean distance (fraction of the radius) from the kept curve to its
+    /// section centroids; 0 when it settled.
+    pub residual: f64,
 }
 
 /// Iterations at most, and the move (fraction of the radius) below which the centerline counts as converged.
-const MAX_ITERATIONS: usize = 30;
-const TOLERANCE: f64 = 1e-3;
+const MAX_ITERATIONS: usize = 16;
+const TOLERANCE: f64 = 2e-3;
 /// Largest move of one point in one iteration, as a fraction of the radius.
 const MAX_STEP: f64 = 0.2;
+/// Iterations with full steps; later ones go half way.
+const RELAX_AFTER: usize = 8;
 
 /// One cut of the re-centring: the loop centroid and the loop's equivalent radius √(area/π).
 #[derive(Clone, Copy)]
@@ -61,6 +67,8 @@ struct Cut {
     radius: f64,
     /// The loop runs over faces nearly parallel to the plane (a cap, not the wall).
     on_cap: bool,
+    /// Distance from the centerline point to the centroid.
+    offset: f64,
 }
 
 /// Re-centre `points` (a polyline from end to end) into `n` uniform points
@@ -82,7 +90,12 @@ pub fn converge(
 ) -> (Vec<Point3<f64>>, RecentreStats) {
     let mut pts = polyline::resample_uniform(points, n);
     let mut stats = RecentreStats::default();
-    for _ in 0..MAX_ITERATIONS {
+    // The iterate closest to its own centroids, kept in case the iteration does not settle.
+    let mut best: (f64, Vec<Point3<f64>>) = (f64::INFINITY, pts.clone());
+    let mut stale = 0;
+    // Each section's loop edges from the last iteration, to walk from.
+    let mut previous: Vec<Vec<[u32; 2]>> = vec![Vec::new(); n];
+    for iteration in 0..MAX_ITERATIONS {
         let length = polyline::length(&pts);
         let h = length / (n - 1) as f64;
         if h <= 0.0 {
@@ -92,23 +105,54 @@ pub fn converge(
         // the centres must not tilt the planes).
         let sigma_t = (0.25 * radius / h).max(1.0);
         let tangents = polyline::tangents(&gaussian(&pts, sigma_t));
-        let cuts: Vec<Option<Cut>> = (0..n)
+        let found: Vec<(Option<Cut>, Vec<[u32; 2]>)> = (0..n)
             .into_par_iter()
             .map(|i| {
                 let local = ctx.reach[i] / 2.5;
-                let l = ctx.cutter.section(&pts[i], &tangents[i], ctx.reach[i])?;
+                // Walk from this section's previous loop; cut afresh when that fails.
+                let l = Some(&previous[i])
+                    .filter(|e| !e.is_empty())
+                    .and_then(|e| ctx.cutter.walk(&pts[i], &tangents[i], e))
+                    .or_else(|| ctx.cutter.section(&pts[i], &tangents[i], ctx.reach[i]));
+                let Some(l) = l else {
+                    return (None, Vec::new());
+                };
                 if !l.contains_center || l.points.len() < 3 {
-                    return None;
+                    return (None, Vec::new());
                 }
                 let c = loop_centroid(&l.points, &tangents[i]);
-                ((c - pts[i]).norm() < 0.75 * local).then_some(Cut {
+                let cut = ((c - pts[i]).norm() < 0.75 * local).then_some(Cut {
                     centroid: c,
                     radius: (l.area / std::f64::consts::PI).sqrt(),
                     on_cap: ctx.cutter.parallel_fraction(&l, &tangents[i]) > 0.02,
-                })
+                    offset: (c - pts[i]).norm(),
+                });
+                (cut, l.edges)
             })
             .collect();
+        let (cuts, edges): (Vec<Option<Cut>>, Vec<Vec<[u32; 2]>>) = found.into_iter().unzip();
+        previous = edges;
+        let cuts = consistent_cuts(cuts, h, radius);
         let trusted = trusted_range(&cuts, h, radius);
+        // How far the curve is from its own centroids (trusted cuts), before this iteration's move.
+        let (sum, count) = (trusted.0..=trusted.1)
+            .filter_map(|i| cuts[i].map(|c| c.offset))
+            .fold((0.0, 0usize), |(s, k), d| (s + d, k + 1));
+        let residual = sum / count.max(1) as f64 / radius;
+        if residual < 0.98 * best.0 {
+            stale = 0;
+        } else {
+            stale += 1;
+        }
+        if residual < best.0 {
+            best = (residual, pts.clone());
+        }
+        // On real scans the residual reaches a floor (the centroids of a
+        // folded wall are not a smooth curve): stop when it no longer drops.
+        if stale >= 2 {
+            stats.residual = best.0;
+            return (best.1, stats);
+        }
         // The centroids, smoothed by a Whittaker smoother over the trusted
         // range: the curve x minimising Σ |x_i − c_i|² + λ Σ |Δ³x_i|², with
         // λ = (σ/h)⁶, σ half a radius. Its response 1/(1 + λk⁶) passes the
@@ -126,7 +170,9 @@ pub fn converge(
             let i = a + k;
             let Some(q) = q else { continue };
             let d = q - pts[i];
-            // Small steps: a wrong cut must not throw the curve far.
+            // Small steps: a wrong cut must not throw the curve far; after a
+            // few iterations, relax (a curve that keeps moving is oscillating).
+            let d = if iteration >= RELAX_AFTER { d * 0.5 } else { d };
             let step = d.norm();
             let d = if step > MAX_STEP * radius {
                 d * (MAX_STEP * radius / step)
@@ -145,7 +191,8 @@ pub fn converge(
         let moved;
         // The move: how far the new curve lies from the old one (sliding
         // along it, as resampling does, is no move).
-        moved = (0..n)
+        // Only the trusted part counts: the end stretches follow it.
+        moved = (trusted.0..=trusted.1)
             .map(|i| {
                 let lo = i.saturating_sub(2);
                 let hi = (i + 2).min(n - 1);
@@ -179,15 +226,39 @@ pub fn converge(
                 .collect();
             eprintln!("on cap: {capped:?}");
             eprintln!(
-                "recentre {}: moved {:.2e} r at {worst}, valid cuts {valid}/{n}, trusted {:?}",
+                "recentre {}: moved {:.2e} r at {worst}, residual {residual:.2e} r, valid cuts {valid}/{n}, trusted {:?}",
                 stats.iterations, stats.last_move, trusted
             );
         }
         if stats.last_move < TOLERANCE {
-            break;
+            return (pts, stats);
         }
     }
-    (pts, stats)
+    // Not settled: the iterate that was closest to its own centroids.
+    stats.residual = best.0;
+    (best.1, stats)
+}
+
+/// Drop cuts that disagree with the sections around them: a loop much
+/// larger than the median of its neighbours within two radii (the plane ran
+/// into another part of the tube and the loops merged), or whose centroid
+/// lies more than half that median radius from the point.
+fn consistent_cuts(cuts: Vec<Option<Cut>>, h: f64, radius: f64) -> Vec<Option<Cut>> {
+    let n = cuts.len();
+    let w = ((2.0 * radius / h).ceil() as usize).max(2);
+    (0..n)
+        .map(|i| {
+            let c = cuts[i]?;
+            let mut near: Vec<f64> = cuts[i.saturating_sub(w)..(i + w + 1).min(n)]
+                .iter()
+                .flatten()
+                .map(|c| c.radius)
+                .collect();
+            near.sort_by(f64::total_cmp);
+            let median = near[near.len() / 2];
+            (c.radius <= 1.6 * median && c.offset <= 0.5 * median).then_some(c)
+        })
+        .collect()
 }
 
 /// Indices `(first, last)` of the points whose cuts are trusted: from each
@@ -283,7 +354,7 @@ fn continue_ends(
         let reach = match &ends[side] {
             EndShape::Capped => ray(&anchor, &dir, 4.0 * radius)
                 .map(|hit| (hit - anchor).norm())
-                .unwrap_or_else(|| dir.dot(&(old_end - anchor)).max(0.0)),
+                .unwrap_or_else(|| dir.dot(&(old_end - anchor)).clamp(0.0, 4.0 * radius)),
             EndShape::Open { point, normal } => {
                 let denom = dir.dot(normal);
                 let t = if denom.abs() > 0.2 {

@@ -2,6 +2,13 @@
 //! segments into closed loops, and keep the loop closest to the centerline
 //! point. Cuts use a k-d tree over triangle centroids so each costs only the
 //! triangles near the point.
+//!
+//! When a section is cut again with a slightly moved plane (re-centring,
+//! Algorithm 1), [`SectionCutter::walk`] follows the surface instead: from a
+//! mesh edge of the previous loop that the new plane still crosses, it walks
+//! from face to face around the tube. That costs the loop's length, not the
+//! triangles in a ball, and keeps the same part of the tube (a coil touching
+//! its neighbour in space does not lend it its wall).
 
 use crate::mesh::spatial::PointIndex;
 use nalgebra::{Point3, Vector3};
@@ -12,6 +19,9 @@ pub struct SectionCutter<'a> {
     positions: &'a [Point3<f64>],
     triangles: Vec<[u32; 3]>,
     centroids: PointIndex,
+    /// The faces on each undirected edge `[min, max]`: one (boundary), two,
+    /// or more (non-manifold, where walks stop).
+    edge_faces: HashMap<(u32, u32), EdgeFaces>,
     /// Largest distance from a triangle's centroid to its corners.
     max_reach: f64,
     /// Cuts done, and those redone over every triangle (for diagnostics).
@@ -33,9 +43,36 @@ pub struct CutLoop {
     pub area: f64,
 }
 
+/// The faces incident to one edge, for walks.
+#[derive(Clone, Copy, Debug)]
+enum EdgeFaces {
+    One(u32),
+    Two(u32, u32),
+    Many,
+}
+
 impl<'a> SectionCutter<'a> {
     /// Index the triangles `triangles` of `positions` for cutting.
     pub fn new(positions: &'a [Point3<f64>], triangles: Vec<[u32; 3]>) -> SectionCutter<'a> {
+        let mut edge_faces: HashMap<(u32, u32), EdgeFaces> =
+            HashMap::with_capacity(triangles.len() * 3 / 2 + 1);
+        for (f, t) in triangles.iter().enumerate() {
+            for k in 0..3 {
+                let (a, b) = (t[k], t[(k + 1) % 3]);
+                let key = (a.min(b), a.max(b));
+                let f = f as u32;
+                edge_faces
+                    .entry(key)
+                    .and_modify(|e| {
+                        *e = match *e {
+                            EdgeFaces::One(g) if g != f => EdgeFaces::Two(g, f),
+                            EdgeFaces::One(g) => EdgeFaces::One(g),
+                            _ => EdgeFaces::Many,
+                        }
+                    })
+                    .or_insert(EdgeFaces::One(f));
+            }
+        }
         let mut max_reach: f64 = 0.0;
         let centroids: Vec<Point3<f64>> = triangles
             .iter()
@@ -50,12 +87,87 @@ impl<'a> SectionCutter<'a> {
             .collect();
         SectionCutter {
             positions,
+            edge_faces,
             centroids: PointIndex::new(&centroids),
             triangles,
             max_reach,
             cuts: Default::default(),
             full_cuts: Default::default(),
         }
+    }
+
+    /// The closed loop that the plane through `center` with unit `normal`
+    /// cuts through the faces around one of the `seeds` (mesh edges, `[min,
+    /// max]`, typically the previous loop of this section), found by walking
+    /// over the surface from a seed edge the plane crosses. The first closed
+    /// loop that winds around `center` wins; `None` when no seed edge is
+    /// crossed, the walk reaches a boundary or a non-manifold edge, or no
+    /// loop found winds around `center` (the caller then cuts afresh).
+    pub fn walk(
+        &self,
+        center: &Point3<f64>,
+        normal: &Vector3<f64>,
+        seeds: &[[u32; 2]],
+    ) -> Option<CutLoop> {
+        let side = |v: u32| (self.positions[v as usize] - center).dot(normal);
+        let crosses = |a: u32, b: u32| (side(a) >= 0.0) != (side(b) >= 0.0);
+        let point_on = |a: u32, b: u32| {
+            let (i, j) = (a.min(b), a.max(b));
+            let (di, dj) = (side(i), side(j));
+            let w = di / (di - dj);
+            let (pi, pj) = (self.positions[i as usize], self.positions[j as usize]);
+            pi + (pj - pi) * w
+        };
+        let limit = 4 * self.triangles.len().min(1 << 22) + 16;
+        let mut tried: std::collections::HashSet<(u32, u32)> = Default::default();
+        for seed in seeds {
+            let start = (seed[0].min(seed[1]), seed[0].max(seed[1]));
+            if !crosses(start.0, start.1) || tried.contains(&start) {
+                continue;
+            }
+            let first_face = match self.edge_faces.get(&start) {
+                Some(EdgeFaces::One(f) | EdgeFaces::Two(f, _)) => *f,
+                _ => continue,
+            };
+            let mut points = vec![point_on(start.0, start.1)];
+            let mut edges = vec![[start.0, start.1]];
+            let (mut face, mut entry) = (first_face, start);
+            let mut closed = false;
+            for _ in 0..limit {
+                let t = self.triangles[face as usize];
+                // The other edge of this face that the plane crosses.
+                let exit = (0..3)
+                    .map(|k| (t[k].min(t[(k + 1) % 3]), t[k].max(t[(k + 1) % 3])))
+                    .find(|&e| e != entry && crosses(e.0, e.1));
+                let Some(exit) = exit else { break };
+                if exit == start {
+                    closed = true;
+                    break;
+                }
+                points.push(point_on(exit.0, exit.1));
+                edges.push([exit.0, exit.1]);
+                let next = match self.edge_faces.get(&exit) {
+                    Some(EdgeFaces::Two(a, b)) => {
+                        if *a == face {
+                            *b
+                        } else {
+                            *a
+                        }
+                    }
+                    _ => break, // a boundary or a non-manifold edge
+                };
+                face = next;
+                entry = exit;
+            }
+            tried.extend(edges.iter().map(|e| (e[0], e[1])));
+            if closed && points.len() >= 3 {
+                let l = describe_loop(points, edges, center, normal);
+                if l.contains_center {
+                    return Some(l);
+                }
+            }
+        }
+        None
     }
 
     /// The fraction of a loop's length that runs over faces nearly parallel
@@ -354,6 +466,25 @@ mod tests {
         }
         let centroid = loop_centroid(&loop_pts, &Vector3::x());
         assert!((centroid - c).norm() < 1e-9);
+    }
+
+    #[test]
+    fn a_walk_from_the_previous_loop_finds_the_same_loop_as_a_fresh_cut() {
+        let tube = procedural::arc_tube(0.5, 2.0, std::f64::consts::PI, 32, 200, false);
+        let cutter = SectionCutter::new(&tube.mesh.positions, tube.mesh.triangles.clone());
+        let c = tube.axis[60];
+        let t = (tube.axis[61] - tube.axis[59]).normalize();
+        let fresh = cutter.section(&c, &t, 2.0).unwrap();
+        // The plane moved a little: the old loop's edges still seed the walk.
+        let c2 = c + t * 0.004;
+        let t2 = (t + Vector3::new(0.0, 0.0, 0.01)).normalize();
+        let walked = cutter.walk(&c2, &t2, &fresh.edges).expect("walk");
+        let again = cutter.section(&c2, &t2, 2.0).unwrap();
+        assert_eq!(walked.points.len(), again.points.len());
+        assert!((walked.area - again.area).abs() < 1e-9 * again.area);
+        // No seed crossed by the plane: no walk.
+        let far = tube.axis[120];
+        assert!(cutter.walk(&far, &t, &fresh.edges).is_none());
     }
 
     #[test]

@@ -40,14 +40,19 @@ pub struct CutContext<'a> {
 }
 
 impl CutContext<'_> {
+    /// The loop of section `i` for this plane: walked from `seeds` (the
+    /// section's previous loop edges) when that works, else cut afresh.
     fn cut(
         &self,
         i: usize,
         center: &Point3<f64>,
         normal: &Vector3<f64>,
+        seeds: &[[u32; 2]],
     ) -> (Vec<Point3<f64>>, Vec<[u32; 2]>) {
-        self.cutter
-            .section(center, normal, self.reach[i])
+        Some(seeds)
+            .filter(|s| !s.is_empty())
+            .and_then(|s| self.cutter.walk(center, normal, s))
+            .or_else(|| self.cutter.section(center, normal, self.reach[i]))
             .map(|l| (l.points, l.edges))
             .unwrap_or_default()
     }
@@ -87,7 +92,7 @@ pub fn cut_sections(
     let fresh: Vec<(usize, CrossSection)> = idx
         .par_iter()
         .map(|&i| {
-            let (loop_points, loop_edges) = ctx.cut(i, &ctl[i], &t[i]);
+            let (loop_points, loop_edges) = ctx.cut(i, &ctl[i], &t[i], &sections[i].loop_edges);
             let rcc = relative_curvature(&loop_points, &ctl[i], k[i], &n[i]);
             (
                 i,
@@ -279,24 +284,34 @@ pub fn modify_centerline(
         }
         let push = smooth_masked(&push, &vec![1.0; n], sigma);
         ctl = smoothed.iter().zip(&push).map(|(p, d)| p + d).collect();
-        // Smoothing bunches points toward corners; respace each window uniformly.
-        respace_windows(&mut ctl, &window);
-        let recut: Vec<usize> = dilate(&window, 1)
-            .iter()
-            .enumerate()
-            .filter(|(_, &w)| w)
-            .map(|(i, _)| i)
-            .collect();
-        cut_sections(&ctl, ctx, &mut sections, Some(&recut));
-        stats.iterations += 1;
-    }
-    if stats.iterations > 0 {
+        // Smoothing bunches points toward corners: respace the whole curve
+        // uniformly and recut every section (walked from its last loop, so
+        // this costs the loops' length).
+        let _ = &window;
         ctl = polyline::resample_uniform(&ctl, n);
-        sections.clear();
         cut_sections(&ctl, ctx, &mut sections, None);
+        stats.iterations += 1;
     }
     // Stage 2: interpolate the planes that still violate, then widen until neighbours are disjoint.
     let tangents = polyline::tangents(&ctl);
+    if std::env::var_os("TUBEMORPH_DEBUG").is_some() {
+        let (k, _) = polyline::curvature(&ctl);
+        for i in intersecting_pairs(&sections) {
+            let (a, b) = (&sections[i], &sections[i + 1]);
+            let ang = a.normal.dot(&b.normal).clamp(-1.0, 1.0).acos();
+            let ext = |s: &CrossSection| {
+                s.loop_points
+                    .iter()
+                    .map(|p| (p - s.center).norm())
+                    .fold(0.0, f64::max)
+            };
+            eprintln!(
+                "pair {i}: rcc {:.2} {:.2}, κ {:.4} {:.4}, angle/h {:.4}, extents {:.2} {:.2}, loop sizes {} {}",
+                a.rcc, b.rcc, k[i], k[i + 1], ang / polyline::length(&ctl[i..=i + 1]), ext(a), ext(b),
+                a.loop_points.len(), b.loop_points.len()
+            );
+        }
+    }
     let mut marked: Vec<bool> = sections.iter().map(|s| s.rcc >= 1.0).collect();
     for _round in 0..12 {
         interpolate_marked(&ctl, &tangents, &marked, ctx, &mut sections);
@@ -363,7 +378,7 @@ fn interpolate_marked(
     let fresh: Vec<(usize, CrossSection)> = jobs
         .par_iter()
         .map(|&(j, nt)| {
-            let (loop_points, loop_edges) = ctx.cut(j, &ctl[j], &nt);
+            let (loop_points, loop_edges) = ctx.cut(j, &ctl[j], &nt, &sections[j].loop_edges);
             (
                 j,
                 CrossSection {
