@@ -17,8 +17,8 @@ fn main() {
         .filter(|p| p.extension().is_some_and(|e| e != "md"))
         .collect();
     files.sort();
-    println!("| mesh | vertices | sections | violating before → after | smoothing it. | interpolated | fixed | regions | rigid | skeleton ms | rig ms | frame ms | Line(): new self-int. / refused | Helix: new self-int. / refused |");
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("| mesh | vertices | sections | violating before → after | smoothing it. | interpolated | crossing section pairs | fixed | regions | rigid | skeleton ms | rig ms | frame ms | Line(): new self-int. / refused | Helix: new self-int. / refused |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for f in files {
         let name = f.file_name().unwrap().to_string_lossy().to_string();
         let loaded = match load_mesh(&f) {
@@ -86,13 +86,14 @@ fn main() {
             }
         }
         println!(
-            "| {name} | {} | {} | {} → {} | {} | {} | {} | {} | {} | {:.0} | {:.0} | {:.1} | {} | {} |",
+            "| {name} | {} | {} | {} → {} | {} | {} | {} | {} | {} | {} | {:.0} | {:.0} | {:.1} | {} | {} |",
             loaded.mesh.positions.len(),
             rig.skeleton.sections.len(),
             s.violating_sections_before,
             s.violating_sections_after,
             s.smoothing_iterations,
             s.interpolated_sections,
+            s.crossing_section_pairs,
             rig.stats.fixed_vertices,
             rig.stats.regions,
             rig.stats.rigid_vertices,

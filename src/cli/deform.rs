@@ -11,7 +11,7 @@ use std::process::ExitCode;
 use std::time::Instant;
 use tubemorph::curve::Target;
 use tubemorph::deform::{Rig, RigSettings};
-use tubemorph::mesh::{intersect, write_mesh};
+use tubemorph::mesh::write_mesh;
 
 #[derive(clap::Args, Debug)]
 pub struct DeformArgs {
@@ -69,16 +69,21 @@ pub fn run(args: &DeformArgs) -> anyhow::Result<ExitCode> {
     let twist_rad = args.twist.to_radians();
     let twist = move |a: f64| twist_rad * a;
     let t = Instant::now();
-    let frame = rig.deform(&target, &twist, args.stretch)?;
+    let mut frame = rig.deform(&target, &twist, args.stretch)?;
     let frame_ms = t.elapsed().as_secs_f64() * 1e3;
-    let refused = frame.safety.refused();
     let t = Instant::now();
-    let new_intersections = intersect::new_self_intersecting_faces(
-        &loaded.mesh.positions,
-        &frame.positions,
-        &loaded.mesh.triangles,
-    );
+    rig.audit(&mut frame);
     let audit_ms = t.elapsed().as_secs_f64() * 1e3;
+    let new_intersections = frame.safety.new_crossing_faces.unwrap_or(0);
+    let refused = frame.safety.refused();
+    if frame.safety.non_finite_vertices > 0 {
+        // Never written, even with --allow-folding: no file format holds it.
+        anyhow::bail!(
+            "{}: the deformation gave {} non-finite positions; nothing written",
+            args.mesh.display(),
+            frame.safety.non_finite_vertices
+        );
+    }
     let mut write_ms = 0.0;
     if !refused || args.allow_folding {
         let t = Instant::now();
@@ -95,6 +100,20 @@ pub fn run(args: &DeformArgs) -> anyhow::Result<ExitCode> {
         report.insert("free_vertices".into(), json!(rig.stats.free_vertices));
         report.insert("refused".into(), json!(refused && !args.allow_folding));
         report.insert("folding_allowed".into(), json!(args.allow_folding));
+        // Written although it folds (--allow-folding): flagged.
+        report.insert("flagged".into(), json!(refused && args.allow_folding));
+        report.insert(
+            "refusal".into(),
+            json!(refused.then(|| frame.safety.describe())),
+        );
+        report.insert(
+            "crossing_ranges".into(),
+            json!(frame.safety.crossing_ranges),
+        );
+        report.insert(
+            "non_finite_vertices".into(),
+            json!(frame.safety.non_finite_vertices),
+        );
         report.insert("worst_rcc".into(), json!(frame.safety.worst_rcc));
         report.insert("worst_rcc_at".into(), json!(frame.safety.worst_at));
         report.insert(
@@ -137,8 +156,9 @@ pub fn run(args: &DeformArgs) -> anyhow::Result<ExitCode> {
             return Ok(ExitCode::from(EXIT_REFUSED));
         }
     }
-    if new_intersections > 0 {
-        eprintln!("tubemorph: warning: {new_intersections} faces intersect in the output that did not in the input");
+    if new_intersections > 0 && !refused {
+        // Only the source's own shape gets here (never refused): say so.
+        eprintln!("tubemorph: warning: {new_intersections} faces cross in the output that do not in the input (the source's own shape is never refused)");
     }
     Ok(ExitCode::SUCCESS)
 }

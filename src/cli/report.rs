@@ -128,6 +128,12 @@ pub fn skeleton_report(mesh: &MeshReport, skeleton: &Skeleton) -> Map<String, Va
         "intersecting_neighbour_pairs".into(),
         json!(s.intersecting_neighbour_pairs),
     );
+    m.insert(
+        "crossing_section_pairs".into(),
+        json!(s.crossing_section_pairs),
+    );
+    m.insert("crossing_ranges".into(), json!(s.crossing_ranges));
+    m.insert("recentre_iterations".into(), json!(s.recentre_iterations));
     m.insert("empty_sections".into(), json!(s.empty_sections));
     m.insert("open_ends".into(), json!(s.open_ends));
     m.insert("centerline_length".into(), json!(skeleton.length()));

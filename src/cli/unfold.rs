@@ -55,6 +55,9 @@ pub struct UnfoldArgs {
     /// Width of the render in pixels (the height follows the sheet's shape).
     #[arg(long, default_value_t = 2400)]
     pub render_width: u32,
+    /// Write the result even when the straightening or the opening makes faces cross (flagged in the report).
+    #[arg(long)]
+    pub allow_folding: bool,
     #[command(flatten)]
     pub skeleton: SkeletonOpts,
 }
@@ -109,11 +112,14 @@ pub fn run(args: &UnfoldArgs) -> anyhow::Result<ExitCode> {
         .and_then(|l| l.load_files(Path::new(".")))
         .map_err(anyhow::Error::msg)?;
     let t = Instant::now();
-    let straight = rig.deform(&line, &|_| 0.0, 1.0)?;
+    let mut straight = rig.deform(&line, &|_| 0.0, 1.0)?;
     stages.push(("straighten".into(), ms(t)));
-    if straight.safety.refused() {
+    let t = Instant::now();
+    rig.audit(&mut straight);
+    stages.push(("straighten_audit".into(), ms(t)));
+    if straight.safety.refused() && !args.allow_folding {
         eprintln!(
-            "tubemorph: refused: {}: {}; nothing written",
+            "tubemorph: refused: {}: straightening: {}; nothing written (use --allow-folding to write it anyway)",
             args.mesh.display(),
             straight.safety.describe()
         );
@@ -138,6 +144,18 @@ pub fn run(args: &UnfoldArgs) -> anyhow::Result<ExitCode> {
     let (new_off_slit, new_on_slit) = slit.new_self_intersecting_faces(&straight_flags, &unfolded);
     stages.push(("self_intersection_audit".into(), ms(t)));
 
+    let opening_folds = new_off_slit + new_on_slit > 0;
+    let flagged = opening_folds || straight.safety.refused();
+    if opening_folds && !args.allow_folding {
+        eprintln!(
+            "tubemorph: refused: {}: opening to {} makes {} faces cross that do not cross in the straightened tube ({} of them on the slit); nothing written (use --allow-folding to write it anyway)",
+            args.mesh.display(),
+            args.opening,
+            new_off_slit + new_on_slit,
+            new_on_slit
+        );
+        return Ok(ExitCode::from(EXIT_REFUSED));
+    }
     let t = Instant::now();
     let out_mesh = TriMesh {
         positions: unfolded.clone(),
@@ -215,6 +233,8 @@ pub fn run(args: &UnfoldArgs) -> anyhow::Result<ExitCode> {
             "straightened_new_self_intersecting_faces".into(),
             json!(straightening_new),
         );
+        report.insert("folding_allowed".into(), json!(args.allow_folding));
+        report.insert("flagged".into(), json!(flagged));
         stages.push(("total".into(), ms(t_all)));
         report.insert("timings_ms".into(), timings(&stages));
         write_report(path, &Value::Object(report))?;
@@ -227,11 +247,11 @@ pub fn run(args: &UnfoldArgs) -> anyhow::Result<ExitCode> {
         slit.input_vertex_count(),
         slit.output_vertex_count()
     );
-    if new_off_slit + new_on_slit > 0 {
+    if flagged {
         eprintln!(
-            "tubemorph: warning: {} faces intersect in the unfolded mesh that did not in the straightened one ({} of them on the slit)",
-            new_off_slit + new_on_slit,
-            new_on_slit
+            "tubemorph: warning: written with --allow-folding although faces cross: {} from straightening, {} from opening",
+            straightening_new,
+            new_off_slit + new_on_slit
         );
     }
     Ok(ExitCode::SUCCESS)

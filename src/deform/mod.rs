@@ -26,7 +26,7 @@ use crate::curve::frames::{rotation_minimizing_frames, Frame};
 use crate::curve::polyline;
 use crate::curve::target::{place, ResolvedTarget};
 use crate::mesh::spatial::PointIndex;
-use crate::mesh::{operators, topology, TriMesh};
+use crate::mesh::{intersect, operators, topology, TriMesh};
 use crate::skeleton::{extract_skeleton, Skeleton, SkeletonError, SkeletonSettings};
 use bilaplacian::RegionSystem;
 use fixed::FixedVertex;
@@ -108,6 +108,10 @@ pub struct Rig {
     /// Direction the source first bends toward (its Frenet normal near the start, or the RMF normal).
     reference_normal: Vector3<f64>,
     pub stats: RigStats,
+    /// Faces that cross in the rest mesh (found at the first audit).
+    rest_crossings: std::sync::OnceLock<Vec<bool>>,
+    /// A k-d tree of the centerline points (built at the first audit).
+    centre_index: std::sync::OnceLock<PointIndex>,
 }
 
 /// One deformed frame.
@@ -293,7 +297,46 @@ impl Rig {
             rigid,
             reference_normal,
             stats,
+            rest_crossings: Default::default(),
+            centre_index: Default::default(),
         })
+    }
+
+    /// The self-intersection audit of a deformed frame: counts the faces
+    /// that cross in `frame` but not in the rest mesh (the rest mesh's
+    /// crossings are found once and kept) and where they lie along the target,
+    /// into `frame.safety` (whose [`Safety::refused`] then accounts for them).
+    pub fn audit(&self, frame: &mut Deformed) {
+        let rest = self
+            .rest_crossings
+            .get_or_init(|| intersect::self_intersecting_faces(&self.rest, &self.triangles));
+        let now = intersect::self_intersecting_faces(&frame.positions, &self.triangles);
+        let new: Vec<usize> = (0..self.triangles.len())
+            .filter(|&f| now[f] && !rest[f])
+            .collect();
+        let n = frame.centerline.len();
+        let h = polyline::length(&frame.centerline) / (n - 1).max(1) as f64;
+        let spans: Vec<(usize, usize)> = new
+            .iter()
+            .map(|&f| {
+                let i = self.section_of_face(f);
+                (i, i)
+            })
+            .collect();
+        frame.safety.new_crossing_faces = Some(new.len());
+        frame.safety.crossing_ranges = crate::skeleton::section_ranges(spans, h, n);
+    }
+
+    /// The section nearest to a face's rest centroid (through its vertices' sweep parameters where fixed).
+    fn section_of_face(&self, f: usize) -> usize {
+        let index = self
+            .centre_index
+            .get_or_init(|| PointIndex::new(&self.skeleton.centerline));
+        let c = self.triangles[f]
+            .iter()
+            .fold(Vector3::zeros(), |a, &v| a + self.rest[v as usize].coords)
+            / 3.0;
+        index.nearest(&Point3::from(c)).map_or(0, |x| x.0)
     }
 
     /// The fixed vertices: each with its centerline parameter and offset.
@@ -371,6 +414,7 @@ impl Rig {
                 place(&canonical, p0, sk.tangents[0], self.reference_normal)
             }
         };
+        check_target_samples(&points, sk.length() * stretch, sk.stats.typical_radius)?;
         let tangents = if matches!(target, ResolvedTarget::Source) {
             sk.tangents.clone()
         } else {
@@ -411,15 +455,33 @@ impl Rig {
         stretch: f64,
     ) -> Result<Deformed, DeformError> {
         let (centerline, frames) = self.target_skeleton(target, twist, stretch)?;
+        let keeps_source = matches!(target, ResolvedTarget::Source) && stretch == 1.0;
+        Ok(self.deform_onto(centerline, frames, keeps_source))
+    }
+
+    /// Deform the mesh onto already sampled target centerline points and
+    /// frames (`#N` each, as [`Self::target_skeleton`] gives them), with the
+    /// fold check; `keeps_source` marks a frame that is the source's own
+    /// shape (never refused for folding).
+    pub fn deform_onto(
+        &self,
+        centerline: Vec<Point3<f64>>,
+        frames: Vec<Frame>,
+        keeps_source: bool,
+    ) -> Deformed {
         let motions = self.section_motions(&centerline, &frames);
-        let safety = safety::check(&self.skeleton, &centerline, &motions);
+        let mut safety = safety::check(&self.skeleton, &centerline, &motions, keeps_source);
         let positions = self.map_with_motions(&centerline, &motions);
-        Ok(Deformed {
+        safety.non_finite_vertices = positions
+            .iter()
+            .filter(|p| !p.coords.iter().all(|c| c.is_finite()))
+            .count();
+        Deformed {
             positions,
             centerline,
             frames,
             safety,
-        })
+        }
     }
 
     /// The rigid motion of every cross section for new centerline samples and
@@ -534,6 +596,51 @@ impl Rig {
         }
         out
     }
+}
+
+/// A sampled target the deformation cannot follow: a non-finite point,
+/// samples that collapse (a length or a bend radius far below the tube's
+/// radius), or a length that is not the one asked for.
+fn check_target_samples(
+    points: &[Point3<f64>],
+    length: f64,
+    radius: f64,
+) -> Result<(), DeformError> {
+    if let Some(i) = points
+        .iter()
+        .position(|p| !p.coords.iter().all(|c| c.is_finite()))
+    {
+        return Err(DeformError::Target(format!(
+            "the target curve is not finite (sample {i} of {})",
+            points.len()
+        )));
+    }
+    let n = points.len().max(2);
+    let h = length / (n - 1) as f64;
+    let scale = radius.max(1e-300);
+    if !(length.is_finite() && length > 1e-6 * scale && length < 1e9 * scale) {
+        return Err(DeformError::Target(format!(
+            "the target length {length:.3e} is out of reach for a tube of radius {radius:.3e}"
+        )));
+    }
+    // Consecutive samples must be about one spacing apart: a curve that
+    // bends with a radius far below the tube's (or overflows) collapses.
+    if let Some(i) = points
+        .windows(2)
+        .position(|w| !((w[1] - w[0]).norm() > 0.01 * h))
+    {
+        return Err(DeformError::Target(format!(
+            "the target curve degenerates at s = {:.4}: its samples collapse (a bend radius far below the tube radius?)",
+            i as f64 * h
+        )));
+    }
+    let got = polyline::length(points);
+    if (got - length).abs() > 0.05 * length {
+        return Err(DeformError::Target(format!(
+            "the target curve cannot be sampled at {n} points: their polyline is {got:.4e} long where {length:.4e} was asked for (it bends far more tightly than the spacing {h:.3e})"
+        )));
+    }
+    Ok(())
 }
 
 /// The rigid motion of one cross section: `x ↦ to + rotation·(x − from)`.

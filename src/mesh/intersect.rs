@@ -7,8 +7,12 @@
 //! condition adds no self-intersection, and
 //! [`new_self_intersecting_faces`] counts what a frame added.
 //!
-//! Broad phase: parry3d-f64's [`Bvh`] over the face bounding boxes, queried
-//! once per face, faces in parallel (rayon). Narrow phase, with margins so
+//! Broad phase: a uniform grid over the face bounding boxes (cells about
+//! the size of a typical face; every face listed in each cell its box
+//! overlaps, the lists sorted by cell, pairs of a cell tested once, in the
+//! cell holding the lower corner of their boxes' overlap), cells in parallel
+//! (rayon). It costs a sort of the faces, about linear in their number.
+//! Narrow phase, with margins so
 //! that touching, rounding and rigid motions never count:
 //! - faces that share an edge intersect only when folded back onto each
 //!   other (unit normals' dot below −0.99);
@@ -27,9 +31,6 @@
 //! the number of threads.
 
 use nalgebra::{Point3, Vector3};
-use parry3d_f64::bounding_volume::Aabb;
-use parry3d_f64::math::Vector as PVector;
-use parry3d_f64::partitioning::{Bvh, BvhBuildStrategy};
 use rayon::prelude::*;
 
 /// For each face, whether it crosses another face of the mesh (`#F` flags,
@@ -158,47 +159,152 @@ pub fn intersecting_pairs(positions: &[Point3<f64>], triangles: &[[u32; 3]]) -> 
             Face { p, n }
         })
         .collect();
-    let aabbs: Vec<Aabb> = faces
+    let flat = flat_stars(positions.len(), triangles, &faces);
+    let boxes: Vec<(Vector3<f64>, Vector3<f64>)> = faces
         .iter()
         .map(|f| {
-            let lo = f.p[0].inf(&f.p[1]).inf(&f.p[2]);
-            let hi = f.p[0].sup(&f.p[1]).sup(&f.p[2]);
-            Aabb::new(
-                PVector::new(lo.x, lo.y, lo.z),
-                PVector::new(hi.x, hi.y, hi.z),
+            (
+                f.p[0].inf(&f.p[1]).inf(&f.p[2]),
+                f.p[0].sup(&f.p[1]).sup(&f.p[2]),
             )
         })
         .collect();
-    let bvh = Bvh::from_leaves(BvhBuildStrategy::Binned, &aabbs);
-    (0..triangles.len())
+    // Cells twice the size of a typical face (the median of the boxes' largest side).
+    let mut sizes: Vec<f64> = boxes.iter().map(|(lo, hi)| (hi - lo).max()).collect();
+    let mid = sizes.len() / 2;
+    sizes.select_nth_unstable_by(mid, f64::total_cmp);
+    let cell = (2.0 * sizes[mid]).max(1e-9 * diag);
+    let origin = boxes
+        .iter()
+        .fold(Vector3::repeat(f64::INFINITY), |a, (lo, _)| a.inf(lo));
+    let coord = |x: f64, o: f64| ((x - o) / cell).floor() as i64;
+    let key = |c: [i64; 3]| -> u64 {
+        // 21 bits a coordinate (the grid is clamped to 2²¹ cells a side).
+        let m = (1u64 << 21) - 1;
+        ((c[0] as u64 & m) << 42) | ((c[1] as u64 & m) << 21) | (c[2] as u64 & m)
+    };
+    let cell_range = |(lo, hi): &(Vector3<f64>, Vector3<f64>)| -> ([i64; 3], [i64; 3]) {
+        let a = [0, 1, 2].map(|k| coord(lo[k], origin[k]).clamp(0, (1 << 21) - 1));
+        let b = [0, 1, 2].map(|k| coord(hi[k], origin[k]).clamp(0, (1 << 21) - 1));
+        (a, b)
+    };
+    // Each face's cell range; faces whose box spans more than 4 cells a side
+    // are few (slivers, caps) and are tested on their own below.
+    let ranges: Vec<([i64; 3], [i64; 3])> = boxes.par_iter().map(cell_range).collect();
+    let is_large = |f: usize| (0..3).any(|k| ranges[f].1[k] - ranges[f].0[k] >= 4);
+    let large: Vec<u32> = (0..faces.len())
+        .filter(|&f| faces[f].n != Vector3::zeros() && is_large(f))
+        .map(|f| f as u32)
+        .collect();
+    let mut entries: Vec<(u64, u32)> = (0..faces.len())
         .into_par_iter()
+        .filter(|&f| faces[f].n != Vector3::zeros() && !is_large(f))
         .flat_map_iter(|f| {
-            let tf = triangles[f];
-            let face = faces[f];
-            let mut hits: Vec<(u32, u32)> = Vec::new();
-            if face.n == Vector3::zeros() {
-                return hits;
+            let (a, z) = ranges[f];
+            (a[0]..=z[0]).flat_map(move |x| {
+                (a[1]..=z[1])
+                    .flat_map(move |y| (a[2]..=z[2]).map(move |w| (key([x, y, w]), f as u32)))
+            })
+        })
+        .collect();
+    entries.par_sort_unstable();
+    // Cell groups: start offsets of runs of equal keys.
+    let mut starts: Vec<usize> = Vec::new();
+    for i in 0..entries.len() {
+        if i == 0 || entries[i].0 != entries[i - 1].0 {
+            starts.push(i);
+        }
+    }
+    starts.push(entries.len());
+    let overlap = |f: usize, g: usize| -> bool {
+        let (a, b) = (&boxes[f], &boxes[g]);
+        (0..3).all(|k| a.0[k] <= b.1[k] && b.0[k] <= a.1[k])
+    };
+    let test = |f: usize, g: usize| -> bool {
+        let (tf, tg) = (triangles[f], triangles[g]);
+        let mut shared = 0;
+        let mut in_flat_star = false;
+        for v in tf {
+            if tg.contains(&v) {
+                shared += 1;
+                in_flat_star |= flat[v as usize];
             }
-            for g in bvh.intersect_aabb(&aabbs[f]) {
-                let gi = g as usize;
-                if gi <= f || faces[gi].n == Vector3::zeros() {
-                    continue;
-                }
-                let tg = triangles[gi];
-                let shared = tf.iter().filter(|v| tg.contains(v)).count();
-                let hit = match shared {
-                    0 | 1 => faces_cross(&face, &faces[gi]),
-                    2 => face.n.dot(&faces[gi].n) < FOLDED_BACK,
-                    _ => false, // the same three vertices: a duplicated face
-                };
-                if hit {
-                    hits.push((f as u32, g));
+        }
+        if in_flat_star {
+            // Both faces lie in a flat star: they meet only along their shared corner or edge.
+            return false;
+        }
+        match shared {
+            0 | 1 => faces_cross(&faces[f], &faces[g]),
+            2 => faces[f].n.dot(&faces[g].n) < FOLDED_BACK,
+            _ => false, // the same three vertices: a duplicated face
+        }
+    };
+    let mut pairs: Vec<(u32, u32)> = (0..starts.len() - 1)
+        .into_par_iter()
+        .flat_map_iter(|c| {
+            let group = &entries[starts[c]..starts[c + 1]];
+            let here = group[0].0;
+            let mut hits = Vec::new();
+            for (i, &(_, f)) in group.iter().enumerate() {
+                for &(_, g) in &group[i + 1..] {
+                    let (f, g) = (f.min(g) as usize, f.max(g) as usize);
+                    // Test the pair once: in the cell of its boxes' overlap's lower corner.
+                    let (af, ag) = (ranges[f].0, ranges[g].0);
+                    if key([af[0].max(ag[0]), af[1].max(ag[1]), af[2].max(ag[2])]) != here {
+                        continue;
+                    }
+                    if !overlap(f, g) {
+                        continue;
+                    }
+                    if test(f, g) {
+                        hits.push((f as u32, g as u32));
+                    }
                 }
             }
-            hits.sort_unstable();
             hits
         })
-        .collect()
+        .collect();
+    // Large faces: against the faces listed in the cells they span (or every
+    // face, if they span too many cells), and against each other.
+    let listed_in = |k: u64| -> &[(u64, u32)] {
+        let lo = entries.partition_point(|e| e.0 < k);
+        let hi = entries.partition_point(|e| e.0 <= k);
+        &entries[lo..hi]
+    };
+    let large_hits: Vec<(u32, u32)> = large
+        .par_iter()
+        .flat_map_iter(|&f| {
+            let f = f as usize;
+            let (a, z) = cell_range(&boxes[f]);
+            let cells: i64 = (0..3).map(|k| z[k] - a[k] + 1).product();
+            let mut near: Vec<usize> = Vec::new();
+            if cells <= 100_000 {
+                for x in a[0]..=z[0] {
+                    for y in a[1]..=z[1] {
+                        for w in a[2]..=z[2] {
+                            near.extend(listed_in(key([x, y, w])).iter().map(|e| e.1 as usize));
+                        }
+                    }
+                }
+                near.extend(large.iter().map(|&g| g as usize));
+            } else {
+                near.extend(0..faces.len());
+            }
+            near.sort_unstable();
+            near.dedup();
+            let faces = &faces;
+            near.into_iter()
+                .filter(|&g| g != f && faces[g].n != Vector3::zeros() && overlap(f, g))
+                .filter(|&g| test(f.min(g), f.max(g)))
+                .map(|g| (f.min(g) as u32, f.max(g) as u32))
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    pairs.extend(large_hits);
+    pairs.par_sort_unstable();
+    pairs.dedup();
+    pairs
 }
 
 fn diagonal(positions: &[Point3<f64>]) -> f64 {
@@ -209,6 +315,100 @@ fn diagonal(positions: &[Point3<f64>]) -> f64 {
         .iter()
         .fold((*first, *first), |(lo, hi), p| (lo.inf(p), hi.sup(p)));
     (hi - lo).norm()
+}
+
+/// For each vertex, whether its star (the faces around it) is flat enough
+/// that no two of its faces can cross: every face normal within 75° of the
+/// star's mean normal (so no two are folded back), and the faces' corner
+/// angles at the vertex, projected on the plane of that normal, winding
+/// once around it with one orientation (the star is a simple fan over that
+/// plane: its faces meet only at their shared corner and edges). Vertices
+/// on a boundary or a non-manifold edge, and faces with zero area, make the
+/// star not flat (their pairs are tested exactly).
+fn flat_stars(n_vertices: usize, triangles: &[[u32; 3]], faces: &[Face]) -> Vec<bool> {
+    let mut incident: Vec<u32> = vec![0; n_vertices + 1];
+    for t in triangles {
+        for &v in t {
+            incident[v as usize + 1] += 1;
+        }
+    }
+    for i in 0..n_vertices {
+        incident[i + 1] += incident[i];
+    }
+    let mut fill = incident.clone();
+    let mut star: Vec<u32> = vec![0; incident[n_vertices] as usize];
+    for (f, t) in triangles.iter().enumerate() {
+        for &v in t {
+            star[fill[v as usize] as usize] = f as u32;
+            fill[v as usize] += 1;
+        }
+    }
+    (0..n_vertices)
+        .into_par_iter()
+        .map(|v| {
+            let faces_here = &star[incident[v] as usize..incident[v + 1] as usize];
+            if faces_here.len() < 3 {
+                return false;
+            }
+            let mut mean = Vector3::zeros();
+            for &f in faces_here {
+                let n = faces[f as usize].n;
+                if n == Vector3::zeros() {
+                    return false;
+                }
+                mean += n;
+            }
+            let Some(mean) = mean.try_normalize(1e-12) else {
+                return false;
+            };
+            let (u, w) = {
+                let a = if mean.x.abs() < 0.9 {
+                    Vector3::x()
+                } else {
+                    Vector3::y()
+                };
+                let u = (a - mean * mean.dot(&a)).normalize();
+                (u, mean.cross(&u))
+            };
+            // Each face's turn at v in the plane, from its edge to b to its edge to c.
+            let mut total = 0.0;
+            let mut ends = [0u32; 64];
+            if faces_here.len() > 64 {
+                return false;
+            }
+            for (slot, &f) in faces_here.iter().enumerate() {
+                let face = faces[f as usize];
+                if face.n.dot(&mean) < 0.26 {
+                    return false;
+                }
+                let t = triangles[f as usize];
+                let k = t.iter().position(|&x| x as usize == v).unwrap_or(0);
+                let p = face.p[k];
+                let (eb, ec) = (face.p[(k + 1) % 3] - p, face.p[(k + 2) % 3] - p);
+                let (bx, by) = (eb.dot(&u), eb.dot(&w));
+                let (cx, cy) = (ec.dot(&u), ec.dot(&w));
+                let turn = (bx * cy - by * cx).atan2(bx * cx + by * cy);
+                if turn <= 0.0 {
+                    return false; // this face is flipped against the others in the plane
+                }
+                total += turn;
+                ends[slot] = t[(k + 1) % 3];
+            }
+            // A closed manifold fan: each face's far edge (to c) is the next one's near edge (to b).
+            let m = faces_here.len();
+            let closed = faces_here.iter().all(|&f| {
+                let t = triangles[f as usize];
+                let k = t.iter().position(|&x| x as usize == v).unwrap_or(0);
+                let c = t[(k + 2) % 3];
+                ends[..m].iter().filter(|&&b| b == c).count() == 1
+            }) && {
+                let mut sorted = ends;
+                sorted[..m].sort_unstable();
+                sorted[..m].windows(2).all(|p| p[0] != p[1])
+            };
+            closed && (total - std::f64::consts::TAU).abs() < 1e-6
+        })
+        .collect()
 }
 
 /// Normals of faces sharing an edge whose dot is below this are folded back onto each other.

@@ -30,7 +30,7 @@
 //! | `material` | `(roughness: 0.45, specular: 0.04, back_face: 0.7)` |
 //! | `image` | `(width: 640, height: 360, samples: 4, filter: Box \| Tent, background: (r,g,b,a), two_sided: true)` |
 //! | `overlay` | `(centerline: false, sections: 0, width: 1.5)`: draw the deformed centerline / every n-th section loop |
-//! | `outputs` | `(frame_meshes, morph, morph_normals, pc2, skeleton, images, exr, png, contact_sheet: true, self_intersections: false)` |
+//! | `outputs` | `(frame_meshes, morph, morph_normals, pc2, skeleton, images, exr, png, contact_sheet, self_intersections: true)` (the audit refuses a frame whose faces newly cross, unless `allow_folding: true`) |
 //! | `unfold` | `(opening: T, slit: LeastCurvature \| Degrees(a))`: slit the straightened tube open and unroll it (below; off) |
 //!
 //! A track is a number or `Keys([(frame, value), …], Step | Linear | Smooth | EaseInOut)`
@@ -100,7 +100,7 @@ use crate::curve::polyline;
 use crate::curve::target::{read_polyline_file, ResolvedTarget};
 use crate::curve::Target;
 use crate::deform::unfold::SlitChoice;
-use crate::deform::{safety, DeformError, Deformed, Rig, RigSettings};
+use crate::deform::{DeformError, Deformed, Rig, RigSettings};
 use crate::mesh::{LoadedMesh, MeshError};
 use crate::render::{self, Camera, ColorMode, LightRig, RenderSettings};
 use builtin::Builtin;
@@ -681,15 +681,7 @@ impl Scene {
             return rig.deform(resolved, &|a| twist_rad * a, params.stretch);
         }
         let (centerline, frames) = self.target_skeleton(rig, params)?;
-        let motions = rig.section_motions(&centerline, &frames);
-        let safety = safety::check(&rig.skeleton, &centerline, &motions);
-        let positions = rig.map_vertices(&centerline, &frames);
-        Ok(Deformed {
-            positions,
-            centerline,
-            frames,
-            safety,
-        })
+        Ok(rig.deform_onto(centerline, frames, false))
     }
 
     /// Render settings of the scene (lights, colour, image size, overlay

@@ -460,7 +460,8 @@ pub struct RawOutputs {
     pub png: bool,
     /// `<scene>_contact.png`.
     pub contact_sheet: bool,
-    /// Count faces that intersect in a frame but not at rest (costs time).
+    /// Audit every frame for faces that cross in it but not at rest; a frame
+    /// with such faces is refused unless the scene allows folding.
     pub self_intersections: bool,
 }
 
@@ -476,7 +477,7 @@ impl Default for RawOutputs {
             exr: true,
             png: true,
             contact_sheet: true,
-            self_intersections: false,
+            self_intersections: true,
         }
     }
 }

@@ -585,13 +585,22 @@ impl Prepared {
     fn frame(&self, k: usize, job: &Job) -> Result<FrameOut, SequenceError> {
         let scene = &self.scene;
         let t = Instant::now();
-        let (params, d) = self.deform_frame(k)?;
+        let (params, mut d) = self.deform_frame(k)?;
         let opened = self.opened(&params);
         let triangles = self.output_triangles();
         let mut timings = FrameTimings {
             deform: ms(t),
             ..FrameTimings::default()
         };
+        // The audit decides with the RCC whether the frame may be written.
+        let mut new_faces = None;
+        if let Some(rest) = &self.rest_intersections {
+            let t = Instant::now();
+            let count = intersect::new_self_intersecting_faces_from(rest, &d.positions, triangles);
+            d.safety.new_crossing_faces = Some(count);
+            new_faces = Some(count);
+            timings.self_intersection_audit = ms(t);
+        }
         let violates = d.safety.refused();
         let refused = violates && !scene.allow_folding;
         let name = &scene.name;
@@ -599,7 +608,6 @@ impl Prepared {
         let exr_path = frame_image_path(job.out_dir, name, k, "exr");
         let png_path = frame_image_path(job.out_dir, name, k, "png");
         let mut thumbnail = None;
-        let mut new_faces = None;
         if refused {
             for p in [&mesh_path, &exr_path, &png_path] {
                 if p.exists() {
@@ -613,15 +621,6 @@ impl Prepared {
                 write_atomic(&mesh_path, &bytes).map_err(io_err(&mesh_path))?;
             }
             timings.write = ms(t);
-            if let Some(rest) = &self.rest_intersections {
-                let t = Instant::now();
-                new_faces = Some(intersect::new_self_intersecting_faces_from(
-                    rest,
-                    &d.positions,
-                    triangles,
-                ));
-                timings.self_intersection_audit = ms(t);
-            }
             if job.images {
                 let t = Instant::now();
                 let own;

@@ -115,9 +115,12 @@ fn farthest(dist: &[f64], members: &[usize]) -> Option<usize> {
 
 /// Find the two ends of the tube whose vertices are `members`.
 ///
-/// `loops` are the tube's boundary loops; a loop counts as an open end when
-/// its perimeter is at least a quarter of the largest loop's and the
-/// geodesic extremity lies on or next to it.
+/// The ends are the extremities of a geodesic double sweep (edge-graph
+/// distance). An extremity on or next to a boundary loop — within a quarter
+/// of the loop's perimeter along the surface — is an open end, represented
+/// by that loop's centroid, provided the loop's perimeter is at least a
+/// quarter of the largest loop's. Small holes elsewhere on the surface
+/// (topological noise in scans) are not ends.
 pub fn find_ends(
     positions: &[Point3<f64>],
     adj: &Adjacency,
@@ -129,13 +132,11 @@ pub fn find_ends(
             .map(|i| (positions[l[(i + 1) % l.len()] as usize] - positions[l[i] as usize]).norm())
             .sum()
     };
-    let mut big: Vec<(f64, &Vec<u32>)> = loops.iter().map(|l| (perimeter(l), l)).collect();
-    big.sort_by(|a, b| b.0.total_cmp(&a.0));
-    let largest = big.first().map_or(0.0, |b| b.0);
-    let big: Vec<&Vec<u32>> = big
+    let largest = loops.iter().map(perimeter).fold(0.0, f64::max);
+    let big: Vec<(&Vec<u32>, f64)> = loops
         .iter()
-        .filter(|(p, _)| *p >= 0.25 * largest && *p > 0.0)
-        .map(|(_, l)| *l)
+        .map(|l| (l, perimeter(l)))
+        .filter(|(l, p)| l.len() >= 3 && *p >= 0.25 * largest && *p > 0.0)
         .collect();
     let centroid = |l: &Vec<u32>| -> Point3<f64> {
         let s = l
@@ -143,39 +144,10 @@ pub fn find_ends(
             .fold(Vector3::zeros(), |a, &v| a + positions[v as usize].coords);
         Point3::from(s / l.len() as f64)
     };
-    let open_end = |l: &Vec<u32>| TubeEnd {
-        point: centroid(l),
-        open: true,
-    };
-    if big.len() >= 2 {
-        // Two open ends: the two largest loops, the one with the smaller vertex index first
-        // (the order is then independent of coordinates).
-        let (a, b) = (big[0], big[1]);
-        let min = |l: &Vec<u32>| l.iter().copied().min().unwrap_or(u32::MAX);
-        return Ok(if min(a) <= min(b) {
-            [open_end(a), open_end(b)]
-        } else {
-            [open_end(b), open_end(a)]
-        });
-    }
     let start = members
         .first()
         .copied()
         .ok_or_else(|| SkeletonError::NotATube("the mesh has no vertices".into()))?;
-    if big.len() == 1 {
-        let sources: Vec<usize> = big[0].iter().map(|&v| v as usize).collect();
-        let d = geodesic_distances(positions, adj, &sources);
-        let far = farthest(&d, members).ok_or_else(|| {
-            SkeletonError::NotATube("the open end reaches no other vertex".into())
-        })?;
-        return Ok([
-            open_end(big[0]),
-            TubeEnd {
-                point: positions[far],
-                open: false,
-            },
-        ]);
-    }
     let d0 = geodesic_distances(positions, adj, &[start]);
     let a = farthest(&d0, members).unwrap_or(start);
     let da = geodesic_distances(positions, adj, &[a]);
@@ -185,17 +157,63 @@ pub fn find_ends(
             "the surface has no two distinct extremities".into(),
         ));
     }
-    let (a, b) = (a.min(b), a.max(b));
-    Ok([
-        TubeEnd {
-            point: positions[a],
+    let db = geodesic_distances(positions, adj, &[b]);
+    // The big loop at an extremity, if any (the nearest along the surface).
+    let loop_at = |dist: &[f64]| -> Option<&Vec<u32>> {
+        big.iter()
+            .map(|(l, p)| {
+                let d = l
+                    .iter()
+                    .map(|&v| dist[v as usize])
+                    .fold(f64::INFINITY, f64::min);
+                (*l, d, *p)
+            })
+            .filter(|(_, d, p)| *d <= 0.25 * p)
+            .min_by(|x, y| x.1.total_cmp(&y.1))
+            .map(|(l, _, _)| l)
+    };
+    let end_at = |v: usize, dist: &[f64]| match loop_at(dist) {
+        Some(l) => TubeEnd {
+            point: centroid(l),
+            open: true,
+        },
+        None => TubeEnd {
+            point: positions[v],
             open: false,
         },
-        TubeEnd {
-            point: positions[b],
-            open: false,
-        },
-    ])
+    };
+    let (ea, eb) = (end_at(a, &da), end_at(b, &db));
+    if std::env::var_os("TUBEMORPH_DEBUG").is_some() {
+        eprintln!(
+            "ends: {a} {:?} open {} and {b} {:?} open {}, geodesic {:.3}, {} big loops",
+            ea.point,
+            ea.open,
+            eb.point,
+            eb.open,
+            da[b],
+            big.len()
+        );
+    }
+    if (ea.point - eb.point).norm() == 0.0 {
+        return Err(SkeletonError::NotATube(
+            "both extremities of the surface lie on the same boundary loop".into(),
+        ));
+    }
+    // A stable order, independent of where the sweep started: the end at the smaller vertex index first.
+    let key = |e: &TubeEnd, v: usize, dist: &[f64]| {
+        if e.open {
+            loop_at(dist)
+                .and_then(|l| l.iter().copied().min())
+                .unwrap_or(v as u32) as usize
+        } else {
+            v
+        }
+    };
+    Ok(if key(&ea, a, &da) <= key(&eb, b, &db) {
+        [ea, eb]
+    } else {
+        [eb, ea]
+    })
 }
 
 /// Coarse axis: centroids of vertex bins along geodesic distance from the vertex nearest `end`.

@@ -84,6 +84,16 @@ pub struct SkeletonStats {
     pub interpolated_sections: usize,
     /// Neighbouring sections whose loops intersect inside the tube (checked geometrically).
     pub intersecting_neighbour_pairs: usize,
+    /// Pairs of sections up to [`smoothing::CROSSING_WINDOW`] apart whose
+    /// loops intersect inside the tube (exact disc–disc test), after
+    /// Algorithm 1 and interpolation: where the tube cannot be swept by
+    /// non-crossing planes (a sac much wider than its neighbours).
+    pub crossing_section_pairs: usize,
+    /// Arc-length ranges `[start, end]` of the centerline spanned by those pairs, merged.
+    pub crossing_ranges: Vec<(f64, f64)>,
+    /// Those pairs `(i, j)`, `i < j`, sorted.
+    #[serde(skip)]
+    pub crossing_pairs: Vec<(usize, usize)>,
     /// Sections whose plane cut no loop around the centerline.
     pub empty_sections: usize,
     /// Vertices in the tube (largest component) and in other components.
@@ -315,6 +325,10 @@ pub fn extract_skeleton(
     stats.smoothing_iterations = m.iterations;
     stats.interpolated_sections = m.interpolated;
     stats.intersecting_neighbour_pairs = m.intersecting_pairs;
+    stats.crossing_section_pairs = m.crossing_pairs.len();
+    let h_sections = polyline::length(&ctl) / (n - 1) as f64;
+    stats.crossing_ranges = section_ranges(m.crossing_pairs.clone(), h_sections, n);
+    stats.crossing_pairs = m.crossing_pairs;
     stats.empty_sections = sections.iter().filter(|s| s.loop_points.len() < 3).count();
     stats.timings_ms.push(("sections_and_rcc".into(), ms(t)));
     if std::env::var_os("TUBEMORPH_DEBUG").is_some() {
@@ -355,6 +369,24 @@ pub fn extract_skeleton(
         in_tube,
         stats,
     })
+}
+
+/// Merge index ranges `[i − ½, j + ½]` (in sections, spacing `h`, `n` sections) into arc-length ranges.
+pub fn section_ranges(mut spans: Vec<(usize, usize)>, h: f64, n: usize) -> Vec<(f64, f64)> {
+    spans.sort_unstable();
+    let end = h * n.saturating_sub(1) as f64;
+    let mut out: Vec<(f64, f64)> = Vec::new();
+    for (i, j) in spans {
+        let (a, b) = (
+            ((i as f64) - 0.5).max(0.0) * h,
+            ((j as f64 + 0.5) * h).min(end),
+        );
+        match out.last_mut() {
+            Some(last) if a <= last.1 + 1e-12 => last.1 = last.1.max(b),
+            _ => out.push((a, b)),
+        }
+    }
+    out
 }
 
 /// How a tube end closes: an open end is the plane of its boundary loop

@@ -105,25 +105,40 @@ pub fn converge(
         // the centres must not tilt the planes).
         let sigma_t = (0.25 * radius / h).max(1.0);
         let tangents = polyline::tangents(&gaussian(&pts, sigma_t));
+        let debug = std::env::var_os("TUBEMORPH_DEBUG").is_some();
+        let (no_loop, outside) = (
+            std::sync::atomic::AtomicUsize::new(0),
+            std::sync::atomic::AtomicUsize::new(0),
+        );
         let found: Vec<(Option<Cut>, Vec<[u32; 2]>)> = (0..n)
             .into_par_iter()
             .map(|i| {
-                let local = ctx.reach[i] / 2.5;
+                let local = ();
                 // Walk from this section's previous loop; cut afresh when that fails.
                 let l = Some(&previous[i])
                     .filter(|e| !e.is_empty())
                     .and_then(|e| ctx.cutter.walk(&pts[i], &tangents[i], e))
                     .or_else(|| ctx.cutter.section(&pts[i], &tangents[i], ctx.reach[i]));
                 let Some(l) = l else {
+                    if debug {
+                        no_loop.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                    }
                     return (None, Vec::new());
                 };
                 if !l.contains_center || l.points.len() < 3 {
+                    if debug {
+                        outside.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                    }
                     return (None, Vec::new());
                 }
                 let c = loop_centroid(&l.points, &tangents[i]);
-                let cut = ((c - pts[i]).norm() < 0.75 * local).then_some(Cut {
+                let rho = (l.area / std::f64::consts::PI).sqrt();
+                let _ = local;
+                // A centroid within ¾ of the loop's own radius (the medial
+                // radii can be far off on scans, so they are no measure here).
+                let cut = ((c - pts[i]).norm() < 0.75 * rho).then_some(Cut {
                     centroid: c,
-                    radius: (l.area / std::f64::consts::PI).sqrt(),
+                    radius: rho,
                     on_cap: ctx.cutter.parallel_fraction(&l, &tangents[i]) > 0.02,
                     offset: (c - pts[i]).norm(),
                 });
@@ -134,6 +149,18 @@ pub fn converge(
         previous = edges;
         let cuts = consistent_cuts(cuts, h, radius);
         let trusted = trusted_range(&cuts, h, radius);
+        // Too few sound cuts to say where the centre is: keep the curve as it is.
+        let sound = (trusted.0..=trusted.1)
+            .filter(|&i| cuts[i].is_some())
+            .count();
+        if 2 * sound < n {
+            stats.residual = f64::NAN;
+            return if best.0.is_finite() {
+                (best.1, stats)
+            } else {
+                (pts, stats)
+            };
+        }
         // How far the curve is from its own centroids (trusted cuts), before this iteration's move.
         let (sum, count) = (trusted.0..=trusted.1)
             .filter_map(|i| cuts[i].map(|c| c.offset))
@@ -224,7 +251,10 @@ pub fn converge(
             let capped: Vec<usize> = (0..n)
                 .filter(|&i| cuts[i].is_some_and(|c| c.on_cap))
                 .collect();
-            eprintln!("on cap: {capped:?}");
+            eprintln!(
+                "on cap: {capped:?}; no loop {:?}, not around the point {:?}",
+                no_loop, outside
+            );
             eprintln!(
                 "recentre {}: moved {:.2e} r at {worst}, residual {residual:.2e} r, valid cuts {valid}/{n}, trusted {:?}",
                 stats.iterations, stats.last_move, trusted

@@ -29,8 +29,14 @@ pub struct ModificationStats {
     pub violating_after: usize,
     pub iterations: usize,
     pub interpolated: usize,
+    /// Neighbouring sections whose loops intersect inside the tube.
     pub intersecting_pairs: usize,
+    /// Every pair of sections up to [`CROSSING_WINDOW`] apart whose loops intersect inside the tube.
+    pub crossing_pairs: Vec<(usize, usize)>,
 }
+
+/// How far apart (in sections) two sections are checked for crossing.
+pub const CROSSING_WINDOW: usize = 8;
 
 /// Everything the cut needs besides the plane.
 pub struct CutContext<'a> {
@@ -161,28 +167,6 @@ where
         .collect()
 }
 
-/// Resample each maximal run of `true` in `window` (its two outer neighbours
-/// held fixed) uniformly in its own arc length, keeping its point count.
-fn respace_windows(ctl: &mut [Point3<f64>], window: &[bool]) {
-    let n = ctl.len();
-    let mut i = 0;
-    while i < n {
-        if !window[i] {
-            i += 1;
-            continue;
-        }
-        let lo = i.saturating_sub(1);
-        while i < n && window[i] {
-            i += 1;
-        }
-        let hi = i.min(n - 1);
-        if hi > lo + 1 {
-            let fresh = polyline::resample_uniform(&ctl[lo..=hi], hi - lo + 1);
-            ctl[lo..=hi].copy_from_slice(&fresh);
-        }
-    }
-}
-
 /// Blend weights: 1 on violating samples, falling off as a Gaussian of
 /// width `falloff` samples with the distance to the nearest one (0 past 3σ).
 fn taper(bad: &[bool], falloff: f64) -> Vec<f64> {
@@ -243,7 +227,6 @@ pub fn modify_centerline(
     stats.violating_before = violating(&sections).len();
     let h = polyline::length(&ctl) / (n - 1).max(1) as f64;
     let sigma = (0.25 * typical_radius / h).max(1.0);
-    let reach = (3.0 * sigma).ceil() as usize;
     // Stage 1: local smoothing and outward push.
     while stats.iterations < max_iterations {
         let bad = violating(&sections);
@@ -263,7 +246,6 @@ pub fn modify_centerline(
         for &i in &bad {
             bad_mask[i] = true;
         }
-        let window = dilate(&bad_mask, 2 * reach);
         let blend = taper(&bad_mask, 2.0 * sigma);
         let coords: Vec<Vector3<f64>> = ctl.iter().map(|p| p.coords).collect();
         let smoothed: Vec<Point3<f64>> = smooth_masked(&coords, &blend, sigma)
@@ -287,50 +269,34 @@ pub fn modify_centerline(
         // Smoothing bunches points toward corners: respace the whole curve
         // uniformly and recut every section (walked from its last loop, so
         // this costs the loops' length).
-        let _ = &window;
         ctl = polyline::resample_uniform(&ctl, n);
         cut_sections(&ctl, ctx, &mut sections, None);
         stats.iterations += 1;
     }
     // Stage 2: interpolate the planes that still violate, then widen until neighbours are disjoint.
     let tangents = polyline::tangents(&ctl);
-    if std::env::var_os("TUBEMORPH_DEBUG").is_some() {
-        let (k, _) = polyline::curvature(&ctl);
-        for i in intersecting_pairs(&sections) {
-            let (a, b) = (&sections[i], &sections[i + 1]);
-            let ang = a.normal.dot(&b.normal).clamp(-1.0, 1.0).acos();
-            let ext = |s: &CrossSection| {
-                s.loop_points
-                    .iter()
-                    .map(|p| (p - s.center).norm())
-                    .fold(0.0, f64::max)
-            };
-            eprintln!(
-                "pair {i}: rcc {:.2} {:.2}, κ {:.4} {:.4}, angle/h {:.4}, extents {:.2} {:.2}, loop sizes {} {}",
-                a.rcc, b.rcc, k[i], k[i + 1], ang / polyline::length(&ctl[i..=i + 1]), ext(a), ext(b),
-                a.loop_points.len(), b.loop_points.len()
-            );
-        }
-    }
     let mut marked: Vec<bool> = sections.iter().map(|s| s.rcc >= 1.0).collect();
     for _round in 0..12 {
         interpolate_marked(&ctl, &tangents, &marked, ctx, &mut sections);
-        let pairs = intersecting_pairs(&sections);
-        stats.intersecting_pairs = pairs.len();
+        let pairs = crossing_pairs(&sections, CROSSING_WINDOW);
         if pairs.is_empty() || marked.iter().all(|&m| m) {
             break;
         }
-        for i in pairs {
-            marked[i] = true;
-            marked[i + 1] = true;
+        for (i, j) in pairs {
+            for m in &mut marked[i..=j] {
+                *m = true;
+            }
         }
         marked = dilate(&marked, 1);
     }
     stats.interpolated = sections.iter().filter(|s| s.interpolated).count();
+    let pairs = crossing_pairs(&sections, CROSSING_WINDOW);
+    stats.intersecting_pairs = pairs.iter().filter(|(i, j)| j - i == 1).count();
+    stats.crossing_pairs = pairs.clone();
     let mut in_pair = vec![false; n];
-    for i in intersecting_pairs(&sections) {
+    for (i, j) in pairs {
         in_pair[i] = true;
-        in_pair[i + 1] = true;
+        in_pair[j] = true;
     }
     stats.violating_after = (0..n)
         .filter(|&i| in_pair[i] || (!sections[i].interpolated && sections[i].rcc >= 1.0))
@@ -415,20 +381,29 @@ pub fn slerp_dir(a: &Vector3<f64>, b: &Vector3<f64>, w: f64) -> Vector3<f64> {
     }
 }
 
-/// Indices `i` such that sections `i` and `i + 1` intersect inside the tube.
-pub fn intersecting_pairs(sections: &[CrossSection]) -> Vec<usize> {
-    (0..sections.len().saturating_sub(1))
+/// Pairs `(i, j)`, `i < j ≤ i + window`, of sections whose loops intersect
+/// inside the tube (their planes meet within both enclosed regions: the
+/// exact disc–disc test of [`loops_intersect`]), sorted.
+pub fn crossing_pairs(sections: &[CrossSection], window: usize) -> Vec<(usize, usize)> {
+    let n = sections.len();
+    let mut pairs: Vec<(usize, usize)> = (0..n.saturating_sub(1))
         .into_par_iter()
-        .filter(|&i| {
-            let (a, b) = (&sections[i], &sections[i + 1]);
-            loops_intersect(
-                &a.loop_points,
-                &a.center,
-                &a.normal,
-                &b.loop_points,
-                &b.center,
-                &b.normal,
-            )
+        .flat_map_iter(|i| {
+            let a = &sections[i];
+            (i + 1..(i + window + 1).min(n)).filter_map(move |j| {
+                let b = &sections[j];
+                loops_intersect(
+                    &a.loop_points,
+                    &a.center,
+                    &a.normal,
+                    &b.loop_points,
+                    &b.center,
+                    &b.normal,
+                )
+                .then_some((i, j))
+            })
         })
-        .collect()
+        .collect();
+    pairs.sort_unstable();
+    pairs
 }
