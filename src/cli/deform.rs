@@ -2,7 +2,9 @@
 //! [--stretch F] [--report R.json] [--allow-folding]`: the input's vertices
 //! in the same order and the same faces, bent onto the target curve.
 
-use super::report::{load_with_warnings, skeleton_report, timings, write_report, SkeletonOpts};
+use super::report::{
+    load_with_warnings, skeleton_report, timings, warn_sections, write_report, SkeletonOpts,
+};
 use super::EXIT_REFUSED;
 use anyhow::Context;
 use serde_json::{json, Value};
@@ -11,7 +13,7 @@ use std::process::ExitCode;
 use std::time::Instant;
 use tubemorph::curve::Target;
 use tubemorph::deform::{Rig, RigSettings};
-use tubemorph::mesh::write_mesh;
+use tubemorph::mesh::{write_surface, Surface};
 
 #[derive(clap::Args, Debug)]
 pub struct DeformArgs {
@@ -55,16 +57,18 @@ pub fn run(args: &DeformArgs) -> anyhow::Result<ExitCode> {
     let target = target
         .load_files(Path::new("."))
         .map_err(anyhow::Error::msg)?;
-    let t = Instant::now();
-    let (loaded, mesh_report) = load_with_warnings(&args.mesh)?;
-    let load_ms = t.elapsed().as_secs_f64() * 1e3;
     let settings = RigSettings {
         skeleton: args.skeleton.settings()?,
         ..Default::default()
     };
     let t = Instant::now();
-    let rig = Rig::build(&loaded.mesh, &settings)
+    let (mut loaded, mesh_report, weld) =
+        load_with_warnings(&args.mesh, args.skeleton.weld_tolerance)?;
+    let load_ms = t.elapsed().as_secs_f64() * 1e3;
+    let t = Instant::now();
+    let rig = Rig::from_weld(weld, &settings, t)
         .with_context(|| format!("building the rig of {}", args.mesh.display()))?;
+    warn_sections(&args.mesh, &rig.skeleton);
     let rig_ms = t.elapsed().as_secs_f64() * 1e3;
     let twist_rad = args.twist.to_radians();
     let twist = move |a: f64| twist_rad * a;
@@ -87,7 +91,8 @@ pub fn run(args: &DeformArgs) -> anyhow::Result<ExitCode> {
     let mut write_ms = 0.0;
     if !refused || args.allow_folding {
         let t = Instant::now();
-        write_mesh(&args.out, &loaded.mesh, &frame.positions)?;
+        let surface = Surface::welded(rig.weld(), std::mem::take(&mut loaded.attributes));
+        write_surface(&args.out, &surface, &frame.positions)?;
         write_ms = t.elapsed().as_secs_f64() * 1e3;
     }
     if let Some(path) = &args.report {

@@ -20,6 +20,10 @@ pub mod rcc;
 pub mod recentre;
 pub mod sections;
 pub mod smoothing;
+pub mod verdict;
+mod welded;
+
+pub use welded::{extract_skeleton, weld_settings};
 
 use crate::curve::frames::{any_perpendicular, rotation_minimizing_frames, Frame};
 use crate::curve::polyline;
@@ -73,6 +77,10 @@ pub struct SkeletonSettings {
     pub centerline: Option<Vec<Point3<f64>>>,
     /// Maximum smoothing iterations of Algorithm 1 (default [`DEFAULT_SMOOTHING_ITERATIONS`]).
     pub max_iterations: Option<usize>,
+    /// Vertices closer than this fraction of the bounding-box diagonal are
+    /// welded into one (default [`crate::mesh::weld::DEFAULT_WELD_TOLERANCE`]:
+    /// exact equality plus rounding noise); see [`crate::mesh::weld`].
+    pub weld_tolerance: Option<f64>,
 }
 
 /// Counts and timings of the extraction, for reports.
@@ -96,6 +104,11 @@ pub struct SkeletonStats {
     pub crossing_pairs: Vec<(usize, usize)>,
     /// Sections whose plane cut no loop around the centerline.
     pub empty_sections: usize,
+    /// Sections whose loop does not wind around the centerline point (a
+    /// capped end's first and last excepted).
+    pub missing_sections: usize,
+    /// Sections re-cut by [`verdict::recover`].
+    pub recovered_sections: usize,
     /// Vertices in the tube (largest component) and in other components.
     pub tube_vertices: usize,
     pub other_component_vertices: usize,
@@ -144,12 +157,13 @@ fn ms(t: Instant) -> f64 {
     t.elapsed().as_secs_f64() * 1e3
 }
 
-/// Extract the skeleton of the tube in `mesh` (its largest connected component).
+/// The skeleton of the tube in `mesh` used as it is, without welding:
+/// [`extract_skeleton`] welds first, and calls this on the welded mesh.
+/// Vertex ids in the result (`in_tube`, `loop_edges`) are `mesh`'s.
 ///
 /// # Errors
-/// [`SkeletonError::NotATube`] when no centerline joins two ends through the
-/// inside; [`SkeletonError::Input`] for unusable settings.
-pub fn extract_skeleton(
+/// As [`extract_skeleton`].
+pub fn extract_skeleton_of_welded(
     mesh: &TriMesh,
     settings: &SkeletonSettings,
 ) -> Result<Skeleton, SkeletonError> {
@@ -357,7 +371,7 @@ pub fn extract_skeleton(
             *p += origin;
         }
     }
-    Ok(Skeleton {
+    let mut skeleton = Skeleton {
         centerline: ctl,
         initial_centerline,
         tangents,
@@ -368,7 +382,9 @@ pub fn extract_skeleton(
         spacing,
         in_tube,
         stats,
-    })
+    };
+    verdict::check(mesh, &mut skeleton)?;
+    Ok(skeleton)
 }
 
 /// Merge index ranges `[i − ½, j + ½]` (in sections, spacing `h`, `n` sections) into arc-length ranges.
