@@ -16,7 +16,11 @@ fn main() {
     let target = args.next().unwrap_or_else(|| "Line()".into());
     let loaded = load_mesh(Path::new(&path)).expect("mesh");
     let mesh = &loaded.mesh;
-    let rig = Rig::build(mesh, &RigSettings::default()).expect("rig");
+    let mut settings = RigSettings::default();
+    settings.skeleton.sections = std::env::var("TM_SECTIONS")
+        .ok()
+        .and_then(|s| s.parse().ok());
+    let rig = Rig::build(mesh, &settings).expect("rig");
     let sk = &rig.skeleton;
     let s = &sk.stats;
     println!(

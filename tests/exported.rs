@@ -539,6 +539,7 @@ fn ply_and_obj_texture_coordinates_and_colours_round_trip() {
             .collect(),
         frames: Vec::new(),
         around: 12,
+        sweep: Vec::new(),
     });
     let mut attributes = e.attributes.clone();
     attributes.materials = None;
@@ -771,7 +772,7 @@ fn cli_dirty_obj_skeleton_and_weld_tolerance() {
     assert!((length - clean).abs() < 0.05 * clean, "{length} vs {clean}");
 
     // A seam whose copies are 1e-7 of the diagonal apart is torn at the
-    // default tolerance: one line, exit 1, naming the sections and the way out.
+    // default tolerance: one line, exit 1, saying why and the way out.
     let mut e = exported_tube(&procedural::arc_tube(0.5, 4.0, 2.0, 16, 80, false));
     let diag = e.mesh.diagonal();
     let around = 16;
@@ -792,7 +793,7 @@ fn cli_dirty_obj_skeleton_and_weld_tolerance() {
         1
     );
     assert!(
-        err.contains("torn.obj") && err.contains("sections") && err.contains("--weld-tolerance"),
+        err.contains("torn.obj") && err.contains("cut open") && err.contains("--weld-tolerance"),
         "{err}"
     );
     assert!(!err.contains("panicked"));

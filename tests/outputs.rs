@@ -422,7 +422,7 @@ fn tube_folded_onto_itself_counts() {
 }
 
 #[test]
-fn adjacent_faces_never_count() {
+fn adjacent_faces_count_only_when_folded_back() {
     // A crumpled fan: every face shares the hub vertex, and they cross wildly.
     let mut p = vec![Point3::origin()];
     for i in 0..40 {
@@ -435,7 +435,8 @@ fn adjacent_faces_never_count() {
     }
     let t: Vec<[u32; 3]> = (1..40).map(|i| [0, i, i + 1]).collect();
     assert_eq!(count_self_intersecting_faces(&p, &t), 0);
-    // A strip folded flat onto itself: neighbours share edges and coincide.
+    // A strip folded flat onto itself: two faces sharing an edge, folded
+    // back onto each other, cross (the reversed copy of a face does not).
     let p = vec![
         Point3::new(0.0, 0.0, 0.0),
         Point3::new(1.0, 0.0, 0.0),
@@ -444,7 +445,7 @@ fn adjacent_faces_never_count() {
     ];
     assert_eq!(
         count_self_intersecting_faces(&p, &[[0, 1, 2], [1, 2, 3], [2, 1, 0]]),
-        0
+        2
     );
 }
 

@@ -513,7 +513,8 @@ fn report_lists_parameters_rcc_and_timings_per_frame() {
         assert_eq!(f["refused"], false);
         assert!(f["worst_rcc"].as_f64().unwrap() < 1.0);
         assert!(f["timings_ms"]["deform"].as_f64().unwrap() >= 0.0);
-        assert!(f["new_self_intersecting_faces"].is_null());
+        // Audited by default: none of these frames makes faces cross.
+        assert_eq!(f["new_self_intersecting_faces"], 0);
     }
     assert_eq!(frames[0]["target"]["Helix"]["radius"], 12.0);
     assert_eq!(frames[23]["target"]["Helix"]["radius"], 2.0);

@@ -347,9 +347,9 @@ impl Rig {
     /// crossings are found once and kept) and where they lie along the target,
     /// into `frame.safety` (whose [`Safety::refused`] then accounts for them).
     pub fn audit(&self, frame: &mut Deformed) {
-        let rest = self
-            .rest_crossings
-            .get_or_init(|| intersect::self_intersecting_faces(&self.weld.mesh.positions, &self.weld.mesh.triangles));
+        let rest = self.rest_crossings.get_or_init(|| {
+            intersect::self_intersecting_faces(&self.weld.mesh.positions, &self.weld.mesh.triangles)
+        });
         // On the welded surface: seam copies are one vertex there.
         let welded = self.weld.compress(&frame.positions);
         let now = intersect::self_intersecting_faces(&welded, &self.weld.mesh.triangles);
@@ -376,7 +376,9 @@ impl Rig {
             .get_or_init(|| PointIndex::new(&self.skeleton.centerline));
         let c = self.weld.mesh.triangles[f]
             .iter()
-            .fold(Vector3::zeros(), |a, &v| a + self.weld.mesh.positions[v as usize].coords)
+            .fold(Vector3::zeros(), |a, &v| {
+                a + self.weld.mesh.positions[v as usize].coords
+            })
             / 3.0;
         index.nearest(&Point3::from(c)).map_or(0, |x| x.0)
     }

@@ -80,9 +80,13 @@ impl Safety {
             ));
         }
         if let Some(n) = self.new_crossing_faces.filter(|&n| n > 0) {
+            let at = if self.crossing_ranges.is_empty() {
+                String::new()
+            } else {
+                format!(", at {}", ranges(&self.crossing_ranges))
+            };
             parts.push(format!(
-                "{n} faces would cross that do not cross in the input, at {}",
-                ranges(&self.crossing_ranges)
+                "{n} faces would cross that do not cross in the input{at}"
             ));
         }
         if parts.is_empty() {

@@ -22,6 +22,8 @@
 //!   edge through the shared corner can only touch there, but the opposite
 //!   edge can pierce the other face.
 //!
+//! Corners at exactly the same position count as one (a seam's copies, a
+//! slit's two lips), so faces meeting there are neighbours, not crossings.
 //! The margins are relative, so the result does not change when the mesh is
 //! scaled or moved; coplanar overlaps (duplicated faces) are not crossings.
 //! This is the count an independent audit makes (it agrees with MeshLab's
@@ -159,6 +161,14 @@ pub fn intersecting_pairs(positions: &[Point3<f64>], triangles: &[[u32; 3]]) -> 
             Face { p, n }
         })
         .collect();
+    // Corners at the same position are the same corner (seam copies, the
+    // two lips of a slit): faces meeting there share it.
+    let same = same_position_classes(positions);
+    let welded: Vec<[u32; 3]> = triangles
+        .iter()
+        .map(|t| t.map(|v| same[v as usize]))
+        .collect();
+    let triangles = &welded[..];
     let flat = flat_stars(positions.len(), triangles, &faces);
     let boxes: Vec<(Vector3<f64>, Vector3<f64>)> = faces
         .iter()
@@ -315,6 +325,21 @@ fn diagonal(positions: &[Point3<f64>]) -> f64 {
         .iter()
         .fold((*first, *first), |(lo, hi), p| (lo.inf(p), hi.sup(p)));
     (hi - lo).norm()
+}
+
+/// For each vertex, the first vertex at exactly its position (−0 = +0).
+fn same_position_classes(positions: &[Point3<f64>]) -> Vec<u32> {
+    let key = |p: &Point3<f64>| p.coords.map(|c| if c == 0.0 { 0u64 } else { c.to_bits() });
+    let mut first: std::collections::HashMap<[u64; 3], u32> =
+        std::collections::HashMap::with_capacity(positions.len());
+    positions
+        .iter()
+        .enumerate()
+        .map(|(v, p)| {
+            let k = key(p);
+            *first.entry([k[0], k[1], k[2]]).or_insert(v as u32)
+        })
+        .collect()
 }
 
 /// For each vertex, whether its star (the faces around it) is flat enough

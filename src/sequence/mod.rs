@@ -621,9 +621,15 @@ impl Prepared {
         let mut new_faces = None;
         if let Some(rest) = &self.rest_intersections {
             let t = Instant::now();
-            let count = intersect::new_self_intersecting_faces_from(rest, &d.positions, triangles);
-            d.safety.new_crossing_faces = Some(count);
-            new_faces = Some(count);
+            if self.slit.is_none() {
+                // The rig's audit: on the welded surface, with where along the tube.
+                self.rig.audit(&mut d);
+            } else {
+                let count =
+                    intersect::new_self_intersecting_faces_from(rest, &d.positions, triangles);
+                d.safety.new_crossing_faces = Some(count);
+            }
+            new_faces = d.safety.new_crossing_faces;
             timings.self_intersection_audit = ms(t);
         }
         let violates = d.safety.refused();

@@ -196,7 +196,7 @@ pub fn find_ends(
     }
     if (ea.point - eb.point).norm() == 0.0 {
         return Err(SkeletonError::NotATube(
-            "both extremities of the surface lie on the same boundary loop".into(),
+            "both extremities of the surface lie on one boundary loop: it is cut open along its length (a seam whose copies were not welded? raise the weld tolerance, --weld-tolerance)".into(),
         ));
     }
     // A stable order, independent of where the sweep started: the end at the smaller vertex index first.
