@@ -8,7 +8,6 @@ use std::path::{Path, PathBuf};
 use tubemorph::mesh::{analyze, load_mesh, topology, write_mesh, LoadedMesh, MeshError, TriMesh};
 
 const DATA: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data");
-const SHARED_MESHES: &str = "/work/shared/meshes";
 
 /// A tube of `rings` rings of `around` vertices, far from the origin and with
 /// coordinates that need all 17 significant digits; closed by two centre
@@ -666,7 +665,8 @@ fn sources_table(path: &Path) -> Vec<SourceRow> {
 #[test]
 fn bundled_meshes_match_sources() {
     let table = sources_table(&Path::new(DATA).join("meshes/SOURCES.md"));
-    assert_eq!(table.len(), 7);
+    // Every mesh of the shared folder is bundled (all thirteen).
+    assert_eq!(table.len(), 13);
     for row in table {
         let name = &row.file;
         let path = Path::new(DATA).join("meshes").join(name);
@@ -677,7 +677,8 @@ fn bundled_meshes_match_sources() {
         assert_eq!(r.faces, row.faces, "{name}");
         assert_eq!(r.component_sizes.len(), row.components, "{name}");
         assert_eq!(r.boundary_loops, row.boundary_loops, "{name}");
-        assert_eq!(r.non_manifold_edges, 0, "{name}");
+        let non_manifold = if name.contains("nonmanifold") { 195 } else { 0 };
+        assert_eq!(r.non_manifold_edges, non_manifold, "{name}");
         assert_eq!(r.unreferenced_vertices, 0, "{name}");
         if name.ends_with(".stl") {
             assert_eq!(l.welded_from.as_ref().unwrap().len(), 3 * row.faces);
@@ -696,59 +697,6 @@ fn bundled_meshes_match_sources() {
         &load(&Path::new(DATA).join("meshes/colon_transverse_open.obj")).mesh,
     );
     assert_eq!(loops.len(), 2);
-}
-
-#[test]
-fn shared_meshes_load() {
-    let dir = Path::new(SHARED_MESHES);
-    if !dir.is_dir() {
-        eprintln!("skipped: {SHARED_MESHES} does not exist");
-        return;
-    }
-    let mut files: Vec<_> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|e| e != "md"))
-        .collect();
-    files.sort();
-    assert!(!files.is_empty());
-    let table = sources_table(&dir.join("SOURCES.md"));
-    for path in files {
-        let t = std::time::Instant::now();
-        let l = load(&path);
-        let load_time = t.elapsed();
-        let t = std::time::Instant::now();
-        let r = analyze(&l.mesh);
-        let analyze_time = t.elapsed();
-        let name = path.file_name().unwrap().to_string_lossy().into_owned();
-        eprintln!(
-            "{name}: load {load_time:?}, analyze {analyze_time:?}: V {} F {} components {:?} \
-             loops {} non-manifold {} degenerate {} duplicate {} unreferenced {}; notes {:?}",
-            r.vertices,
-            r.faces,
-            r.component_sizes,
-            r.boundary_loops,
-            r.non_manifold_edges,
-            r.degenerate_faces,
-            r.duplicate_faces,
-            r.unreferenced_vertices,
-            l.notes
-        );
-        if let Some(row) = table.iter().find(|row| row.file == name) {
-            assert_eq!(r.vertices, row.vertices, "{name}");
-            assert_eq!(r.faces, row.faces, "{name}");
-            assert_eq!(r.component_sizes.len(), row.components, "{name}");
-            assert_eq!(r.boundary_loops, row.boundary_loops, "{name}");
-        }
-        if name == "colon_hubmap_nonmanifold.obj" {
-            // SOURCES.md: 195 non-manifold edges, 58 boundary edges in 6 loops.
-            assert_eq!(r.non_manifold_edges, 195);
-            assert_eq!(topology::boundary_edges(&l.mesh).len(), 58);
-            assert_eq!(r.boundary_loops, 6);
-        } else {
-            assert_eq!(r.non_manifold_edges, 0, "{name}");
-        }
-    }
 }
 
 #[test]

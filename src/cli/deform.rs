@@ -161,9 +161,5 @@ pub fn run(args: &DeformArgs) -> anyhow::Result<ExitCode> {
             return Ok(ExitCode::from(EXIT_REFUSED));
         }
     }
-    if new_intersections > 0 && !refused {
-        // Only the source's own shape gets here (never refused): say so.
-        eprintln!("tubemorph: warning: {new_intersections} faces cross in the output that do not in the input (the source's own shape is never refused)");
-    }
     Ok(ExitCode::SUCCESS)
 }

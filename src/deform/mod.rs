@@ -512,7 +512,7 @@ impl Rig {
     /// Deform the mesh onto already sampled target centerline points and
     /// frames (`#N` each, as [`Self::target_skeleton`] gives them), with the
     /// fold check; `keeps_source` marks a frame that is the source's own
-    /// shape (never refused for folding).
+    /// shape (not judged by the RCC).
     pub fn deform_onto(
         &self,
         centerline: Vec<Point3<f64>>,

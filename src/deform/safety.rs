@@ -29,7 +29,9 @@ pub struct Safety {
     /// Violating arc-length ranges `[start, end]` on the target, merged.
     pub violating_ranges: Vec<(f64, f64)>,
     /// The frame keeps the source's own shape (`Source` without stretch, any
-    /// twist): never refused for folding, whatever the source's own condition.
+    /// twist): the RCC does not judge it, whatever the source's own condition
+    /// (the identity crosses nothing; a twist is refused only for faces it
+    /// really makes cross).
     pub keeps_source: bool,
     /// Faces that cross in the output but not in the input; `None` until audited.
     pub new_crossing_faces: Option<usize>,
@@ -41,12 +43,12 @@ pub struct Safety {
 
 impl Safety {
     /// True when the frame must not be written: it would fold the surface
-    /// (RCC, or faces that newly cross), or a position is not finite.
+    /// (the RCC, except for the source's own shape; or faces that newly
+    /// cross, once audited), or a position is not finite.
     pub fn refused(&self) -> bool {
         self.non_finite_vertices > 0
-            || (!self.keeps_source
-                && (!self.violating_sections.is_empty()
-                    || self.new_crossing_faces.is_some_and(|n| n > 0)))
+            || (!self.keeps_source && !self.violating_sections.is_empty())
+            || self.new_crossing_faces.is_some_and(|n| n > 0)
     }
 
     /// One line for the user: what is wrong, where and how badly.
@@ -99,7 +101,7 @@ impl Safety {
 
 /// Check the deformed skeleton given the new centerline samples and the
 /// sections' motions. `keeps_source`: the frame is the source's own shape
-/// (never refused for folding).
+/// (not judged by the RCC).
 pub fn check(
     skeleton: &Skeleton,
     centerline: &[Point3<f64>],

@@ -363,6 +363,7 @@ fn medial_path(
     radii: &[f64],
     ends: &[TubeEnd; 2],
     k: usize,
+    slack: f64,
 ) -> (Vec<f64>, Vec<usize>) {
     let m = centres.len();
     let neighbours: Vec<Vec<(usize, f64)>> = (0..m)
@@ -374,7 +375,10 @@ fn medial_path(
                 .filter(|&(j, _)| j != i)
                 .map(|(j, d)| {
                     let rr = 0.5 * (radii[i] + radii[j]);
-                    let inside = d <= radii[i].max(radii[j]);
+                    // `slack`: balls thinner than the clustering grid also reach
+                    // the clusters a cell or so away (a tail tapering to a point).
+                    let big = radii[i].max(radii[j]);
+                    let inside = d <= big + if big < 2.0 * slack { 1.5 * slack } else { 0.0 };
                     (j, d / (rr * rr) * if inside { 1.0 } else { BRIDGE_PENALTY })
                 })
                 .collect()
@@ -386,7 +390,21 @@ fn medial_path(
             index
                 .nearest_n(&e.point, k)
                 .into_iter()
-                .map(|(j, d)| (j, d / (radii[j] * radii[j])))
+                // Like the other edges: a link that leaves the ball costs a
+                // bridge (else a thin tail's tip links to a fat coil nearby).
+                .map(|(j, d)| {
+                    let allowance = if radii[j] < 2.0 * slack {
+                        1.5 * slack
+                    } else {
+                        0.0
+                    };
+                    let penalty = if d <= radii[j] + allowance {
+                        1.0
+                    } else {
+                        BRIDGE_PENALTY
+                    };
+                    (j, d / (radii[j] * radii[j]) * penalty)
+                })
                 .collect()
         })
         .collect();
@@ -452,45 +470,88 @@ pub fn initial_centerline(
             balls.len()
         )));
     }
-    let (centres, radii, cell) = cluster_balls(&balls);
-    let ball_index = PointIndex::new(&centres);
-    let m = centres.len();
-    // Edges inside the balls first; where thin parts (tapered tails) leave the
-    // graph disconnected, any short edge (the 1/R² cost still avoids shallow balls).
     // Edges inside the balls cost length/R²; edges that leave them (needed
     // where thin parts or sparse sampling disconnect the graph) cost a
     // thousand times more, so the path takes them only as bridges.
-    let _ = cell;
-    let (mut dist, mut pred) = medial_path(&ball_index, &centres, &radii, &ends, 16);
-    if !dist[m + 1].is_finite() {
-        (dist, pred) = medial_path(&ball_index, &centres, &radii, &ends, 64);
+    let route = |thin: bool| -> Option<(Vec<Point3<f64>>, Vec<f64>, Vec<usize>)> {
+        let (centres, radii, cell) = cluster_balls(&balls);
+        let slack = if thin { cell } else { 0.0 };
+        let ball_index = PointIndex::new(&centres);
+        let m = centres.len();
+        let (mut dist, mut pred) = medial_path(&ball_index, &centres, &radii, &ends, 16, slack);
+        if !dist[m + 1].is_finite() {
+            (dist, pred) = medial_path(&ball_index, &centres, &radii, &ends, 64, slack);
+        }
+        if std::env::var_os("TUBEMORPH_DEBUG").is_some() {
+            let reached = dist.iter().filter(|d| d.is_finite()).count();
+            let mut rs = radii.clone();
+            rs.sort_by(f64::total_cmp);
+            eprintln!(
+                "medial: {} balls, {} clusters, reached {reached}, radius quartiles {:.3} {:.3} {:.3}",
+                balls.len(),
+                m,
+                rs[m / 4],
+                rs[m / 2],
+                rs[3 * m / 4],
+            );
+        }
+        if !dist[m + 1].is_finite() {
+            return None;
+        }
+        let mut path = vec![m + 1];
+        while let Some(&last) = path.last() {
+            if last == m {
+                break;
+            }
+            path.push(pred[last]);
+        }
+        path.reverse();
+        Some((centres, radii, path))
+    };
+    let length_of = |c: &[Point3<f64>], path: &[usize]| -> f64 {
+        let m = c.len();
+        let at = |v: usize| if v >= m { ends[v - m].point } else { c[v] };
+        path.windows(2).map(|w| (at(w[1]) - at(w[0])).norm()).sum()
+    };
+    let mut found = route(false);
+    // A path much shorter than the surface between the ends cut across (a
+    // thin tail whose sparse balls did not connect): let balls thinner than
+    // the clustering grid link to the clusters a cell or so away, and keep
+    // the longer path.
+    let along_surface = {
+        let nearest = |p: &Point3<f64>| {
+            members
+                .iter()
+                .copied()
+                .min_by(|&a, &b| {
+                    (positions[a] - p)
+                        .norm()
+                        .total_cmp(&(positions[b] - p).norm())
+                })
+                .unwrap_or(0)
+        };
+        let (a, b) = (nearest(&ends[0].point), nearest(&ends[1].point));
+        geodesic_distances(positions, adj, &[a])[b]
+    };
+    let short = |f: &Option<(Vec<Point3<f64>>, Vec<f64>, Vec<usize>)>| {
+        f.as_ref()
+            .is_none_or(|(c, _, p)| length_of(c, p) < 0.7 * along_surface)
+    };
+    if short(&found) {
+        let retry = route(true);
+        let len = |f: &Option<(Vec<Point3<f64>>, Vec<f64>, Vec<usize>)>| {
+            f.as_ref().map_or(0.0, |(c, _, p)| length_of(c, p))
+        };
+        if len(&retry) > len(&found) {
+            found = retry;
+        }
     }
-    if std::env::var_os("TUBEMORPH_DEBUG").is_some() {
-        let reached = dist.iter().filter(|d| d.is_finite()).count();
-        let mut rs = radii.clone();
-        rs.sort_by(f64::total_cmp);
-        eprintln!(
-            "medial: {} balls, {} clusters, reached {reached}, radius quartiles {:.3} {:.3} {:.3}",
-            balls.len(),
-            m,
-            rs[m / 4],
-            rs[m / 2],
-            rs[3 * m / 4],
-        );
-    }
-    if !dist[m + 1].is_finite() {
+    let Some((centres, radii, mut path)) = found else {
         return Err(SkeletonError::NotATube(
             "no path through the inside of the surface joins its two ends".into(),
         ));
-    }
-    let mut path = vec![m + 1];
-    while let Some(&last) = path.last() {
-        if last == m {
-            break;
-        }
-        path.push(pred[last]);
-    }
-    path.reverse();
+    };
+    let m = centres.len();
     let inner: Vec<f64> = path.iter().filter(|&&v| v < m).map(|&v| radii[v]).collect();
     let mut sorted = inner.clone();
     sorted.sort_by(f64::total_cmp);
@@ -506,7 +567,15 @@ pub fn initial_centerline(
             path.reverse();
         }
         path.remove(0);
-        while path.len() > 3 && path[0] < m && radii[path[0]] < 0.5 * typical {
+        // Only the balls right at the cap (within a typical radius of the
+        // extremity): a tail that tapers to a point is thin all along, and
+        // is kept.
+        let tip = ends[side].point;
+        while path.len() > 3
+            && path[0] < m
+            && radii[path[0]] < 0.5 * typical
+            && (centres[path[0]] - tip).norm() < typical
+        {
             path.remove(0);
         }
         let first = if path[0] < m {

@@ -274,6 +274,18 @@ pub fn extract_skeleton_of_welded(
     let t = Instant::now();
     let r = initial.typical_radius;
     let length0 = polyline::length(&initial.points);
+    if std::env::var_os("TUBEMORPH_DEBUG").is_some() {
+        eprintln!(
+            "initial centerline: {} points, length {length0:.3}, typical radius {:.3}",
+            initial.points.len(),
+            initial.typical_radius
+        );
+        if std::env::var_os("TUBEMORPH_DEBUG_PATH").is_some() {
+            for (p, r) in initial.points.iter().zip(&initial.radii) {
+                eprintln!("  {:.2} {:.2} {:.2} r {:.2}", p.x, p.y, p.z, r);
+            }
+        }
+    }
     if length0 <= 0.0 {
         return Err(SkeletonError::NotATube(
             "the centerline has zero length".into(),
@@ -313,9 +325,7 @@ pub fn extract_skeleton_of_welded(
         smoothing::cut_sections(&ctl, &ctx, &mut secs, None);
         ctx.reach = tighter_reach(&secs, &ctx.reach, 0.5 * r);
         let shapes = [0, 1].map(|k| end_shape(&initial.ends[k], &tube, &loops));
-        let ray = |o: &Point3<f64>, d: &Vector3<f64>, max_t: f64| {
-            centerline::ray_hit(&tube.positions, &tube.triangles, o, d, max_t)
-        };
+        let ray = |o: &Point3<f64>, d: &Vector3<f64>, max_t: f64| cutter.ray_hit(o, d, max_t);
         let (recentred, rs) = recentre::converge(&ctl, n, r, &shapes, &ctx, &ray);
         ctl = recentred;
         stats.recentre_iterations = rs.iterations;

@@ -86,7 +86,7 @@ pub fn converge(
     radius: f64,
     ends: &[EndShape; 2],
     ctx: &CutContext,
-    ray: &(dyn Fn(&Point3<f64>, &Vector3<f64>, f64) -> Option<Point3<f64>> + Sync),
+    ray: &(dyn Fn(&Point3<f64>, &Vector3<f64>, f64) -> Option<(Point3<f64>, Vector3<f64>)> + Sync),
 ) -> (Vec<Point3<f64>>, RecentreStats) {
     let mut pts = polyline::resample_uniform(points, n);
     let mut stats = RecentreStats::default();
@@ -309,13 +309,17 @@ fn trusted_range(cuts: &[Option<Cut>], h: f64, radius: f64) -> (usize, usize) {
     }
     // A cut at `m` is sound when it is valid, runs over the wall (not over
     // a cap's faces), and is not much smaller than the sections a quarter to
-    // one radius further in (a plane tilted into a cap, or a dome's tip).
+    // one of its radii further in (a plane tilted into a cap, or a dome's tip).
     let sound_at = |m: usize, toward_middle: bool| -> bool {
         let Some(c) = cuts[m] else { return false };
         if c.on_cap {
             return false;
         }
-        let mut inner: Vec<f64> = (k..=4 * k)
+        // Sections a quarter to one of this loop's own radii further in: a
+        // tail that tapers smoothly keeps the ratio near 1 at any thickness.
+        let near = ((0.25 * c.radius / h).ceil() as usize).max(1);
+        let far = ((c.radius / h).ceil() as usize).max(near + 1);
+        let mut inner: Vec<f64> = (near..=far)
             .filter_map(|d| {
                 let j = if toward_middle {
                     m + d
@@ -352,7 +356,7 @@ fn continue_ends(
     trusted: (usize, usize),
     radius: f64,
     ends: &[EndShape; 2],
-    ray: &(dyn Fn(&Point3<f64>, &Vector3<f64>, f64) -> Option<Point3<f64>> + Sync),
+    ray: &(dyn Fn(&Point3<f64>, &Vector3<f64>, f64) -> Option<(Point3<f64>, Vector3<f64>)> + Sync),
 ) -> Vec<Point3<f64>> {
     let n = pts.len();
     let middle: Vec<Point3<f64>> = pts[trusted.0..=trusted.1].to_vec();
@@ -380,11 +384,22 @@ fn continue_ends(
         };
         let anchor = inward[0];
         let old_end = if side == 0 { pts[0] } else { pts[n - 1] };
-        // Distance to go along the end direction.
+        // Distance to go along the end direction, and whether the ray left
+        // through the side wall rather than a cap.
+        let mut side_wall = false;
         let reach = match &ends[side] {
-            EndShape::Capped => ray(&anchor, &dir, 4.0 * radius)
-                .map(|hit| (hit - anchor).norm())
-                .unwrap_or_else(|| dir.dot(&(old_end - anchor)).clamp(0.0, 4.0 * radius)),
+            // The nearest hit along the ray is the cap (or the wall where the
+            // end bends): look as far as the old end and a few radii beyond.
+            EndShape::Capped => {
+                let far = 4.0 * radius + 1.5 * (old_end - anchor).norm();
+                match ray(&anchor, &dir, far) {
+                    Some((hit, normal)) => {
+                        side_wall = normal.dot(&dir).abs() < 0.5;
+                        (hit - anchor).norm()
+                    }
+                    None => dir.dot(&(old_end - anchor)).clamp(0.0, far),
+                }
+            }
             EndShape::Open { point, normal } => {
                 let denom = dir.dot(normal);
                 let t = if denom.abs() > 0.2 {
@@ -401,22 +416,41 @@ fn continue_ends(
         };
         // Straight on from the last trusted centre: a dome continues the end
         // straight, and on a bent tube with a flat cap the sagitta over the
-        // short untrusted stretch is small (κ·(r/2)²/2).
-        // Trusted only while it stays small against the tube.
-        let bend = if std::env::var_os("TM_BEND").is_some()
-            && bend.norm() * reach * reach < 0.25 * radius
-        {
-            bend
-        } else {
-            Vector3::zeros()
+        // short untrusted stretch is small. But where the straight ray leaves
+        // through the side wall early (a thin tail that keeps bending), follow
+        // the bend of the last trusted centres instead, as far as it stays inside.
+        let straight: Vec<Point3<f64>> = {
+            let steps = ((reach / (0.1 * radius)).ceil() as usize).clamp(1, 64);
+            (1..=steps)
+                .map(|k| anchor + dir * (reach * k as f64 / steps as f64))
+                .collect()
         };
-        let steps = ((reach / (0.1 * radius)).ceil() as usize).clamp(1, 64);
-        let mut stretch: Vec<Point3<f64>> = (1..=steps)
-            .map(|k| {
-                let t = reach * k as f64 / steps as f64;
-                anchor + dir * t + bend * (0.5 * t * t)
-            })
-            .collect();
+        let mut stretch = straight;
+        if side_wall && bend.norm() > 0.0 {
+            let step_len = (0.05 * radius).min(step.max(1e-12));
+            let limit = 4.0 * radius + 1.5 * (old_end - anchor).norm();
+            let mut bent = Vec::new();
+            let mut p = anchor;
+            let mut t = 0.0;
+            while t < limit && bent.len() < 4096 {
+                let q = anchor + dir * (t + step_len) + bend * (0.5 * (t + step_len).powi(2));
+                let d = q - p;
+                let len = d.norm();
+                if len == 0.0 {
+                    break;
+                }
+                if let Some((hit, _)) = ray(&p, &(d / len), len) {
+                    bent.push(hit);
+                    break;
+                }
+                bent.push(q);
+                p = q;
+                t += step_len;
+            }
+            if polyline::length(&[&[anchor][..], &bent[..]].concat()) > 1.2 * reach {
+                stretch = bent;
+            }
+        }
         if let (EndShape::Open { point, .. }, None) = (&ends[side], stretch.last()) {
             stretch.push(*point);
         }

@@ -170,6 +170,47 @@ impl<'a> SectionCutter<'a> {
         None
     }
 
+    /// The nearest hit of the ray `origin + t·dir` (unit `dir`, 0 < t ≤
+    /// `max_t`) with the tube's faces, and the unit normal of the face hit
+    /// (Möller–Trumbore over the faces near the segment).
+    pub fn ray_hit(
+        &self,
+        origin: &Point3<f64>,
+        dir: &Vector3<f64>,
+        max_t: f64,
+    ) -> Option<(Point3<f64>, Vector3<f64>)> {
+        let mid = origin + dir * (0.5 * max_t);
+        let mut best: Option<(f64, usize)> = None;
+        for f in self.centroids.within(&mid, 0.5 * max_t + self.max_reach) {
+            let [a, b, c] = self.triangles[f].map(|i| self.positions[i as usize]);
+            let (e1, e2) = (b - a, c - a);
+            let p = dir.cross(&e2);
+            let det = e1.dot(&p);
+            if det.abs() < 1e-300 {
+                continue;
+            }
+            let inv = 1.0 / det;
+            let s = origin - a;
+            let u = s.dot(&p) * inv;
+            if !(0.0..=1.0).contains(&u) {
+                continue;
+            }
+            let q = s.cross(&e1);
+            let v = dir.dot(&q) * inv;
+            if v < 0.0 || u + v > 1.0 {
+                continue;
+            }
+            let t = e2.dot(&q) * inv;
+            if t > 0.0 && t <= max_t && best.is_none_or(|(bt, _)| t < bt) {
+                best = Some((t, f));
+            }
+        }
+        let (t, f) = best?;
+        let [a, b, c] = self.triangles[f].map(|i| self.positions[i as usize]);
+        let n = (b - a).cross(&(c - a)).try_normalize(0.0).unwrap_or(*dir);
+        Some((origin + dir * t, n))
+    }
+
     /// The fraction of a loop's length that runs over faces nearly parallel
     /// to its plane (|n_face · normal| > 0.95): a plane that cuts a flat cap
     /// or the very tip of a dome, not the tube's wall.
