@@ -54,8 +54,9 @@ fn main() {
                 .load_files(Path::new("."))
                 .unwrap();
             let t = Instant::now();
-            let out = rig.deform(&tgt, &|_| 0.0, 1.0).unwrap();
+            let mut out = rig.deform(&tgt, &|_| 0.0, 1.0).unwrap();
             frame_ms = t.elapsed().as_secs_f64() * 1e3;
+            rig.audit(&mut out);
             let n = intersect::new_self_intersecting_faces(
                 &loaded.mesh.positions,
                 &out.positions,
@@ -64,7 +65,12 @@ fn main() {
             cells.push(format!(
                 "{n} / {}",
                 if out.safety.refused() {
-                    format!("yes (worst {:.2})", out.safety.worst_rcc)
+                    let rcc = if out.safety.violating_sections.is_empty() {
+                        String::new()
+                    } else {
+                        format!(", RCC {:.2}", out.safety.worst_rcc)
+                    };
+                    format!("yes{rcc}")
                 } else {
                     "no".into()
                 }

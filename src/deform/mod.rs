@@ -679,10 +679,9 @@ fn check_target_samples(
     }
     // Consecutive samples must be about one spacing apart: a curve that
     // bends with a radius far below the tube's (or overflows) collapses.
-    if let Some(i) = points
-        .windows(2)
-        .position(|w| !((w[1] - w[0]).norm() > 0.01 * h))
-    {
+    if let Some(i) = points.windows(2).position(|w| {
+        (w[1] - w[0]).norm().partial_cmp(&(0.01 * h)) != Some(std::cmp::Ordering::Greater)
+    }) {
         return Err(DeformError::Target(format!(
             "the target curve degenerates at s = {:.4}: its samples collapse (a bend radius far below the tube radius?)",
             i as f64 * h

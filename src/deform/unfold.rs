@@ -453,8 +453,31 @@ impl Slit {
                 continue; // the axis leaves the end far from any vertex: no pole
             }
             let (_, px, py) = in_plane(&positions[pole]);
+            // A coarsely filled cap has faces far larger than the end: the
+            // pole's whole fan, and what lies beyond it toward the end,
+            // turns about it; the wall before the fan keeps its reach r_end.
+            let fan: Vec<usize> = triangles
+                .iter()
+                .filter(|t| t.contains(&(pole as u32)))
+                .flat_map(|t| t.iter().map(|&u| u as usize))
+                .collect();
+            let fan_reach = fan
+                .iter()
+                .map(|&u| (positions[u] - positions[pole]).norm())
+                .fold(0.0f64, f64::max)
+                * 1.5;
+            let fan_s = fan.iter().map(|&u| axial[u].s);
+            let (fan_lo, fan_hi) = fan_s.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), s| {
+                (a.min(s), b.max(s))
+            });
+            let beyond_fan = |s: f64| if start { s <= fan_hi } else { s >= fan_lo };
             for v in 0..nv {
-                let w = 1.0 - (positions[v] - positions[pole]).norm() / r_end;
+                let reach = if beyond_fan(axial[v].s) {
+                    r_end.max(fan_reach)
+                } else {
+                    r_end
+                };
+                let w = 1.0 - (positions[v] - positions[pole]).norm() / reach;
                 if w > weight[v] {
                     weight[v] = w;
                     offset[v] = (w * px, w * py);

@@ -19,6 +19,9 @@ use rayon::prelude::*;
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
+/// A path through the balls: centres, radii, and the ball ids it visits.
+type Route = (Vec<Point3<f64>>, Vec<f64>, Vec<usize>);
+
 /// An end of the tube.
 #[derive(Clone, Copy, Debug)]
 pub struct TubeEnd {
@@ -473,7 +476,7 @@ pub fn initial_centerline(
     // Edges inside the balls cost length/R²; edges that leave them (needed
     // where thin parts or sparse sampling disconnect the graph) cost a
     // thousand times more, so the path takes them only as bridges.
-    let route = |thin: bool| -> Option<(Vec<Point3<f64>>, Vec<f64>, Vec<usize>)> {
+    let route = |thin: bool| -> Option<Route> {
         let (centres, radii, cell) = cluster_balls(&balls);
         let slack = if thin { cell } else { 0.0 };
         let ball_index = PointIndex::new(&centres);
@@ -533,15 +536,13 @@ pub fn initial_centerline(
         let (a, b) = (nearest(&ends[0].point), nearest(&ends[1].point));
         geodesic_distances(positions, adj, &[a])[b]
     };
-    let short = |f: &Option<(Vec<Point3<f64>>, Vec<f64>, Vec<usize>)>| {
+    let short = |f: &Option<Route>| {
         f.as_ref()
             .is_none_or(|(c, _, p)| length_of(c, p) < 0.7 * along_surface)
     };
     if short(&found) {
         let retry = route(true);
-        let len = |f: &Option<(Vec<Point3<f64>>, Vec<f64>, Vec<usize>)>| {
-            f.as_ref().map_or(0.0, |(c, _, p)| length_of(c, p))
-        };
+        let len = |f: &Option<Route>| f.as_ref().map_or(0.0, |(c, _, p)| length_of(c, p));
         if len(&retry) > len(&found) {
             found = retry;
         }

@@ -27,6 +27,10 @@ use crate::curve::polyline;
 use nalgebra::{Point3, Vector3};
 use rayon::prelude::*;
 
+/// A ray from a point along a direction up to a distance: the first surface hit and its normal.
+pub type RayCast<'a> =
+    dyn Fn(&Point3<f64>, &Vector3<f64>, f64) -> Option<(Point3<f64>, Vector3<f64>)> + Sync + 'a;
+
 /// How one end of the tube closes, for the end continuation.
 #[derive(Clone, Debug)]
 pub enum EndShape {
@@ -86,7 +90,7 @@ pub fn converge(
     radius: f64,
     ends: &[EndShape; 2],
     ctx: &CutContext,
-    ray: &(dyn Fn(&Point3<f64>, &Vector3<f64>, f64) -> Option<(Point3<f64>, Vector3<f64>)> + Sync),
+    ray: &RayCast<'_>,
 ) -> (Vec<Point3<f64>>, RecentreStats) {
     let mut pts = polyline::resample_uniform(points, n);
     let mut stats = RecentreStats::default();
@@ -113,7 +117,6 @@ pub fn converge(
         let found: Vec<(Option<Cut>, Vec<[u32; 2]>)> = (0..n)
             .into_par_iter()
             .map(|i| {
-                let local = ();
                 // Walk from this section's previous loop; cut afresh when that fails.
                 let l = Some(&previous[i])
                     .filter(|e| !e.is_empty())
@@ -133,7 +136,6 @@ pub fn converge(
                 }
                 let c = loop_centroid(&l.points, &tangents[i]);
                 let rho = (l.area / std::f64::consts::PI).sqrt();
-                let _ = local;
                 // A centroid within ¾ of the loop's own radius (the medial
                 // radii can be far off on scans, so they are no measure here).
                 let cut = ((c - pts[i]).norm() < 0.75 * rho).then_some(Cut {
@@ -215,11 +217,10 @@ pub fn converge(
         let next = continue_ends(&next, trusted, radius, ends, ray);
         let before = pts.clone();
         pts = polyline::resample_uniform(&next, n);
-        let moved;
         // The move: how far the new curve lies from the old one (sliding
         // along it, as resampling does, is no move).
         // Only the trusted part counts: the end stretches follow it.
-        moved = (trusted.0..=trusted.1)
+        let moved = (trusted.0..=trusted.1)
             .map(|i| {
                 let lo = i.saturating_sub(2);
                 let hi = (i + 2).min(n - 1);
@@ -356,7 +357,7 @@ fn continue_ends(
     trusted: (usize, usize),
     radius: f64,
     ends: &[EndShape; 2],
-    ray: &(dyn Fn(&Point3<f64>, &Vector3<f64>, f64) -> Option<(Point3<f64>, Vector3<f64>)> + Sync),
+    ray: &RayCast<'_>,
 ) -> Vec<Point3<f64>> {
     let n = pts.len();
     let middle: Vec<Point3<f64>> = pts[trusted.0..=trusted.1].to_vec();
@@ -603,6 +604,17 @@ pub fn whittaker(known: &[Option<Point3<f64>>], lambda: f64) -> Vec<Option<Point
     y.into_iter().map(|v| Some(origin + v)).collect()
 }
 
+fn point_segment_distance(p: &Point3<f64>, a: &Point3<f64>, b: &Point3<f64>) -> f64 {
+    let ab = b - a;
+    let len2 = ab.norm_squared();
+    let t = if len2 > 0.0 {
+        ((p - a).dot(&ab) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (p - (a + ab * t)).norm()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -653,15 +665,4 @@ mod tests {
             assert!((r - 10.0).abs() < tol, "radius {r} at {i}");
         }
     }
-}
-
-fn point_segment_distance(p: &Point3<f64>, a: &Point3<f64>, b: &Point3<f64>) -> f64 {
-    let ab = b - a;
-    let len2 = ab.norm_squared();
-    let t = if len2 > 0.0 {
-        ((p - a).dot(&ab) / len2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    (p - (a + ab * t)).norm()
 }
