@@ -17,8 +17,8 @@ fn main() {
         .filter(|p| p.extension().is_some_and(|e| e != "md"))
         .collect();
     files.sort();
-    println!("| mesh | vertices | sections | violating before → after | smoothing it. | interpolated | fixed | regions | rigid | skeleton ms | rig ms | frame ms | Line(): new self-int. / refused | Helix: new self-int. / refused |");
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("| mesh | vertices | sections | violating before → after | smoothing it. | interpolated | crossing section pairs | fixed | regions | rigid | skeleton ms | rig ms | frame ms | Line(): new self-int. / refused | Helix: new self-int. / refused |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for f in files {
         let name = f.file_name().unwrap().to_string_lossy().to_string();
         let loaded = match load_mesh(&f) {
@@ -54,8 +54,9 @@ fn main() {
                 .load_files(Path::new("."))
                 .unwrap();
             let t = Instant::now();
-            let out = rig.deform(&tgt, &|_| 0.0, 1.0).unwrap();
+            let mut out = rig.deform(&tgt, &|_| 0.0, 1.0).unwrap();
             frame_ms = t.elapsed().as_secs_f64() * 1e3;
+            rig.audit(&mut out);
             let n = intersect::new_self_intersecting_faces(
                 &loaded.mesh.positions,
                 &out.positions,
@@ -64,7 +65,12 @@ fn main() {
             cells.push(format!(
                 "{n} / {}",
                 if out.safety.refused() {
-                    format!("yes (worst {:.2})", out.safety.worst_rcc)
+                    let rcc = if out.safety.violating_sections.is_empty() {
+                        String::new()
+                    } else {
+                        format!(", RCC {:.2}", out.safety.worst_rcc)
+                    };
+                    format!("yes{rcc}")
                 } else {
                     "no".into()
                 }
@@ -86,13 +92,14 @@ fn main() {
             }
         }
         println!(
-            "| {name} | {} | {} | {} → {} | {} | {} | {} | {} | {} | {:.0} | {:.0} | {:.1} | {} | {} |",
+            "| {name} | {} | {} | {} → {} | {} | {} | {} | {} | {} | {} | {:.0} | {:.0} | {:.1} | {} | {} |",
             loaded.mesh.positions.len(),
             rig.skeleton.sections.len(),
             s.violating_sections_before,
             s.violating_sections_after,
             s.smoothing_iterations,
             s.interpolated_sections,
+            s.crossing_section_pairs,
             rig.stats.fixed_vertices,
             rig.stats.regions,
             rig.stats.rigid_vertices,

@@ -1137,3 +1137,22 @@ fn gltf_image_uris_are_sandboxed_too() {
     assert!(!job.join("o.glb").exists());
     assert_no_secret_anywhere(&job);
 }
+
+/// Found by `mesh_obj` (145 inputs, one cause): an OBJ texture-coordinate
+/// reference or `vt` value that is not a number was quoted raw, control
+/// bytes and all, and at any length.
+#[test]
+fn issue_11_fuzz_obj_tokens_are_escaped() {
+    let dir = temp();
+    for f in [
+        "fuzz_obj_control_bytes_in_face.obj",
+        "fuzz_obj_control_bytes_in_vt.obj",
+    ] {
+        let src = Path::new(DATA).join("bad").join(f);
+        let r = run(
+            dir.path(),
+            &["skeleton", src.to_str().unwrap(), "--out", "o.glb"],
+        );
+        refused(&r, &[f, "line ", "\\u{1b}"]);
+    }
+}

@@ -163,6 +163,12 @@ pub fn skeleton_report(mesh: &MeshReport, skeleton: &Skeleton) -> Map<String, Va
         "intersecting_neighbour_pairs".into(),
         json!(s.intersecting_neighbour_pairs),
     );
+    m.insert(
+        "crossing_section_pairs".into(),
+        json!(s.crossing_section_pairs),
+    );
+    m.insert("crossing_ranges".into(), json!(s.crossing_ranges));
+    m.insert("recentre_iterations".into(), json!(s.recentre_iterations));
     m.insert("empty_sections".into(), json!(s.empty_sections));
     m.insert("missing_sections".into(), json!(s.missing_sections));
     m.insert("recovered_sections".into(), json!(s.recovered_sections));

@@ -50,7 +50,11 @@ impl ObjAttributes {
         let mut uv = [0.0f64; 2];
         for (k, c) in uv.iter_mut().enumerate() {
             match tokens.next() {
-                Some(t) => *c = t.parse().map_err(|_| format!("`{t}` is not a number"))?,
+                Some(t) => {
+                    *c = t.parse().map_err(|_| {
+                        format!("`{}` is not a number", crate::error::excerpt(t, 24))
+                    })?
+                }
                 None if k == 1 => {} // `vt u`: v defaults to 0
                 None => return Err("texture coordinate without a value".into()),
             }
@@ -67,9 +71,12 @@ impl ObjAttributes {
             self.polygon.push((u32::MAX, 0));
             return Ok(());
         }
-        let index: i64 = vt
-            .parse()
-            .map_err(|_| format!("`{token}` has a bad texture coordinate reference"))?;
+        let index: i64 = vt.parse().map_err(|_| {
+            format!(
+                "`{}` has a bad texture coordinate reference",
+                crate::error::excerpt(token, 24)
+            )
+        })?;
         let defined = self.vt.len() as i64;
         let resolved = match index {
             i if i > 0 => i - 1,
@@ -81,7 +88,10 @@ impl ObjAttributes {
             }
         };
         if resolved >= u32::MAX as i64 {
-            return Err(format!("`{token}`: texture coordinate index too large"));
+            return Err(format!(
+                "`{}`: texture coordinate index too large",
+                crate::error::excerpt(token, 24)
+            ));
         }
         if self.bad.is_none() && resolved >= defined {
             // Forward references are checked at the end.

@@ -662,13 +662,28 @@ impl Prepared {
     fn frame(&self, k: usize, job: &Job) -> Result<FrameOut, SequenceError> {
         let scene = &self.scene;
         let t = Instant::now();
-        let (params, d) = self.deform_frame(k)?;
+        let (params, mut d) = self.deform_frame(k)?;
         let opened = self.opened(&params);
         let triangles = self.output_triangles();
         let mut timings = FrameTimings {
             deform: ms(t),
             ..FrameTimings::default()
         };
+        // The audit decides with the RCC whether the frame may be written.
+        let mut new_faces = None;
+        if let Some(rest) = &self.rest_intersections {
+            let t = Instant::now();
+            if self.slit.is_none() {
+                // The rig's audit: on the welded surface, with where along the tube.
+                self.rig.audit(&mut d);
+            } else {
+                let count =
+                    intersect::new_self_intersecting_faces_from(rest, &d.positions, triangles);
+                d.safety.new_crossing_faces = Some(count);
+            }
+            new_faces = d.safety.new_crossing_faces;
+            timings.self_intersection_audit = ms(t);
+        }
         let violates = d.safety.refused();
         let refused = violates && !scene.allow_folding;
         let name = &scene.name;
@@ -676,7 +691,6 @@ impl Prepared {
         let exr_path = frame_image_path(job.out_dir, name, k, "exr");
         let png_path = frame_image_path(job.out_dir, name, k, "png");
         let mut thumbnail = None;
-        let mut new_faces = None;
         if refused {
             for p in [&mesh_path, &exr_path, &png_path] {
                 if std::fs::symlink_metadata(p).is_ok_and(|m| m.is_file()) {
@@ -693,15 +707,6 @@ impl Prepared {
                 wrote(job, &mesh_path);
             }
             timings.write = ms(t);
-            if let Some(rest) = &self.rest_intersections {
-                let t = Instant::now();
-                new_faces = Some(intersect::new_self_intersecting_faces_from(
-                    rest,
-                    &d.positions,
-                    triangles,
-                ));
-                timings.self_intersection_audit = ms(t);
-            }
             if job.images {
                 let t = Instant::now();
                 let own;

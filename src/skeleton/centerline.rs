@@ -19,6 +19,9 @@ use rayon::prelude::*;
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
+/// A path through the balls: centres, radii, and the ball ids it visits.
+type Route = (Vec<Point3<f64>>, Vec<f64>, Vec<usize>);
+
 /// An end of the tube.
 #[derive(Clone, Copy, Debug)]
 pub struct TubeEnd {
@@ -115,9 +118,12 @@ fn farthest(dist: &[f64], members: &[usize]) -> Option<usize> {
 
 /// Find the two ends of the tube whose vertices are `members`.
 ///
-/// `loops` are the tube's boundary loops; a loop counts as an open end when
-/// its perimeter is at least a quarter of the largest loop's and the
-/// geodesic extremity lies on or next to it.
+/// The ends are the extremities of a geodesic double sweep (edge-graph
+/// distance). An extremity on or next to a boundary loop — within a quarter
+/// of the loop's perimeter along the surface — is an open end, represented
+/// by that loop's centroid, provided the loop's perimeter is at least a
+/// quarter of the largest loop's. Small holes elsewhere on the surface
+/// (topological noise in scans) are not ends.
 pub fn find_ends(
     positions: &[Point3<f64>],
     adj: &Adjacency,
@@ -129,13 +135,11 @@ pub fn find_ends(
             .map(|i| (positions[l[(i + 1) % l.len()] as usize] - positions[l[i] as usize]).norm())
             .sum()
     };
-    let mut big: Vec<(f64, &Vec<u32>)> = loops.iter().map(|l| (perimeter(l), l)).collect();
-    big.sort_by(|a, b| b.0.total_cmp(&a.0));
-    let largest = big.first().map_or(0.0, |b| b.0);
-    let big: Vec<&Vec<u32>> = big
+    let largest = loops.iter().map(perimeter).fold(0.0, f64::max);
+    let big: Vec<(&Vec<u32>, f64)> = loops
         .iter()
-        .filter(|(p, _)| *p >= 0.25 * largest && *p > 0.0)
-        .map(|(_, l)| *l)
+        .map(|l| (l, perimeter(l)))
+        .filter(|(l, p)| l.len() >= 3 && *p >= 0.25 * largest && *p > 0.0)
         .collect();
     let centroid = |l: &Vec<u32>| -> Point3<f64> {
         let s = l
@@ -143,39 +147,10 @@ pub fn find_ends(
             .fold(Vector3::zeros(), |a, &v| a + positions[v as usize].coords);
         Point3::from(s / l.len() as f64)
     };
-    let open_end = |l: &Vec<u32>| TubeEnd {
-        point: centroid(l),
-        open: true,
-    };
-    if big.len() >= 2 {
-        // Two open ends: the two largest loops, the one with the smaller vertex index first
-        // (the order is then independent of coordinates).
-        let (a, b) = (big[0], big[1]);
-        let min = |l: &Vec<u32>| l.iter().copied().min().unwrap_or(u32::MAX);
-        return Ok(if min(a) <= min(b) {
-            [open_end(a), open_end(b)]
-        } else {
-            [open_end(b), open_end(a)]
-        });
-    }
     let start = members
         .first()
         .copied()
         .ok_or_else(|| SkeletonError::NotATube("the mesh has no vertices".into()))?;
-    if big.len() == 1 {
-        let sources: Vec<usize> = big[0].iter().map(|&v| v as usize).collect();
-        let d = geodesic_distances(positions, adj, &sources);
-        let far = farthest(&d, members).ok_or_else(|| {
-            SkeletonError::NotATube("the open end reaches no other vertex".into())
-        })?;
-        return Ok([
-            open_end(big[0]),
-            TubeEnd {
-                point: positions[far],
-                open: false,
-            },
-        ]);
-    }
     let d0 = geodesic_distances(positions, adj, &[start]);
     let a = farthest(&d0, members).unwrap_or(start);
     let da = geodesic_distances(positions, adj, &[a]);
@@ -185,17 +160,63 @@ pub fn find_ends(
             "the surface has no two distinct extremities".into(),
         ));
     }
-    let (a, b) = (a.min(b), a.max(b));
-    Ok([
-        TubeEnd {
-            point: positions[a],
+    let db = geodesic_distances(positions, adj, &[b]);
+    // The big loop at an extremity, if any (the nearest along the surface).
+    let loop_at = |dist: &[f64]| -> Option<&Vec<u32>> {
+        big.iter()
+            .map(|(l, p)| {
+                let d = l
+                    .iter()
+                    .map(|&v| dist[v as usize])
+                    .fold(f64::INFINITY, f64::min);
+                (*l, d, *p)
+            })
+            .filter(|(_, d, p)| *d <= 0.25 * p)
+            .min_by(|x, y| x.1.total_cmp(&y.1))
+            .map(|(l, _, _)| l)
+    };
+    let end_at = |v: usize, dist: &[f64]| match loop_at(dist) {
+        Some(l) => TubeEnd {
+            point: centroid(l),
+            open: true,
+        },
+        None => TubeEnd {
+            point: positions[v],
             open: false,
         },
-        TubeEnd {
-            point: positions[b],
-            open: false,
-        },
-    ])
+    };
+    let (ea, eb) = (end_at(a, &da), end_at(b, &db));
+    if std::env::var_os("TUBEMORPH_DEBUG").is_some() {
+        eprintln!(
+            "ends: {a} {:?} open {} and {b} {:?} open {}, geodesic {:.3}, {} big loops",
+            ea.point,
+            ea.open,
+            eb.point,
+            eb.open,
+            da[b],
+            big.len()
+        );
+    }
+    if (ea.point - eb.point).norm() == 0.0 {
+        return Err(SkeletonError::NotATube(
+            "both extremities of the surface lie on one boundary loop: it is cut open along its length (a seam whose copies were not welded? raise the weld tolerance, --weld-tolerance)".into(),
+        ));
+    }
+    // A stable order, independent of where the sweep started: the end at the smaller vertex index first.
+    let key = |e: &TubeEnd, v: usize, dist: &[f64]| {
+        if e.open {
+            loop_at(dist)
+                .and_then(|l| l.iter().copied().min())
+                .unwrap_or(v as u32) as usize
+        } else {
+            v
+        }
+    };
+    Ok(if key(&ea, a, &da) <= key(&eb, b, &db) {
+        [ea, eb]
+    } else {
+        [eb, ea]
+    })
 }
 
 /// Coarse axis: centroids of vertex bins along geodesic distance from the vertex nearest `end`.
@@ -345,6 +366,7 @@ fn medial_path(
     radii: &[f64],
     ends: &[TubeEnd; 2],
     k: usize,
+    slack: f64,
 ) -> (Vec<f64>, Vec<usize>) {
     let m = centres.len();
     let neighbours: Vec<Vec<(usize, f64)>> = (0..m)
@@ -356,7 +378,10 @@ fn medial_path(
                 .filter(|&(j, _)| j != i)
                 .map(|(j, d)| {
                     let rr = 0.5 * (radii[i] + radii[j]);
-                    let inside = d <= radii[i].max(radii[j]);
+                    // `slack`: balls thinner than the clustering grid also reach
+                    // the clusters a cell or so away (a tail tapering to a point).
+                    let big = radii[i].max(radii[j]);
+                    let inside = d <= big + if big < 2.0 * slack { 1.5 * slack } else { 0.0 };
                     (j, d / (rr * rr) * if inside { 1.0 } else { BRIDGE_PENALTY })
                 })
                 .collect()
@@ -368,7 +393,21 @@ fn medial_path(
             index
                 .nearest_n(&e.point, k)
                 .into_iter()
-                .map(|(j, d)| (j, d / (radii[j] * radii[j])))
+                // Like the other edges: a link that leaves the ball costs a
+                // bridge (else a thin tail's tip links to a fat coil nearby).
+                .map(|(j, d)| {
+                    let allowance = if radii[j] < 2.0 * slack {
+                        1.5 * slack
+                    } else {
+                        0.0
+                    };
+                    let penalty = if d <= radii[j] + allowance {
+                        1.0
+                    } else {
+                        BRIDGE_PENALTY
+                    };
+                    (j, d / (radii[j] * radii[j]) * penalty)
+                })
                 .collect()
         })
         .collect();
@@ -434,45 +473,86 @@ pub fn initial_centerline(
             balls.len()
         )));
     }
-    let (centres, radii, cell) = cluster_balls(&balls);
-    let ball_index = PointIndex::new(&centres);
-    let m = centres.len();
-    // Edges inside the balls first; where thin parts (tapered tails) leave the
-    // graph disconnected, any short edge (the 1/R² cost still avoids shallow balls).
     // Edges inside the balls cost length/R²; edges that leave them (needed
     // where thin parts or sparse sampling disconnect the graph) cost a
     // thousand times more, so the path takes them only as bridges.
-    let _ = cell;
-    let (mut dist, mut pred) = medial_path(&ball_index, &centres, &radii, &ends, 16);
-    if !dist[m + 1].is_finite() {
-        (dist, pred) = medial_path(&ball_index, &centres, &radii, &ends, 64);
+    let route = |thin: bool| -> Option<Route> {
+        let (centres, radii, cell) = cluster_balls(&balls);
+        let slack = if thin { cell } else { 0.0 };
+        let ball_index = PointIndex::new(&centres);
+        let m = centres.len();
+        let (mut dist, mut pred) = medial_path(&ball_index, &centres, &radii, &ends, 16, slack);
+        if !dist[m + 1].is_finite() {
+            (dist, pred) = medial_path(&ball_index, &centres, &radii, &ends, 64, slack);
+        }
+        if std::env::var_os("TUBEMORPH_DEBUG").is_some() {
+            let reached = dist.iter().filter(|d| d.is_finite()).count();
+            let mut rs = radii.clone();
+            rs.sort_by(f64::total_cmp);
+            eprintln!(
+                "medial: {} balls, {} clusters, reached {reached}, radius quartiles {:.3} {:.3} {:.3}",
+                balls.len(),
+                m,
+                rs[m / 4],
+                rs[m / 2],
+                rs[3 * m / 4],
+            );
+        }
+        if !dist[m + 1].is_finite() {
+            return None;
+        }
+        let mut path = vec![m + 1];
+        while let Some(&last) = path.last() {
+            if last == m {
+                break;
+            }
+            path.push(pred[last]);
+        }
+        path.reverse();
+        Some((centres, radii, path))
+    };
+    let length_of = |c: &[Point3<f64>], path: &[usize]| -> f64 {
+        let m = c.len();
+        let at = |v: usize| if v >= m { ends[v - m].point } else { c[v] };
+        path.windows(2).map(|w| (at(w[1]) - at(w[0])).norm()).sum()
+    };
+    let mut found = route(false);
+    // A path much shorter than the surface between the ends cut across (a
+    // thin tail whose sparse balls did not connect): let balls thinner than
+    // the clustering grid link to the clusters a cell or so away, and keep
+    // the longer path.
+    let along_surface = {
+        let nearest = |p: &Point3<f64>| {
+            members
+                .iter()
+                .copied()
+                .min_by(|&a, &b| {
+                    (positions[a] - p)
+                        .norm()
+                        .total_cmp(&(positions[b] - p).norm())
+                })
+                .unwrap_or(0)
+        };
+        let (a, b) = (nearest(&ends[0].point), nearest(&ends[1].point));
+        geodesic_distances(positions, adj, &[a])[b]
+    };
+    let short = |f: &Option<Route>| {
+        f.as_ref()
+            .is_none_or(|(c, _, p)| length_of(c, p) < 0.7 * along_surface)
+    };
+    if short(&found) {
+        let retry = route(true);
+        let len = |f: &Option<Route>| f.as_ref().map_or(0.0, |(c, _, p)| length_of(c, p));
+        if len(&retry) > len(&found) {
+            found = retry;
+        }
     }
-    if std::env::var_os("TUBEMORPH_DEBUG").is_some() {
-        let reached = dist.iter().filter(|d| d.is_finite()).count();
-        let mut rs = radii.clone();
-        rs.sort_by(f64::total_cmp);
-        eprintln!(
-            "medial: {} balls, {} clusters, reached {reached}, radius quartiles {:.3} {:.3} {:.3}",
-            balls.len(),
-            m,
-            rs[m / 4],
-            rs[m / 2],
-            rs[3 * m / 4],
-        );
-    }
-    if !dist[m + 1].is_finite() {
+    let Some((centres, radii, mut path)) = found else {
         return Err(SkeletonError::NotATube(
             "no path through the inside of the surface joins its two ends".into(),
         ));
-    }
-    let mut path = vec![m + 1];
-    while let Some(&last) = path.last() {
-        if last == m {
-            break;
-        }
-        path.push(pred[last]);
-    }
-    path.reverse();
+    };
+    let m = centres.len();
     let inner: Vec<f64> = path.iter().filter(|&&v| v < m).map(|&v| radii[v]).collect();
     let mut sorted = inner.clone();
     sorted.sort_by(f64::total_cmp);
@@ -488,7 +568,15 @@ pub fn initial_centerline(
             path.reverse();
         }
         path.remove(0);
-        while path.len() > 3 && path[0] < m && radii[path[0]] < 0.5 * typical {
+        // Only the balls right at the cap (within a typical radius of the
+        // extremity): a tail that tapers to a point is thin all along, and
+        // is kept.
+        let tip = ends[side].point;
+        while path.len() > 3
+            && path[0] < m
+            && radii[path[0]] < 0.5 * typical
+            && (centres[path[0]] - tip).norm() < typical
+        {
             path.remove(0);
         }
         let first = if path[0] < m {
