@@ -732,7 +732,7 @@ fn exr_has_the_channels_and_values() {
                     .iter()
                     .position(|n| *n == name)
                     .unwrap();
-                for (v, p) in vals.iter().zip(&img.rgba) {
+                for (v, p) in vals.iter().zip(&img.rgba_clear) {
                     assert!((v - p[k]).abs() <= 1e-3 * p[k].abs().max(1.0));
                 }
             }
@@ -1236,4 +1236,115 @@ fn exr_channels_png(exr_path: &Path, png: &Path) {
         }
     }
     img.save(png).unwrap();
+}
+
+// ------------------------------------------------------- compositing (issue 13)
+
+/// The EXR layer is the frame over nothing: alpha is coverage (0 on the
+/// background whatever its colour), colour premultiplied by it, and the
+/// preview is that layer laid over the background.
+#[test]
+fn exr_alpha_is_coverage_and_the_background_goes_only_into_previews() {
+    let sphere = uv_sphere(Point3::origin(), 1.0, 64, 128);
+    let cam = Camera::perspective(
+        Point3::new(0.0, 0.0, 6.0),
+        Point3::origin(),
+        Vector3::y(),
+        30.0,
+    );
+    let s = RenderSettings {
+        background: [0.2, 0.3, 0.4, 1.0],
+        ..settings(160, 120, 4)
+    };
+    let img = render_mesh(&sphere, &cam, &s);
+    let n = img.rgba.len();
+    let clear: Vec<_> = img.rgba_clear.iter().collect();
+    let empty = clear.iter().filter(|p| p[3] == 0.0).count();
+    let full = clear.iter().filter(|p| p[3] == 1.0).count();
+    assert!(
+        empty > n / 2 && full > n / 20,
+        "{empty} empty, {full} full of {n}"
+    );
+    for (i, (c, p)) in img.rgba_clear.iter().zip(&img.rgba).enumerate() {
+        if c[3] == 0.0 {
+            assert_eq!(c[..3], [0.0; 3], "colour where nothing is, pixel {i}");
+            assert!(!img.depth[i].is_finite());
+        }
+        // Over the opaque background: alpha 1 and colour c + (1 − a)·bg.
+        assert!((p[3] - 1.0).abs() < 1e-6);
+        for k in 0..3 {
+            assert!((p[k] - (c[k] + (1.0 - c[3]) * s.background[k])).abs() < 1e-5);
+        }
+    }
+    // The same coverage as a render over a transparent background.
+    let transparent = render_mesh(&sphere, &cam, &settings(160, 120, 4));
+    assert_eq!(transparent.rgba_clear, img.rgba_clear);
+
+    // Read back: A is the coverage, not 1 everywhere.
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("x.exr");
+    out::write_exr(&path, &img).unwrap();
+    let read = exr::prelude::read_first_rgba_layer_from_file(
+        &path,
+        |res, _| vec![[0.0f32; 4]; res.width() * res.height()],
+        |px: &mut Vec<[f32; 4]>, pos, (r, g, b, a): (f32, f32, f32, f32)| {
+            px[pos.y() * 160 + pos.x()] = [r, g, b, a]
+        },
+    )
+    .unwrap();
+    let alpha: Vec<f32> = read
+        .layer_data
+        .channel_data
+        .pixels
+        .iter()
+        .map(|p| p[3])
+        .collect();
+    let coverage = alpha.iter().filter(|&&a| a > 0.0).count();
+    assert!(
+        coverage > 0 && coverage < n / 2,
+        "{coverage} of {n} covered in the EXR"
+    );
+}
+
+/// The header's camera projects the world onto the image as rendered: the
+/// sphere's centre lands on the centre of its silhouette, camera-space z is
+/// the distance along the view axis.
+#[test]
+fn exr_camera_matrices_project_like_the_renderer() {
+    let c = Point3::new(0.7, -0.4, 0.2);
+    let sphere = uv_sphere(c, 0.5, 48, 96);
+    let eye = Point3::new(1.0, 2.0, 7.0);
+    let cam = Camera::perspective(eye, Point3::origin(), Vector3::y(), 35.0);
+    let (w, h) = (200u32, 150u32);
+    let img = render_mesh(&sphere, &cam, &settings(w, h, 1));
+    let times = |p: [f64; 4], m: &[[f32; 4]; 4]| {
+        [0, 1, 2, 3].map(|j| (0..4).map(|i| p[i] * f64::from(m[i][j])).sum::<f64>())
+    };
+    let q = times([c.x, c.y, c.z, 1.0], &img.world_to_ndc);
+    let (x, y) = (q[0] / q[3] * f64::from(w), q[1] / q[3] * f64::from(h));
+    // Centroid of the silhouette.
+    let (mut sx, mut sy, mut m) = (0.0, 0.0, 0.0);
+    for py in 0..h {
+        for px in 0..w {
+            if img.rgba_clear[img.index(px, py)][3] > 0.0 {
+                sx += f64::from(px) + 0.5;
+                sy += f64::from(py) + 0.5;
+                m += 1.0;
+            }
+        }
+    }
+    assert!(m > 100.0);
+    assert!(
+        (sx / m - x).abs() < 1.0 && (sy / m - y).abs() < 1.0,
+        "projected ({x:.2}, {y:.2}), silhouette ({:.2}, {:.2})",
+        sx / m,
+        sy / m
+    );
+    let k = times([c.x, c.y, c.z, 1.0], &img.world_to_camera);
+    let ahead = (Point3::origin() - eye).normalize();
+    assert!(
+        (k[2] - (c - eye).dot(&ahead)).abs() < 1e-5,
+        "camera z {}",
+        k[2]
+    );
 }

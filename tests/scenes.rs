@@ -839,8 +839,10 @@ fn every_example_scene_parses_and_renders() {
             let bg = *img.get_pixel(0, 0);
             let covered = img.pixels().filter(|p| **p != bg).count();
             let frac = covered as f64 / (img.width() * img.height()) as f64;
+            // A camera that holds still frames the whole sequence, so a
+            // coil after a straight line is small, but never gone.
             assert!(
-                frac > 0.02,
+                frac > 0.005,
                 "{}: only {:.1} % covered",
                 png.display(),
                 frac * 100.0

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Install Blender as a Python module (bpy from PyPI) into a project-local
-# virtual environment, .venv/ (gitignored), for tools/blender_check.py.
+# virtual environment, .venv/ (gitignored), for tools/blender_check.py, and
+# the OpenEXR package beside it for tools/exr_check.py.
 #
 #   tools/setup_blender.sh            # creates .venv with bpy 4.5.4
 #   BPY_VERSION=4.5.4 PYTHON=python3.11 tools/setup_blender.sh
@@ -29,9 +30,17 @@ if [ -z "$python" ]; then
   exit 1
 fi
 
+exr_version="${OPENEXR_VERSION:-3.4.17}"
+ensure_openexr() {
+  if ! "$venv/bin/python" -c "import importlib.metadata as m, sys; sys.exit(0 if m.version('OpenEXR') == '$exr_version' else 1)" 2>/dev/null; then
+    "$venv/bin/python" -m pip install --quiet "OpenEXR==$exr_version"
+  fi
+}
+
 if [ -x "$venv/bin/python" ] &&
    "$venv/bin/python" -c "import importlib.metadata as m, sys; sys.exit(0 if m.version('bpy') == '$version' else 1)" 2>/dev/null; then
   echo "bpy $version is already installed in $venv"
+  ensure_openexr
   exit 0
 fi
 
@@ -39,5 +48,6 @@ start=$(date +%s)
 "$python" -m venv "$venv"
 "$venv/bin/python" -m pip install --quiet --upgrade pip
 "$venv/bin/python" -m pip install --quiet "bpy==$version"
+ensure_openexr
 "$venv/bin/python" -c "import bpy; print('bpy', bpy.app.version_string, 'ready in $venv')"
 echo "setup took $(( $(date +%s) - start )) s"

@@ -2,8 +2,12 @@
 //! contact sheet of a whole sequence, and an animated GIF.
 //!
 //! - EXR ([`write_exr`]): channels `R`, `G`, `B`, `A` (half float, linear,
-//!   premultiplied), `Z` (float, camera-space distance, +∞ for background) and
-//!   `N.X`, `N.Y`, `N.Z` (float, world-space normal), ZIP-compressed scan lines.
+//!   premultiplied by coverage over a transparent background: A is 0 where
+//!   no surface is), `Z` (float, camera-space distance, +∞ for background) and
+//!   `N.X`, `N.Y`, `N.Z` (float, world-space normal), ZIP-compressed scan
+//!   lines; the header carries the camera as `worldToCamera` and
+//!   `worldToNDC`.
+//! - The background colour goes into the PNG previews and contact sheets only.
 //! - PNG ([`write_png`]): 8-bit sRGB with straight alpha after a tone map
 //!   that leaves values below 0.8 unchanged and rolls off highlights
 //!   smoothly towards 1 ([`tone_map`]).
@@ -38,7 +42,13 @@ pub fn encode_exr(image: &Image, path: &Path) -> Result<Vec<u8>, RenderError> {
     use exr::prelude::*;
     let size = (image.width as usize, image.height as usize);
     let half = |k: usize| -> FlatSamples {
-        FlatSamples::F16(image.rgba.iter().map(|p| f16::from_f32(p[k])).collect())
+        FlatSamples::F16(
+            image
+                .rgba_clear
+                .iter()
+                .map(|p| f16::from_f32(p[k]))
+                .collect(),
+        )
     };
     let normal =
         |k: usize| -> FlatSamples { FlatSamples::F32(image.normal.iter().map(|n| n[k]).collect()) };
@@ -54,6 +64,16 @@ pub fn encode_exr(image: &Image, path: &Path) -> Result<Vec<u8>, RenderError> {
     ]);
     let attributes = LayerAttributes {
         software_name: Some(Text::from("tubemorph")),
+        world_to_camera: Some(
+            image
+                .world_to_camera
+                .concat()
+                .try_into()
+                .unwrap_or_default(),
+        ),
+        world_to_normalized_device: Some(
+            image.world_to_ndc.concat().try_into().unwrap_or_default(),
+        ),
         ..LayerAttributes::default()
     };
     let layer = Layer::new(

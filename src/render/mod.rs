@@ -156,9 +156,14 @@ impl Default for RenderSettings {
 pub struct Image {
     pub width: u32,
     pub height: u32,
-    /// Linear RGB premultiplied by alpha, and alpha (coverage over the
-    /// background's alpha), `width × height`.
+    /// Linear RGB premultiplied by alpha, and alpha, over the settings'
+    /// background (what previews and contact sheets show), `width × height`.
     pub rgba: Vec<[f32; 4]>,
+    /// The same frame over a transparent background: linear RGB
+    /// premultiplied by coverage, and coverage as alpha (0 where no surface
+    /// or overlay is, 1 where every sample hit one), `width × height`. What
+    /// the EXR holds, so a compositor can lay it over a plate.
+    pub rgba_clear: Vec<[f32; 4]>,
     /// Distance from the eye to the surface in world units (perspective; the
     /// distance from the eye plane for orthographic cameras), +∞ where no
     /// surface is. Taken from the triangle covering most of the pixel.
@@ -166,6 +171,12 @@ pub struct Image {
     /// Unit world-space shading normal, turned towards the viewer; zero
     /// where no surface is.
     pub normal: Vec<[f32; 3]>,
+    /// The camera as OpenEXR's standard attributes (row-vector matrices,
+    /// `p' = p · M`): world → camera space (x right, y up, +z the viewing
+    /// direction, origin at the eye) and world → NDC ((0, 0) the top-left,
+    /// (1, 1) the bottom-right corner; divide by w, drop z).
+    pub world_to_camera: [[f32; 4]; 4],
+    pub world_to_ndc: [[f32; 4]; 4],
 }
 
 impl Image {
@@ -319,8 +330,10 @@ pub fn render(
         offsets: raster::sample_offsets(settings.samples),
         near: camera.near,
         two_sided: settings.two_sided,
-        background: [bg[0] * bg[3], bg[1] * bg[3], bg[2] * bg[3], bg[3]],
+        // Rendered over nothing: coverage; the background is laid under it after.
+        background: [0.0; 4],
     };
+    let bg_premultiplied = [bg[0] * bg[3], bg[1] * bg[3], bg[2] * bg[3], bg[3]];
 
     let (cam64, cam32) = raster::to_camera(positions, &camera_from_world, &camera.eye);
     let cam_nrm = raster::vertex_normals(&cam64, triangles);
@@ -358,12 +371,22 @@ pub fn render(
     );
     let seg_bins = raster::Bins::new(w, h, segments.iter().map(|s| s.bbox), 0);
     let npix = settings.width as usize * settings.height as usize;
+    let (world_to_camera, world_to_ndc) = exr_camera(
+        &camera_from_world,
+        &camera.eye,
+        &proj,
+        settings.width,
+        settings.height,
+    );
     let mut image = Image {
         width: settings.width,
         height: settings.height,
-        rgba: vec![target.background; npix],
+        rgba: Vec::new(),
+        rgba_clear: vec![target.background; npix],
         depth: vec![f32::INFINITY; npix],
         normal: vec![[0.0; 3]; npix],
+        world_to_camera,
+        world_to_ndc,
     };
     raster::render_tiles(
         &target,
@@ -373,9 +396,58 @@ pub fn render(
         &segments,
         &seg_bins,
         &settings.overlay,
-        &mut image.rgba,
+        &mut image.rgba_clear,
         &mut image.depth,
         &mut image.normal,
     );
+    // The background under the frame ("over" is linear in premultiplied colour).
+    image.rgba = image
+        .rgba_clear
+        .iter()
+        .map(|p| {
+            let rest = 1.0 - p[3];
+            [0, 1, 2, 3].map(|k| p[k] + bg_premultiplied[k] * rest)
+        })
+        .collect();
     Ok(image)
+}
+
+/// OpenEXR's `worldToCamera` and `worldToNDC` for a camera (row-vector
+/// convention). Our camera space looks along −z; OpenEXR's along +z.
+fn exr_camera(
+    camera_from_world: &nalgebra::Matrix3<f64>,
+    eye: &Point3<f64>,
+    proj: &raster::Proj,
+    width: u32,
+    height: u32,
+) -> ([[f32; 4]; 4], [[f32; 4]; 4]) {
+    use nalgebra::Matrix4;
+    let flip = nalgebra::Matrix3::from_diagonal(&nalgebra::Vector3::new(1.0, 1.0, -1.0));
+    let a = flip * camera_from_world;
+    let b = -(a * eye.coords);
+    let mut view = Matrix4::<f64>::identity();
+    view.fixed_view_mut::<3, 3>(0, 0).copy_from(&a);
+    view.fixed_view_mut::<3, 1>(0, 3).copy_from(&b);
+    // Raster (X, Y) = (cx ± f·x/z) in pixels, NDC = raster / size.
+    let (w, h) = (f64::from(width), f64::from(height));
+    let (fx, fy) = (proj.f / w, proj.f / h);
+    let (ox, oy) = (proj.cx / w, proj.cy / h);
+    let ndc = if proj.perspective {
+        Matrix4::new(
+            fx, 0.0, ox, 0.0, //
+            0.0, -fy, oy, 0.0, //
+            0.0, 0.0, 1.0, 0.0, //
+            0.0, 0.0, 1.0, 0.0,
+        )
+    } else {
+        Matrix4::new(
+            fx, 0.0, 0.0, ox, //
+            0.0, -fy, 0.0, oy, //
+            0.0, 0.0, 1.0, 0.0, //
+            0.0, 0.0, 0.0, 1.0,
+        )
+    } * view;
+    // Column-vector matrices to OpenEXR's rows: the transpose.
+    let rows = |m: &Matrix4<f64>| [0, 1, 2, 3].map(|i| [0, 1, 2, 3].map(|j| m[(j, i)] as f32));
+    (rows(&view), rows(&ndc))
 }
