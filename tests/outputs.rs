@@ -569,3 +569,104 @@ fn corpus_audit_report() {
         );
     }
 }
+
+/// The numbers of one `N: [(x, y, z), ...]` time sample, by frame.
+fn usd_samples(text: &str, attribute: &str) -> Vec<(usize, Vec<f32>)> {
+    let start = text
+        .find(&format!("{attribute}.timeSamples = {{"))
+        .expect(attribute);
+    let body = &text[start..];
+    let body = &body[body.find('{').unwrap() + 1..body.find("\n        }").unwrap()];
+    body.split("\n")
+        .filter(|l| !l.trim().is_empty())
+        .map(|l| {
+            let (k, v) = l.trim().split_once(':').unwrap();
+            let nums = v
+                .split(|c: char| !(c.is_ascii_digit() || "-.eE+".contains(c)))
+                .filter(|s| !s.is_empty())
+                .map(|s| s.parse::<f32>().unwrap())
+                .collect();
+            (k.trim().parse().unwrap(), nums)
+        })
+        .collect()
+}
+
+/// `outputs: (usd: true)`: a stage whose points are time-sampled at every
+/// frame number, equal to the frame GLBs, with an extent per sample and the
+/// scene's fps; written only by a full render.
+#[test]
+fn usd_stage_samples_every_frame_like_the_frame_glbs() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("u.ron");
+    std::fs::write(
+        &scene,
+        "Scene(name: \"u\", mesh: Snake(length: 12.0, radius: 0.5, around: 12, rings: 60), frames: 4, fps: 25.0, \
+         target: Morph(from: Source, to: Line(), amount: Keys([(1, 0.0), (4, 1.0)])), \
+         outputs: (usd: true, morph: false, pc2: false, images: false))",
+    )
+    .unwrap();
+    let out = dir.path().join("out");
+    let status = std::process::Command::new(env!("CARGO_BIN_EXE_tubemorph"))
+        .args([
+            "render",
+            scene.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+        ])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let text = std::fs::read_to_string(out.join("u.usda")).unwrap();
+    for needle in [
+        "#usda 1.0",
+        "startTimeCode = 1",
+        "endTimeCode = 4",
+        "timeCodesPerSecond = 25",
+        "metersPerUnit = 1",
+        "upAxis = \"Y\"",
+        "def Mesh \"mesh\"",
+        "interpolation = \"vertex\"",
+    ] {
+        assert!(text.contains(needle), "no {needle}");
+    }
+    let points = usd_samples(&text, "point3f[] points");
+    let extents = usd_samples(&text, "float3[] extent");
+    assert_eq!(
+        points.iter().map(|p| p.0).collect::<Vec<_>>(),
+        vec![1, 2, 3, 4]
+    );
+    assert_eq!(extents.len(), 4);
+    for ((k, p), (_, e)) in points.iter().zip(&extents) {
+        let glb =
+            tubemorph::output::gltf::read_glb_positions(&out.join(format!("mesh/u.{k:04}.glb")))
+                .unwrap();
+        assert_eq!(p.len(), 3 * glb.len());
+        for (i, q) in glb.iter().enumerate() {
+            assert_eq!(
+                &p[3 * i..3 * i + 3],
+                &[q.x as f32, q.y as f32, q.z as f32],
+                "frame {k} vertex {i}"
+            );
+            for a in 0..3 {
+                assert!(e[a] <= p[3 * i + a] && p[3 * i + a] <= e[3 + a]);
+            }
+        }
+    }
+    // A shard writes no stage.
+    let shard = dir.path().join("shard");
+    let status = std::process::Command::new(env!("CARGO_BIN_EXE_tubemorph"))
+        .args([
+            "render",
+            scene.to_str().unwrap(),
+            "--out",
+            shard.to_str().unwrap(),
+            "--frames",
+            "2..3",
+            "--quiet",
+        ])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    assert!(!shard.join("u.usda").exists());
+}

@@ -11,6 +11,8 @@ depsgraph (modifiers and shape keys applied):
   pc2    <scene>_rest.glb + a Mesh Cache modifier reading <scene>.pc2
   morph  <scene>.glb: one shape key per frame and a STEP weights animation
   glb    every per-frame file mesh/<scene>.NNNN.glb, imported one at a time
+  usd    <scene>.usda (when the scene writes one): Blender's USD importer,
+         played back with the stage's time codes (frame k is Blender frame k)
 
 and compares the evaluated vertex positions with tubemorph's own positions:
 the frame files read directly (a small GLB reader below, not Blender), with
@@ -265,28 +267,49 @@ def main():
 
     # 1. Rest mesh + PC2 through the Mesh Cache modifier.
     t = time.time()
-    rest = import_glb(os.path.join(args.dir, f"{name}_rest.glb"))
-    mod = rest.modifiers.new("tubemorph_pc2", "MESH_CACHE")
-    mod.cache_format = "PC2"
-    mod.filepath = os.path.abspath(os.path.join(args.dir, f"{name}.pc2"))
-    for k in frames:
-        scene.frame_set(k - 1)
-        results[k]["pc2"] = deviation(evaluated_positions(rest), expected[k])
-    remove(rest)
-    timings["pc2"] = time.time() - t
+    has_pc2 = os.path.exists(os.path.join(args.dir, f"{name}.pc2"))
+    rest = None if not has_pc2 else import_glb(os.path.join(args.dir, f"{name}_rest.glb"))
+    if rest is not None:
+        mod = rest.modifiers.new("tubemorph_pc2", "MESH_CACHE")
+        mod.cache_format = "PC2"
+        mod.filepath = os.path.abspath(os.path.join(args.dir, f"{name}.pc2"))
+        for k in frames:
+            scene.frame_set(k - 1)
+            results[k]["pc2"] = deviation(evaluated_positions(rest), expected[k])
+        remove(rest)
+        timings["pc2"] = time.time() - t
 
     # 2. The morph-target sequence: shape keys + STEP animation.
     t = time.time()
-    seq = import_glb(os.path.join(args.dir, f"{name}.glb"))
-    keys = seq.data.shape_keys
-    n_keys = len(keys.key_blocks) - 1 if keys else 0
-    if n_keys != report["frame_count"]:
-        sys.exit(f"{name}.glb: {n_keys} shape keys, the scene has {report['frame_count']} frames")
-    for k in frames:
-        scene.frame_set(k - 1)
-        results[k]["morph"] = deviation(evaluated_positions(seq), expected[k])
-    remove(seq)
-    timings["morph"] = time.time() - t
+    if os.path.exists(os.path.join(args.dir, f"{name}.glb")):
+        seq = import_glb(os.path.join(args.dir, f"{name}.glb"))
+        keys = seq.data.shape_keys
+        n_keys = len(keys.key_blocks) - 1 if keys else 0
+        if n_keys != report["frame_count"]:
+            sys.exit(f"{name}.glb: {n_keys} shape keys, the scene has {report['frame_count']} frames")
+        for k in frames:
+            scene.frame_set(k - 1)
+            results[k]["morph"] = deviation(evaluated_positions(seq), expected[k])
+        remove(seq)
+        timings["morph"] = time.time() - t
+
+    # 4 (before 3, whose imports change the scene). The USD stage through
+    # Blender's own USD importer: Y-up turned to Z-up and metersPerUnit
+    # applied by the importer, points read per frame by its cache modifier.
+    usd_path = os.path.join(args.dir, f"{name}.usda")
+    if os.path.exists(usd_path):
+        t = time.time()
+        before = set(bpy.data.objects)
+        bpy.ops.wm.usd_import(filepath=os.path.abspath(usd_path))
+        new = [o for o in bpy.data.objects if o not in before and o.type == "MESH"]
+        if len(new) != 1:
+            sys.exit(f"{usd_path}: expected one mesh object, Blender's USD importer made {len(new)}")
+        for k in frames:
+            scene.frame_set(k)
+            results[k]["usd"] = deviation(evaluated_positions(new[0]), expected[k])
+        for o in [o for o in bpy.data.objects if o not in before]:
+            bpy.data.objects.remove(o, do_unlink=True)
+        timings["usd"] = time.time() - t
 
     # 3. Every per-frame GLB.
     if not args.skip_frame_glbs:
@@ -297,7 +320,7 @@ def main():
             remove(obj)
         timings["glb"] = time.time() - t
 
-    kinds = [c for c in ("pc2", "morph", "glb") if c in results[frames[0]]]
+    kinds = [c for c in ("pc2", "morph", "usd", "glb") if c in results[frames[0]]]
     print(f"{'frame':>6}  " + "  ".join(f"{c + ' dev':>11}" for c in kinds) + "  status")
     failed = []
     worst = {c: 0.0 for c in kinds}

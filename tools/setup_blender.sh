@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Install Blender as a Python module (bpy from PyPI) into a project-local
 # virtual environment, .venv/ (gitignored), for tools/blender_check.py, and
-# the OpenEXR package beside it for tools/exr_check.py.
+# the OpenEXR and usd-core packages beside it for tools/exr_check.py and
+# tools/usd_check.py.
 #
 #   tools/setup_blender.sh            # creates .venv with bpy 4.5.4
 #   BPY_VERSION=4.5.4 PYTHON=python3.11 tools/setup_blender.sh
@@ -31,9 +32,13 @@ if [ -z "$python" ]; then
 fi
 
 exr_version="${OPENEXR_VERSION:-3.4.17}"
+usd_version="${USD_CORE_VERSION:-26.11}"
 ensure_openexr() {
   if ! "$venv/bin/python" -c "import importlib.metadata as m, sys; sys.exit(0 if m.version('OpenEXR') == '$exr_version' else 1)" 2>/dev/null; then
     "$venv/bin/python" -m pip install --quiet "OpenEXR==$exr_version"
+  fi
+  if ! "$venv/bin/python" -c "import pxr.Usd" 2>/dev/null; then
+    "$venv/bin/python" -m pip install --quiet "usd-core${usd_version:+==$usd_version}"
   fi
 }
 

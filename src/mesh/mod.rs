@@ -67,7 +67,9 @@ pub enum MeshError {
     #[error("{path}: the mesh has no triangles")]
     Empty { path: PathBuf },
     /// The file extension names no format tubemorph writes.
-    #[error("{path}: cannot write this mesh format (expected .obj, .ply, .stl, .off or .glb)")]
+    #[error(
+        "{path}: cannot write this mesh format (expected .obj, .ply, .stl, .off, .glb or .usda)"
+    )]
     UnsupportedWriteFormat { path: PathBuf },
     /// The file (or one it names) is not read: outside the sandbox, not a
     /// regular file, or over a size limit (see [`crate::sandbox`], [`crate::limits`]).

@@ -1,5 +1,5 @@
-//! Stage 1 (out): a [`Surface`] with new positions as OBJ, PLY, STL, OFF or
-//! GLB, with every attribute the format can hold.
+//! Stage 1 (out): a [`Surface`] with new positions as OBJ, PLY, STL, OFF,
+//! GLB or USD (`.usda`), with every attribute the format can hold.
 
 use super::attributes::Component;
 use super::io::{format_of, Format};
@@ -10,7 +10,7 @@ use std::io::Write;
 use std::path::Path;
 
 /// Write `positions` on `surface`; the format follows the extension (.obj,
-/// .ply, .glb, .stl, .off). Written to a temporary file and renamed.
+/// .ply, .glb, .stl, .off, .usda). Written to a temporary file and renamed.
 ///
 /// `positions`: `#V`, one per vertex of the surface, in its order. Per format:
 ///
@@ -29,6 +29,7 @@ use std::path::Path;
 ///   beside the file as `<file stem>_image<k>_<name>` and referenced by that
 ///   name; embedded ones go into the binary chunk.
 /// - STL, OFF: positions and faces only.
+/// - USDA: a static stage, see [`crate::output::usd`].
 ///
 /// # Errors
 /// [`MeshError::UnsupportedWriteFormat`] for another extension,
@@ -56,6 +57,15 @@ pub fn write_surface(
         path: path.to_path_buf(),
         error,
     };
+    if path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("usda"))
+    {
+        let stem = path
+            .file_stem()
+            .map_or_else(|| "mesh".to_owned(), |s| s.to_string_lossy().into_owned());
+        return crate::output::usd::write_usda(path, surface, positions, &stem).map_err(io);
+    }
     let format = format_of(path).ok_or_else(unsupported)?;
     use crate::output::atomic::write_atomic_with as atomic;
     let triangles = &surface.triangles;

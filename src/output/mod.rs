@@ -7,3 +7,4 @@ pub mod gltf;
 pub mod image;
 pub mod lock;
 pub mod pc2;
+pub mod usd;

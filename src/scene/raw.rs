@@ -458,6 +458,8 @@ pub struct RawOutputs {
     pub morph_normals: bool,
     /// `<scene>.pc2` + `<scene>_rest.glb`.
     pub pc2: bool,
+    /// `<scene>.usda`: one USD stage, points time-sampled at every frame.
+    pub usd: bool,
     /// `<scene>_skeleton.glb`: the rest mesh, centerline and cross sections.
     pub skeleton: bool,
     /// Renders under `frames/` (off with `--no-images`).
@@ -478,6 +480,7 @@ impl Default for RawOutputs {
             morph: true,
             morph_normals: true,
             pc2: true,
+            usd: false,
             skeleton: true,
             images: true,
             exr: true,

@@ -19,6 +19,7 @@
 //! | `frames/<scene>.NNNN.exr`, `.png` | renders (RGBA half, Z, N.X/Y/Z) and previews |
 //! | `<scene>.glb` | one morph target per frame, STEP weights animation at the scene fps |
 //! | `<scene>.pc2`, `<scene>_rest.glb` | PC2 point cache (Blender Z-up axes) and its rest mesh |
+//! | `<scene>.usda` | with `outputs: (usd: true)`: a USD stage, points, normals and extent time-sampled per frame ([`crate::output::usd`]) |
 //! | `<scene>_contact.png` | contact sheet of the previews |
 //! | `report.json` | per-frame parameters, RCC status, checksums, timings |
 //! | `<scene>_index_map.json` | unfolding scenes only: input vertex → output vertices |
@@ -941,6 +942,7 @@ impl Prepared {
         // Single-file outputs: only for a full render.
         let morph_path = out.join(format!("{name}.glb"));
         let pc2_path = out.join(format!("{name}.pc2"));
+        let usd_path = out.join(format!("{name}.usda"));
         let rest_path = out.join(format!("{name}_rest.glb"));
         let sheet_path = out.join(format!("{name}_contact.png"));
         let job = Job {
@@ -962,7 +964,7 @@ impl Prepared {
         // a full render's single-file outputs.
         let mut stale = vec![&report_path];
         if full {
-            stale.extend([&morph_path, &pc2_path, &rest_path, &sheet_path]);
+            stale.extend([&morph_path, &pc2_path, &usd_path, &rest_path, &sheet_path]);
         }
         for p in stale {
             if std::fs::symlink_metadata(p).is_ok_and(|m| m.is_file()) {
@@ -1011,6 +1013,15 @@ impl Prepared {
         } else {
             None
         };
+        let mut usd = if full && o.usd {
+            guard(&job, &usd_path)?;
+            Some(
+                crate::output::usd::UsdaWriter::new(self.surface.clone(), rest, name, scene.fps)
+                    .map_err(io_err(&usd_path))?,
+            )
+        } else {
+            None
+        };
         // External textures beside every GLB that refers to them.
         if let Some(m) = &self.surface.attributes.materials {
             let mut dirs = Vec::new();
@@ -1045,7 +1056,7 @@ impl Prepared {
             (None, None)
         };
         let job = Job {
-            keep_positions: morph.is_some() || pc2.is_some(),
+            keep_positions: morph.is_some() || pc2.is_some() || usd.is_some(),
             thumb_width,
             thumb_every,
             sequence_spheres,
@@ -1070,6 +1081,9 @@ impl Prepared {
                     }
                     if let Some(m) = &mut morph {
                         m.add_frame(&format!("{name}.{:04}", f.record.frame), p);
+                    }
+                    if let Some(u) = &mut usd {
+                        u.add_frame(f.record.frame, p).map_err(io_err(&usd_path))?;
                     }
                 }
                 if let Some(t) = f.thumbnail {
@@ -1097,6 +1111,11 @@ impl Prepared {
                 m.finish(&morph_path).map_err(io_err(&morph_path))?;
                 wrote(&job, &morph_path);
                 sequence_files.push(morph_path);
+            }
+            if let Some(u) = usd.take() {
+                u.finish(&usd_path).map_err(io_err(&usd_path))?;
+                wrote(&job, &usd_path);
+                sequence_files.push(usd_path);
             }
             if let Some(w) = pc2.take() {
                 w.finish().map_err(io_err(&pc2_path))?;
