@@ -163,17 +163,17 @@ pub fn srvf(points: &[Point3<f64>]) -> Vec<Vector3<f64>> {
         .collect()
 }
 
-fn inner(p: &[Vector3<f64>], q: &[Vector3<f64>]) -> f64 {
+pub(crate) fn inner(p: &[Vector3<f64>], q: &[Vector3<f64>]) -> f64 {
     let dtau = 1.0 / p.len() as f64;
     p.iter().zip(q).map(|(a, b)| a.dot(b)).sum::<f64>() * dtau
 }
 
-fn l2_norm(q: &[Vector3<f64>]) -> f64 {
+pub(crate) fn l2_norm(q: &[Vector3<f64>]) -> f64 {
     inner(q, q).sqrt()
 }
 
 /// The rotation R maximising Σⱼ xⱼ·(R pⱼ) (Kabsch, SO(3) only).
-fn kabsch_rotation(p: &[Vector3<f64>], x: &[Vector3<f64>]) -> Rotation3<f64> {
+pub(crate) fn kabsch_rotation(p: &[Vector3<f64>], x: &[Vector3<f64>]) -> Rotation3<f64> {
     let h: Matrix3<f64> = p.iter().zip(x).map(|(p, x)| p * x.transpose()).sum();
     let svd = h.svd(true, true);
     let (Some(u), Some(v_t)) = (svd.u, svd.v_t) else {

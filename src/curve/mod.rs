@@ -1,11 +1,12 @@
 //! Curves: polylines and arc length ([`polyline`]), the parametric target
 //! curves a tube can be bent onto ([`target`]), rotation minimizing
-//! frames ([`frames`]), and shape-space geodesics between curves
-//! ([`geodesic`]).
+//! frames ([`frames`]), shape-space geodesics between curves
+//! ([`geodesic`]) and distances in that space ([`shape_space`]).
 
 pub mod frames;
 pub mod geodesic;
 pub mod polyline;
+pub mod shape_space;
 pub mod target;
 
 pub use frames::{rotation_minimizing_frames, Frame};
