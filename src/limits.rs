@@ -28,6 +28,7 @@
 //! | the morph-target GLB | [`MAX_GLB_BYTES`] (4 GiB − 1) | glTF's 32-bit length field; held in memory until written |
 //! | thumbnails on a contact sheet | [`MAX_CONTACT_THUMBNAILS`] (1024) | longer sequences show every k-th frame |
 //! | frames an automatic camera frames the sequence from | [`MAX_FRAMING_FRAMES`] (4096) | spread evenly over longer scenes |
+//! | frames of a shape-space panel | [`MAX_SHAPE_SPACE_FRAMES`] (1000) | longer scenes get none (`shape_space: {skipped}`): the distance matrix grows with frames² |
 //!
 //! ```
 //! use tubemorph::limits::{check_morph_glb, check_sections, MAX_SECTIONS};
@@ -86,6 +87,8 @@ pub const MAX_GLB_BYTES: u64 = u32::MAX as u64;
 pub const MAX_FRAMING_FRAMES: usize = 4096;
 /// Most thumbnails on a contact sheet.
 pub const MAX_CONTACT_THUMBNAILS: usize = 1024;
+/// Most frames of a shape-space panel (`report.json` holds frames² distances).
+pub const MAX_SHAPE_SPACE_FRAMES: usize = 1000;
 
 /// A size over its limit: the message names the limit and the cost.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]

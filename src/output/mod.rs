@@ -1,10 +1,12 @@
 //! Stage 5a: files written from positions — glTF (skeleton debug, frames,
 //! morph-target sequences), PC2 point caches, EXR/PNG images, atomic file
-//! writes that replace only regular files, and the render folder lock.
+//! writes that replace only regular files, the render folder lock, and the
+//! render report as a page (`report.html`).
 
 pub mod atomic;
 pub mod gltf;
 pub mod image;
 pub mod lock;
 pub mod pc2;
+pub mod report_html;
 pub mod usd;

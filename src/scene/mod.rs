@@ -30,7 +30,7 @@
 //! | `material` | `(roughness: 0.45, specular: 0.04, back_face: 0.7)` |
 //! | `image` | `(width: 640, height: 360, samples: 4, filter: Box \| Tent, background: (r,g,b,a), two_sided: true)` |
 //! | `overlay` | `(centerline: false, sections: 0, width: 1.5)`: draw the deformed centerline / every n-th section loop |
-//! | `outputs` | `(frame_meshes, morph, morph_normals, pc2, skeleton, images, exr, png, contact_sheet, self_intersections: true, usd: false)` (the audit refuses a frame whose faces newly cross, unless `allow_folding: true`) |
+//! | `outputs` | `(frame_meshes, morph, morph_normals, pc2, skeleton, images, exr, png, contact_sheet, self_intersections: true, usd: false, shape_space: false)` (the audit refuses a frame whose faces newly cross, unless `allow_folding: true`; `shape_space` adds the shape-space panel to `report.html` for any target, always there for `Geodesic`, `Path` and `Morph`) |
 //! | `unfold` | `(opening: T, slit: LeastCurvature \| Degrees(a))`: slit the straightened tube open and unroll it (below; off) |
 //!
 //! A track is a number or `Keys([(frame, value), …], Step | Linear | Smooth | EaseInOut)`
@@ -986,6 +986,74 @@ impl Scene {
     /// True when the camera frames each frame's own bounds instead of the sequence's.
     pub fn frames_each_frame(&self) -> bool {
         matches!(&self.camera, RawCamera::Auto(a) if a.framing == raw::Framing::Frame)
+    }
+
+    /// Whether a full render writes the shape-space panel: a `Geodesic`,
+    /// `Path` or `Morph` target, or `outputs: (shape_space: true)`.
+    pub fn wants_shape_space(&self) -> bool {
+        self.outputs.shape_space
+            || match &self.target {
+                // A `Geodesic` is a `Path` through its two ends.
+                SceneTarget::Path { .. } | SceneTarget::Morph { .. } => true,
+                SceneTarget::Plain(_) => false,
+            }
+    }
+
+    /// The `Path` (or `Geodesic`) target's `t` at `frame` (0 at the first
+    /// target, n − 1 at the last), `None` for other targets.
+    pub fn path_t(&self, frame: usize) -> Option<f64> {
+        match &self.target {
+            SceneTarget::Path { through, t, .. } => {
+                Some(t.value_at(frame as f64).clamp(0.0, (through.len() - 1) as f64))
+            }
+            _ => None,
+        }
+    }
+
+    /// The frames (within `1..=frames`, increasing) where any track of the
+    /// scene (target parameters, `Path` t, `Morph` amount, twist, stretch,
+    /// opening, camera) has a key: the keyframes the report labels.
+    pub fn keyframes(&self) -> Vec<usize> {
+        let mut tracks: Vec<&Track> = vec![&self.twist, &self.stretch];
+        fn of(t: &TargetTrack) -> Vec<&Track> {
+            match t {
+                TargetTrack::Arc { radius } => vec![radius],
+                TargetTrack::Helix { radius, pitch } => vec![radius, pitch],
+                TargetTrack::Sine {
+                    amplitude,
+                    wavelength,
+                } => vec![amplitude, wavelength],
+                TargetTrack::Line | TargetTrack::Fixed { .. } => Vec::new(),
+            }
+        }
+        match &self.target {
+            SceneTarget::Plain(t) => tracks.extend(of(t)),
+            SceneTarget::Path { through, t, .. } => {
+                tracks.push(t);
+                tracks.extend(through.iter().flat_map(of));
+            }
+            SceneTarget::Morph { from, to, amount } => {
+                tracks.push(amount);
+                tracks.extend(of(from));
+                tracks.extend(of(to));
+            }
+        }
+        if let Some(u) = &self.unfold {
+            tracks.push(&u.opening);
+        }
+        if let RawCamera::Auto(a) = &self.camera {
+            tracks.extend([&a.orbit, &a.elevation, &a.roll, &a.fov, &a.margin]);
+        }
+        let mut frames: Vec<usize> = tracks
+            .iter()
+            .filter(|t| !t.is_constant())
+            .flat_map(|t| t.key_list().iter().map(|k| k.0))
+            .filter(|f| f.is_finite() && *f >= 1.0 && *f <= self.frames as f64)
+            .map(|f| f.round() as usize)
+            .collect();
+        frames.sort_unstable();
+        frames.dedup();
+        frames
     }
 }
 

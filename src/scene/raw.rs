@@ -471,6 +471,11 @@ pub struct RawOutputs {
     /// Audit every frame for faces that cross in it but not at rest; a frame
     /// with such faces is refused unless the scene allows folding.
     pub self_intersections: bool,
+    /// The shape-space panel of `report.html` (SRVF distances between every
+    /// pair of frames' target centerlines, `shape_space` in `report.json`,
+    /// `centerlines.json`) for any target; always on for `Geodesic`, `Path`
+    /// and `Morph` targets.
+    pub shape_space: bool,
 }
 
 impl Default for RawOutputs {
@@ -487,6 +492,7 @@ impl Default for RawOutputs {
             png: true,
             contact_sheet: true,
             self_intersections: true,
+            shape_space: false,
         }
     }
 }

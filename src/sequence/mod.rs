@@ -345,6 +345,9 @@ pub struct FrameRecord {
     pub target: Value,
     pub twist_degrees: f64,
     pub stretch: f64,
+    /// The `Path` (or `Geodesic`) target's `t`, 0 to n − 1 (those targets only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub path_t: Option<f64>,
     /// The unfolding opening (unfolding scenes only).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub opening: Option<f64>,
@@ -773,6 +776,7 @@ impl Prepared {
             target: params.target_json(),
             twist_degrees: params.twist_degrees,
             stretch: params.stretch,
+            path_t: scene.path_t(k),
             opening: params.opening,
             rcc: if violates { "violated" } else { "ok" },
             worst_rcc: s.worst_rcc,
@@ -861,6 +865,24 @@ impl Prepared {
         ids
     }
 
+    /// Every frame's target centerline (the one the rig bends the tube onto,
+    /// stretch included), in frame order.
+    ///
+    /// # Errors
+    /// A frame whose target cannot be sampled.
+    pub fn target_centerlines(&self) -> Result<Vec<Vec<Point3<f64>>>, SequenceError> {
+        (1..=self.scene.frames)
+            .into_par_iter()
+            .map(|k| {
+                let params = self.scene.frame(k);
+                self.scene
+                    .target_skeleton(&self.rig, &params)
+                    .map(|(c, _)| c)
+                    .map_err(|error| SequenceError::Deform { frame: k, error })
+            })
+            .collect()
+    }
+
     /// Evaluate every frame's target before anything is written: it must
     /// sample and give finite points.
     fn check_targets(&self, range: &RangeInclusive<usize>) -> Result<(), SequenceError> {
@@ -945,6 +967,8 @@ impl Prepared {
         let usd_path = out.join(format!("{name}.usda"));
         let rest_path = out.join(format!("{name}_rest.glb"));
         let sheet_path = out.join(format!("{name}_contact.png"));
+        let html_path = out.join("report.html");
+        let centerlines_path = out.join("centerlines.json");
         let job = Job {
             out_dir: out,
             images,
@@ -964,7 +988,15 @@ impl Prepared {
         // a full render's single-file outputs.
         let mut stale = vec![&report_path];
         if full {
-            stale.extend([&morph_path, &pc2_path, &usd_path, &rest_path, &sheet_path]);
+            stale.extend([
+                &morph_path,
+                &pc2_path,
+                &usd_path,
+                &rest_path,
+                &sheet_path,
+                &html_path,
+                &centerlines_path,
+            ]);
         }
         for p in stale {
             if std::fs::symlink_metadata(p).is_ok_and(|m| m.is_file()) {
@@ -1154,10 +1186,57 @@ impl Prepared {
             finish_ms,
             total_ms,
         };
-        let report = self.report(&summary, &range, images);
+        let mut report = self.report(&summary, &range, images);
+        // The shape-space panel: every frame's target centerline and the
+        // distances between them (full renders).
+        let shape = if full && scene.wants_shape_space() && n > crate::limits::MAX_SHAPE_SPACE_FRAMES
+        {
+            report["shape_space"] = json!({
+                "skipped": format!("more than {} frames", crate::limits::MAX_SHAPE_SPACE_FRAMES),
+            });
+            None
+        } else if full && scene.wants_shape_space() {
+            let t = Instant::now();
+            let curves = self.target_centerlines()?;
+            let space = crate::curve::shape_space::ShapeSpace::of(&curves);
+            report["shape_space"] = json!({
+                "distance": "SRVF, rotation aligned: the great-circle angle (radians) between the unit-norm square-root velocity functions of the frames' target centerlines (crate::curve::shape_space)",
+                "centerlines": "centerlines.json",
+                "path_length": space.path_length,
+                "from_start": space.from_start,
+                "distances": space.distances,
+                "embedding": space.embedding,
+                "ms": ms(t),
+            });
+            let frames: Vec<Value> = curves
+                .iter()
+                .enumerate()
+                .map(|(i, c)| {
+                    let pts: Vec<[f64; 3]> = c.iter().map(|p| [p.x, p.y, p.z]).collect();
+                    json!({"frame": i + 1, "centerline": pts})
+                })
+                .collect();
+            let text = serde_json::to_string(&json!({"scene": name, "frames": frames}))
+                .expect("plain JSON");
+            guard(&job, &centerlines_path)?;
+            write_atomic(&centerlines_path, text.as_bytes()).map_err(io_err(&centerlines_path))?;
+            wrote(&job, &centerlines_path);
+            Some(curves)
+        } else {
+            None
+        };
         let text = serde_json::to_string_pretty(&report).expect("a report is plain JSON");
         guard(&job, &report_path)?;
         write_atomic(&report_path, text.as_bytes()).map_err(io_err(&report_path))?;
+        if full {
+            let page = crate::output::report_html::report_html(
+                &report,
+                shape.as_deref(),
+                images && o.png,
+            );
+            guard(&job, &html_path)?;
+            write_atomic(&html_path, page.as_bytes()).map_err(io_err(&html_path))?;
+        }
         Ok(summary)
     }
 
@@ -1208,6 +1287,7 @@ impl Prepared {
             "images": images,
             "allow_folding": scene.allow_folding,
             "refused_frames": s.refused,
+            "keyframes": scene.keyframes(),
             "flagged_frames": s.flagged,
             "sequence_files": names,
             "skeleton": {
