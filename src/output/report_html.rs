@@ -365,13 +365,23 @@ pub fn report_html(
     let n = report["frame_count"]
         .as_u64()
         .map_or(frames.len(), |x| x as usize)
-        .max(frames.iter().filter_map(|f| f["frame"].as_u64()).max().unwrap_or(0) as usize)
+        .max(
+            frames
+                .iter()
+                .filter_map(|f| f["frame"].as_u64())
+                .max()
+                .unwrap_or(0) as usize,
+        )
         .max(1);
     let scene = report["scene"].as_str().unwrap_or("scene");
     let list = |k: &str| -> Vec<usize> {
         report[k]
             .as_array()
-            .map(|a| a.iter().filter_map(|x| x.as_u64().map(|x| x as usize)).collect())
+            .map(|a| {
+                a.iter()
+                    .filter_map(|x| x.as_u64().map(|x| x as usize))
+                    .collect()
+            })
             .unwrap_or_default()
     };
     let (refused, flagged) = (list("refused_frames"), list("flagged_frames"));
@@ -437,7 +447,9 @@ pub fn report_html(
             esc(&urlencoding::encode(&sheet))
         );
     } else {
-        body.push_str("<p class=\"note\">No contact sheet (no images, or frames were refused).</p>");
+        body.push_str(
+            "<p class=\"note\">No contact sheet (no images, or frames were refused).</p>",
+        );
     }
     body.push_str(r#"<div class="chips">"#);
     for f in frames {
@@ -546,7 +558,12 @@ pub fn report_html(
                 frame: frame_of(f),
                 y: x,
                 class: mark(f),
-                title: format!("frame {}: {} new crossing faces{}", frame_of(f), x, status(f)),
+                title: format!(
+                    "frame {}: {} new crossing faces{}",
+                    frame_of(f),
+                    x,
+                    status(f)
+                ),
             })
         })
         .collect();
@@ -631,7 +648,9 @@ pub fn report_html(
     body.push_str("</section>");
 
     // Timings.
-    body.push_str("<section><h2>Timings</h2><p class=\"note\">Per frame, ms, on its worker thread.</p>");
+    body.push_str(
+        "<section><h2>Timings</h2><p class=\"note\">Per frame, ms, on its worker thread.</p>",
+    );
     let stage = |key: &'static str, color: &'static str| Series {
         class: format!("timing {key}"),
         label: key.replace('_', " "),
@@ -655,10 +674,12 @@ pub fn report_html(
         stage("render", "#c53030"),
         stage("write", "#2f855a"),
     ];
-    if frames
-        .iter()
-        .any(|f| f["timings_ms"]["self_intersection_audit"].as_f64().unwrap_or(0.0) > 0.0)
-    {
+    if frames.iter().any(|f| {
+        f["timings_ms"]["self_intersection_audit"]
+            .as_f64()
+            .unwrap_or(0.0)
+            > 0.0
+    }) {
         stages.push(stage("self_intersection_audit", "#b7791f"));
     }
     body.push_str(&frame_plot("plot-timings", n, &stages, &[], &[], None));
@@ -736,7 +757,12 @@ fn shape_panel(
     // Scatter with equal axes.
     let (sw, sh, m) = (520.0, 360.0, 28.0);
     let fin = emb.iter().filter(|p| p[0].is_finite() && p[1].is_finite());
-    let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+    let (mut x0, mut x1, mut y0, mut y1) = (
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    );
     for p in fin {
         x0 = x0.min(p[0]);
         x1 = x1.max(p[0]);
@@ -749,7 +775,12 @@ fn shape_panel(
     let span = (x1 - x0).max(y1 - y0).max(1e-9);
     let scale = ((sw - 2.0 * m) / span).min((sh - 2.0 * m) / span);
     let (cx, cy) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
-    let px = |p: &[f64; 2]| (sw / 2.0 + (p[0] - cx) * scale, sh / 2.0 - (p[1] - cy) * scale);
+    let px = |p: &[f64; 2]| {
+        (
+            sw / 2.0 + (p[0] - cx) * scale,
+            sh / 2.0 - (p[1] - cy) * scale,
+        )
+    };
     let _ = write!(
         s,
         r#"<svg class="plot" id="plot-shape" viewBox="0 0 {sw} {sh}" width="{sw}" height="{sh}" role="img"><rect class="frame-bg" x="0" y="0" width="{sw}" height="{sh}"/>"#
@@ -857,7 +888,12 @@ fn shape_panel(
                 .map(|p| (p.coords.dot(&u), -p.coords.dot(&v)))
                 .filter(|(a, b)| a.is_finite() && b.is_finite())
                 .collect();
-            let (mut a0, mut a1, mut b0, mut b1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+            let (mut a0, mut a1, mut b0, mut b1) = (
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+            );
             for &(a, b) in &pts {
                 a0 = a0.min(a);
                 a1 = a1.max(a);
@@ -896,7 +932,10 @@ fn bars(caption: &str, v: &Value, id: &str) -> String {
         return String::new();
     }
     let max = items.iter().map(|x| x.1).fold(0.0, f64::max).max(1e-9);
-    let mut s = format!("<table class=\"bars\" id=\"{id}\"><caption>{}</caption>", esc(caption));
+    let mut s = format!(
+        "<table class=\"bars\" id=\"{id}\"><caption>{}</caption>",
+        esc(caption)
+    );
     for (k, x) in items {
         let _ = write!(
             s,
@@ -1033,7 +1072,12 @@ mod tests {
 
     #[test]
     fn bad_reports_do_not_panic() {
-        for r in [json!(null), json!({}), json!({"frames": [1, "x", null]}), json!({"frames": [{"frame": 1}], "shape_space": {"embedding": [[null]]}})] {
+        for r in [
+            json!(null),
+            json!({}),
+            json!({"frames": [1, "x", null]}),
+            json!({"frames": [{"frame": 1}], "shape_space": {"embedding": [[null]]}}),
+        ] {
             let html = report_html(&r, Some(&[vec![], vec![Point3::origin()]]), false);
             assert!(html.starts_with("<!DOCTYPE html>"));
         }
@@ -1044,7 +1088,10 @@ mod tests {
         assert_eq!(ranges(&[1, 2, 3, 7, 9, 10]), "1-3, 7, 9-10");
         assert_eq!(num(0.12345), "0.1235");
         assert_eq!(num(1234.0), "1234");
-        assert_eq!(ticks(0.0, 1.0), vec![0.0, 0.2, 0.4, 0.6000000000000001, 0.8, 1.0]);
+        assert_eq!(
+            ticks(0.0, 1.0),
+            vec![0.0, 0.2, 0.4, 0.6000000000000001, 0.8, 1.0]
+        );
         assert_eq!(ticks(-3.0, 7.0), vec![-2.0, 0.0, 2.0, 4.0, 6.0]);
     }
 }

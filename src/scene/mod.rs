@@ -1003,9 +1003,10 @@ impl Scene {
     /// target, n − 1 at the last), `None` for other targets.
     pub fn path_t(&self, frame: usize) -> Option<f64> {
         match &self.target {
-            SceneTarget::Path { through, t, .. } => {
-                Some(t.value_at(frame as f64).clamp(0.0, (through.len() - 1) as f64))
-            }
+            SceneTarget::Path { through, t, .. } => Some(
+                t.value_at(frame as f64)
+                    .clamp(0.0, (through.len() - 1) as f64),
+            ),
             _ => None,
         }
     }

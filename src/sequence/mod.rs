@@ -1189,7 +1189,9 @@ impl Prepared {
         let mut report = self.report(&summary, &range, images);
         // The shape-space panel: every frame's target centerline and the
         // distances between them (full renders).
-        let shape = if full && scene.wants_shape_space() && n > crate::limits::MAX_SHAPE_SPACE_FRAMES
+        let shape = if full
+            && scene.wants_shape_space()
+            && n > crate::limits::MAX_SHAPE_SPACE_FRAMES
         {
             report["shape_space"] = json!({
                 "skipped": format!("more than {} frames", crate::limits::MAX_SHAPE_SPACE_FRAMES),
@@ -1229,11 +1231,8 @@ impl Prepared {
         guard(&job, &report_path)?;
         write_atomic(&report_path, text.as_bytes()).map_err(io_err(&report_path))?;
         if full {
-            let page = crate::output::report_html::report_html(
-                &report,
-                shape.as_deref(),
-                images && o.png,
-            );
+            let page =
+                crate::output::report_html::report_html(&report, shape.as_deref(), images && o.png);
             guard(&job, &html_path)?;
             write_atomic(&html_path, page.as_bytes()).map_err(io_err(&html_path))?;
         }
