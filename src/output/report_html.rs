@@ -193,9 +193,20 @@ fn frame_plot(
             xx = c(x(*k))
         );
     }
-    for t in ticks(1.0, frames.max(1) as f64) {
-        let f = t.round() as usize;
-        if (t - f as f64).abs() < 1e-9 && f >= 1 {
+    let mut xt: Vec<usize> = ticks(1.0, frames.max(1) as f64)
+        .iter()
+        .filter(|t| (*t - t.round()).abs() < 1e-9 && **t >= 1.0)
+        .map(|t| t.round() as usize)
+        .collect();
+    // The first and last frames, unless a tick sits right beside them.
+    let near = |xt: &[usize], f: usize| xt.iter().any(|&t| (x(t) - x(f)).abs() < 24.0);
+    for f in [1, frames.max(1)] {
+        if !xt.contains(&f) && !near(&xt, f) {
+            xt.push(f);
+        }
+    }
+    for f in xt {
+        {
             let _ = write!(
                 s,
                 r#"<text class="tick" x="{}" y="{}" text-anchor="middle">{f}</text>"#,
@@ -439,7 +450,7 @@ pub fn report_html(
     let has_sheet = report["sequence_files"]
         .as_array()
         .is_some_and(|a| a.iter().any(|x| x.as_str() == Some(&sheet)));
-    body.push_str("<section><h2>Frames</h2>");
+    body.push_str("<section id=\"frames\"><h2>Frames</h2>");
     if has_sheet {
         let _ = write!(
             body,
@@ -482,7 +493,7 @@ pub fn report_html(
             }
         })
         .collect();
-    body.push_str("<section><h2>Fold margin</h2><p class=\"note\">1 − worst κ·r·cos θ over the tube's sections (the relative curvature condition holds above 0). Red: refused; orange: violates but written; values below −1 are drawn on the bottom edge.</p>");
+    body.push_str("<section id=\"margin\"><h2>Fold margin</h2><p class=\"note\">1 − worst κ·r·cos θ over the tube's sections (the relative curvature condition holds above 0). Red: refused; orange: violates but written; values below −1 are drawn on the bottom edge.</p>");
     body.push_str(&frame_plot(
         "plot-margin",
         n,
@@ -594,9 +605,14 @@ pub fn report_html(
     body.push_str("</section>");
 
     // Parameters.
-    body.push_str("<section><h2>Parameters</h2>");
+    body.push_str("<section id=\"parameters\"><h2>Parameters</h2>");
     let mut constants = Vec::new();
+    let has_path_t = frames.iter().any(|f| f["path_t"].is_number());
     for (name, vals) in tracks(frames) {
+        if has_path_t && name == "target.Geodesic.t" {
+            // The t within the current piece of a Path: path_t says it better.
+            continue;
+        }
         let finite: Vec<f64> = vals.iter().flatten().copied().collect();
         let varies = finite.iter().any(|x| *x != finite[0]);
         if !varies {
@@ -649,7 +665,7 @@ pub fn report_html(
 
     // Timings.
     body.push_str(
-        "<section><h2>Timings</h2><p class=\"note\">Per frame, ms, on its worker thread.</p>",
+        "<section id=\"timings\"><h2>Timings</h2><p class=\"note\">Per frame, ms, on its worker thread.</p>",
     );
     let stage = |key: &'static str, color: &'static str| Series {
         class: format!("timing {key}"),
@@ -723,7 +739,7 @@ fn shape_panel(
     centerlines: Option<&[Vec<Point3<f64>>]>,
     mark: &dyn Fn(&Value) -> &'static str,
 ) -> String {
-    let mut s = String::from("<section><h2>Shape space</h2>");
+    let mut s = String::from("<section id=\"shape-space\"><h2>Shape space</h2>");
     let path_length = ss["path_length"].as_f64().unwrap_or(f64::NAN);
     let from_start: Vec<f64> = ss["from_start"]
         .as_array()
@@ -736,7 +752,7 @@ fn shape_panel(
         num(path_length),
         num(end),
         if end.is_finite() && path_length > 0.0 {
-            format!(" ({} of the path length: 1 means the frames walk a geodesic)", num(end / path_length))
+            format!(" ({} of the path length; 1 when the frames walk one geodesic)", num(end / path_length))
         } else {
             String::new()
         }
