@@ -9,7 +9,7 @@
 //! folder, by relative path: the contact sheet and `frames/<scene>.NNNN.png`.
 //!
 //! Panels: the frames (contact sheet, a viewer that shows the frame whose
-//! point or number is clicked), the fold margin `1 − worst κ·r·cos θ` per
+//! thumbnail, point or number is clicked), the fold margin `1 − worst κ·r·cos θ` per
 //! frame with the refusal line at 0, the arc length of the worst section,
 //! new self-intersecting faces (audited frames), every track of the scene
 //! against the frame number, per-frame timings and the rig build, and the
@@ -452,10 +452,14 @@ pub fn report_html(
         .is_some_and(|a| a.iter().any(|x| x.as_str() == Some(&sheet)));
     body.push_str("<section id=\"frames\"><h2>Frames</h2>");
     if has_sheet {
+        let cs = &report["contact_sheet"];
         let _ = write!(
             body,
-            r#"<img class="sheet" src="{}" alt="contact sheet">"#,
-            esc(&urlencoding::encode(&sheet))
+            r#"<img class="sheet" id="sheet" src="{}" alt="contact sheet" data-columns="{}" data-thumbnails="{}" data-every="{}">"#,
+            esc(&urlencoding::encode(&sheet)),
+            cs["columns"].as_u64().unwrap_or(0),
+            cs["thumbnails"].as_u64().unwrap_or(0),
+            cs["every"].as_u64().unwrap_or(1),
         );
     } else {
         body.push_str(
@@ -1028,7 +1032,14 @@ function show(k){
   var src=prefix+pad(k)+'.png';img.src=src;img.style.display='block';cap.textContent='Frame '+k+' ('+src+')';
 }
 document.addEventListener('click',function(ev){
-  var t=ev.target;while(t&&t.getAttribute&&!t.getAttribute('data-frame')){t=t.parentNode;}
+  var t=ev.target;
+  if(t&&t.id==='sheet'){
+    var cols=+t.getAttribute('data-columns'),count=+t.getAttribute('data-thumbnails'),every=+t.getAttribute('data-every')||1;
+    if(cols>0&&count>0){var rows=Math.ceil(count/cols),r=t.getBoundingClientRect();
+      var i=Math.floor((ev.clientY-r.top)/r.height*rows)*cols+Math.floor((ev.clientX-r.left)/r.width*cols);
+      if(i>=0&&i<count){show(String(1+i*every));}}
+    return;
+  }while(t&&t.getAttribute&&!t.getAttribute('data-frame')){t=t.parentNode;}
   if(t&&t.getAttribute){show(t.getAttribute('data-frame'));}
 });
 })();

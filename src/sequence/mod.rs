@@ -21,7 +21,9 @@
 //! | `<scene>.pc2`, `<scene>_rest.glb` | PC2 point cache (Blender Z-up axes) and its rest mesh |
 //! | `<scene>.usda` | with `outputs: (usd: true)`: a USD stage, points, normals and extent time-sampled per frame ([`crate::output::usd`]) |
 //! | `<scene>_contact.png` | contact sheet of the previews |
-//! | `report.json` | per-frame parameters, RCC status, checksums, timings |
+//! | `report.json` | per-frame parameters, RCC status, checksums, timings; `keyframes`; `shape_space` (below) |
+//! | `report.html` | the report as a self-contained page to look at ([`crate::output::report_html`]) |
+//! | `centerlines.json` | with a shape-space panel: `{scene, frames: [{frame, centerline: [[x,y,z], …]}]}`, each frame's target centerline |
 //! | `<scene>_index_map.json` | unfolding scenes only: input vertex → output vertices |
 //!
 //! An unfolding scene (`unfold: (…)`, see the `scene` module) slits the
@@ -39,8 +41,17 @@
 //! A sub-range (`--frames A..B`, a shard of a render farm) writes the
 //! per-frame files with the same numbering and bytes as a full render, and
 //! its report as `report.AAAA-BBBB.json`; the single-file outputs
-//! (`<scene>.glb`, `.pc2`, `_rest.glb`, contact sheet, `report.json`) are
-//! written only by full renders.
+//! (`<scene>.glb`, `.pc2`, `_rest.glb`, contact sheet, `report.json`,
+//! `report.html`, `centerlines.json`) are written only by full renders.
+//!
+//! The shape-space panel (a `Geodesic`, `Path` or `Morph` target, or
+//! `outputs: (shape_space: true)`; at most
+//! [`crate::limits::MAX_SHAPE_SPACE_FRAMES`] frames) puts in `report.json`
+//! `shape_space: {path_length, from_start, distances, embedding}`: the
+//! rotation-aligned SRVF distance ([`crate::curve::shape_space`], radians)
+//! between every pair of frames' target centerlines — the polylines of
+//! `centerlines.json`, exactly — their classical MDS in 2D, the sum of
+//! consecutive distances and each frame's distance from frame 1.
 //!
 //! Safety: the output folder is locked for the render ([`crate::output::lock`]),
 //! so a second render into it fails with one line; `.part` files left by a
@@ -1138,6 +1149,7 @@ impl Prepared {
             .map(|r| r.frame)
             .collect();
         let t_finish = Instant::now();
+        let mut sheet_layout = None;
         if refused.is_empty() && full {
             if let Some(m) = morph.take() {
                 m.finish(&morph_path).map_err(io_err(&morph_path))?;
@@ -1165,6 +1177,12 @@ impl Prepared {
                     .sqrt()
                     .ceil()
                     .clamp(1.0, thumbs.len() as f64) as u32;
+                sheet_layout = Some(json!({
+                    "file": format!("{name}_contact.png"),
+                    "columns": columns,
+                    "thumbnails": thumbs.len(),
+                    "every": thumb_every,
+                }));
                 let sheet = contact_sheet(&thumbs, columns, tw);
                 write_png_rgba8(&sheet_path, &sheet)?;
                 wrote(&job, &sheet_path);
@@ -1187,6 +1205,10 @@ impl Prepared {
             total_ms,
         };
         let mut report = self.report(&summary, &range, images);
+        if let Some(layout) = sheet_layout {
+            // Where each frame sits on the sheet (report.html maps clicks).
+            report["contact_sheet"] = layout;
+        }
         // The shape-space panel: every frame's target centerline and the
         // distances between them (full renders).
         let shape = if full
