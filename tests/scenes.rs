@@ -405,6 +405,7 @@ fn shard_writes_the_same_files_as_the_full_render() {
         "small_rest.glb",
         "small_contact.png",
         "report.json",
+        "report.html",
     ] {
         assert!(r.one.join(f).is_file(), "{f}");
         assert!(!r.shard.join(f).exists(), "{f} in the shard");
@@ -781,6 +782,7 @@ fn demo_writes_every_output_into_out_demo() {
         "demo_contact.png",
         "demo_skeleton.glb",
         "report.json",
+        "report.html",
         "mesh/demo.0001.glb",
         "mesh/demo.0048.glb",
         "frames/demo.0001.exr",
