@@ -90,9 +90,8 @@ pub fn distance_matrix(curves: &[Vec<Point3<f64>>]) -> Vec<Vec<f64>> {
         .collect();
     let mut d = rows;
     for i in 0..n {
-        for j in 0..i {
-            d[i][j] = d[j][i];
-        }
+        let upper: Vec<f64> = (0..i).map(|j| d[j][i]).collect();
+        d[i][..i].copy_from_slice(&upper);
         if q[i].is_none() {
             d[i][i] = f64::NAN;
         }
@@ -129,7 +128,7 @@ pub fn classical_mds(d: &[Vec<f64>]) -> Vec<[f64; 2]> {
     let mut out = vec![[0.0; 2]; n];
     for (axis, &k) in order.iter().take(2).enumerate() {
         let lambda = eig.eigenvalues[k];
-        if !(lambda > 0.0) {
+        if lambda.is_nan() || lambda <= 0.0 {
             continue;
         }
         let s = lambda.sqrt();
