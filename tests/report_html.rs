@@ -277,3 +277,61 @@ fn a_shard_writes_no_page_and_a_clean_render_removes_a_stale_one() {
         "stale"
     );
 }
+
+#[test]
+fn check_html_marks_exactly_the_frames_that_differ() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = |twist: &str| {
+        format!(
+            "Scene(mesh: Cuboid(length: 8.0, around: 16, rings: 40), skeleton: (sections: 40), frames: 6, \
+             target: Arc(radius: 12.0), twist: {twist}, image: (width: 64, height: 36, samples: 1), \
+             outputs: (morph: false, pc2: false, exr: false))"
+        )
+    };
+    let (a, b) = (
+        dir.path().join("golden.ron"),
+        dir.path().join("changed.ron"),
+    );
+    std::fs::write(&a, scene("0.0")).unwrap();
+    // Frames 3 and 4 twist, the others match.
+    std::fs::write(&b, scene("Keys([(1, 0.0), (3, 90.0), (5, 0.0)], Step)")).unwrap();
+    let (ga, gb) = (dir.path().join("golden"), dir.path().join("changed"));
+    assert_eq!(render(&a, &ga).status.code(), Some(0));
+    assert_eq!(render(&b, &gb).status.code(), Some(0));
+    let o = Command::new(env!("CARGO_BIN_EXE_tubemorph"))
+        .arg("check")
+        .arg(&gb)
+        .arg("--against")
+        .arg(&ga)
+        .output()
+        .unwrap();
+    assert_eq!(
+        o.status.code(),
+        Some(1),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let html = std::fs::read_to_string(gb.join("check.html")).unwrap();
+    for s in ["maxdev", "rmsdev", "psnr", "diffpx"] {
+        assert_eq!(points(&html, &[s]), (1..=6).collect::<Vec<_>>(), "{s}");
+        assert_eq!(points(&html, &[s, "regressed"]), [3, 4], "{s}");
+    }
+    assert!(html.contains("2 of 6 frames regressed: 3-4"));
+    // The worst frames side by side, embedded.
+    assert_eq!(html.matches("<div class=\"worst regressed\"").count(), 2);
+    assert!(!html.contains("http:") && !html.contains("https:"));
+    // Identical folders: ok, nothing marked.
+    let o = Command::new(env!("CARGO_BIN_EXE_tubemorph"))
+        .arg("check")
+        .arg(&ga)
+        .arg("--against")
+        .arg(&ga)
+        .arg("--html")
+        .arg(dir.path().join("same.html"))
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(0));
+    let html = std::fs::read_to_string(dir.path().join("same.html")).unwrap();
+    assert!(points(&html, &["regressed"]).is_empty());
+    assert!(html.contains("all 6 frames match"));
+}

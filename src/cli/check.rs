@@ -14,7 +14,11 @@
 //! and scaled to 255 first). A frame regresses below `--min-psnr` or above
 //! `--max-diff-pixels`.
 //!
-//! Prints one table row per frame; exits 1 if any frame regressed.
+//! Prints one table row per frame; exits 1 if any frame regressed. Writes
+//! the same as a page, `check.html` in DIR (or `--html PATH`): per-frame
+//! deviation and PSNR plots with the regressed frames marked, and the worst
+//! frames' images side by side with their difference
+//! ([`tubemorph::output::check_html`]).
 //!
 //! Both folders may come from someone else: every file is read through a
 //! sandbox rooted at its folder (a symbolic link out of it is refused), GLB
@@ -53,6 +57,48 @@ pub struct CheckArgs {
     /// A pixel differs when a channel changes by more than this many 8-bit steps.
     #[arg(long, default_value_t = 2)]
     pub pixel_tol: u8,
+    /// Where to write the page (default: DIR/check.html).
+    #[arg(long)]
+    pub html: Option<PathBuf>,
+}
+
+/// Golden, checked and difference images of frame `k` (at most 320 pixels
+/// wide, the difference ×4), as PNG files; `None` if either cannot be read.
+fn worst_images(
+    sandbox: &Sandbox,
+    golden: &Path,
+    actual: &Path,
+    k: usize,
+) -> Option<tubemorph::output::check_html::CheckImages> {
+    let (gw, gh, g) = read_image(sandbox, golden).ok()?;
+    let (aw, ah, a) = read_image(sandbox, actual).ok()?;
+    let g = image::RgbaImage::from_raw(gw, gh, g)?;
+    let a = image::RgbaImage::from_raw(aw, ah, a)?;
+    let a = if (aw, ah) == (gw, gh) {
+        a
+    } else {
+        image::imageops::resize(&a, gw, gh, image::imageops::FilterType::Triangle)
+    };
+    let diff = image::RgbaImage::from_fn(gw, gh, |x, y| {
+        let (p, q) = (g.get_pixel(x, y).0, a.get_pixel(x, y).0);
+        let d = |i: usize| (u16::from(p[i].abs_diff(q[i])) * 4).min(255) as u8;
+        image::Rgba([d(0), d(1), d(2), 255])
+    });
+    let small = |img: &image::RgbaImage| -> Option<Vec<u8>> {
+        let w = img.width().min(320);
+        let h = ((u64::from(img.height()) * u64::from(w)) / u64::from(img.width().max(1))).max(1)
+            as u32;
+        let img = image::imageops::resize(img, w, h, image::imageops::FilterType::Triangle);
+        let mut out = std::io::Cursor::new(Vec::new());
+        img.write_to(&mut out, image::ImageFormat::Png).ok()?;
+        Some(out.into_inner())
+    };
+    Some(tubemorph::output::check_html::CheckImages {
+        frame: k,
+        golden: small(&g)?,
+        actual: small(&a)?,
+        diff: small(&diff)?,
+    })
 }
 
 /// Where a folder keeps its geometry.
@@ -213,6 +259,95 @@ fn compare_images(a: &[u8], b: &[u8], pixel_tol: u8) -> (f64, f64) {
         10.0 * (255.0f64 * 255.0 / mse).log10()
     };
     (psnr, differing as f64 / (a.len() / 4).max(1) as f64)
+}
+
+/// `check.html` (see the module docs); a page that cannot be written is a
+/// warning, not a failed check.
+fn write_page(
+    args: &CheckArgs,
+    sandbox: &Sandbox,
+    rows: &[Row],
+    golden_images: &BTreeMap<usize, PathBuf>,
+    actual_images: &BTreeMap<usize, PathBuf>,
+    text: &str,
+) {
+    use tubemorph::output::check_html::{check_html, CheckFrame};
+    let frames: Vec<CheckFrame> = rows
+        .iter()
+        .map(|r| CheckFrame {
+            frame: r.frame,
+            max_dev: r.max_dev,
+            rms_dev: r.rms_dev,
+            limit: r.limit,
+            psnr: r.psnr,
+            diff_pixels: r.diff_pixels,
+            problems: r.problems.clone(),
+        })
+        .collect();
+    // The worst frames: up to 3 regressed ones with images, lowest PSNR
+    // first (else the largest deviation); none regressed, the lowest PSNR
+    // below infinity, if any.
+    let score = |r: &Row| (r.psnr.unwrap_or(f64::INFINITY), -r.max_dev.unwrap_or(0.0));
+    let mut order: Vec<&Row> = rows
+        .iter()
+        .filter(|r| golden_images.contains_key(&r.frame) && actual_images.contains_key(&r.frame))
+        .collect();
+    order.sort_by(|a, b| {
+        score(a)
+            .partial_cmp(&score(b))
+            .unwrap_or(std::cmp::Ordering::Equal)
+    });
+    let regressed: Vec<&Row> = order
+        .iter()
+        .copied()
+        .filter(|r| !r.problems.is_empty())
+        .collect();
+    let picks: Vec<&Row> = if regressed.is_empty() {
+        order
+            .into_iter()
+            .filter(|r| r.psnr.is_some_and(f64::is_finite))
+            .take(1)
+            .collect()
+    } else {
+        regressed.into_iter().take(3).collect()
+    };
+    let worst: Vec<_> = picks
+        .iter()
+        .filter_map(|r| {
+            worst_images(
+                sandbox,
+                &golden_images[&r.frame],
+                &actual_images[&r.frame],
+                r.frame,
+            )
+        })
+        .collect();
+    let settings = text.lines().next().unwrap_or("");
+    let page = check_html(
+        &args.dir.display().to_string(),
+        &args.against.display().to_string(),
+        settings,
+        &frames,
+        &worst,
+    );
+    let path = args
+        .html
+        .clone()
+        .unwrap_or_else(|| args.dir.join("check.html"));
+    if path.extension().is_none_or(|e| e != "html") {
+        // Never a frame file of either folder.
+        eprintln!(
+            "tubemorph: warning: check: --html {}: the page's name must end in .html; not written",
+            tubemorph::error::printable(&path.display().to_string())
+        );
+        return;
+    }
+    if let Err(e) = tubemorph::output::atomic::write_atomic(&path, page.as_bytes()) {
+        eprintln!(
+            "tubemorph: warning: check: {}: {e}",
+            tubemorph::error::printable(&path.display().to_string())
+        );
+    }
 }
 
 #[derive(Default)]
@@ -411,6 +546,7 @@ pub fn run(args: &CheckArgs, sandbox: &Sandbox) -> anyhow::Result<ExitCode> {
     if bad.is_empty() {
         let _ = writeln!(text, "ok: {} frames match", rows.len());
     }
+    write_page(args, sandbox, &rows, &golden_images, &actual_images, &text);
     {
         use std::io::Write as _;
         // A closed pipe (`| head`) is not an error worth a panic.

@@ -1,9 +1,10 @@
 //! Stage 5a: files written from positions — glTF (skeleton debug, frames,
 //! morph-target sequences), PC2 point caches, EXR/PNG images, atomic file
 //! writes that replace only regular files, the render folder lock, and the
-//! render report as a page (`report.html`).
+//! render report and a check as pages (`report.html`, `check.html`).
 
 pub mod atomic;
+pub mod check_html;
 pub mod gltf;
 pub mod image;
 pub mod lock;

@@ -26,7 +26,7 @@ use serde_json::Value;
 use std::fmt::Write;
 
 /// Escape text for HTML content and attribute values.
-fn esc(s: &str) -> String {
+pub(crate) fn esc(s: &str) -> String {
     let mut out = String::with_capacity(s.len());
     for c in s.chars() {
         match c {
@@ -43,7 +43,7 @@ fn esc(s: &str) -> String {
 }
 
 /// A number for people: 4 significant digits, no exponent for ordinary sizes.
-fn num(x: f64) -> String {
+pub(crate) fn num(x: f64) -> String {
     if !x.is_finite() {
         return "–".into();
     }
@@ -90,29 +90,29 @@ fn ticks(lo: f64, hi: f64) -> Vec<f64> {
 }
 
 /// One plotted point.
-struct Pt {
-    frame: usize,
-    y: f64,
+pub(crate) struct Pt {
+    pub(crate) frame: usize,
+    pub(crate) y: f64,
     /// Extra classes (`refused`, `flagged`, …).
-    class: &'static str,
-    title: String,
+    pub(crate) class: &'static str,
+    pub(crate) title: String,
 }
 
 /// One line of points in a plot.
-struct Series {
-    class: String,
-    label: String,
-    color: &'static str,
-    points: Vec<Pt>,
+pub(crate) struct Series {
+    pub(crate) class: String,
+    pub(crate) label: String,
+    pub(crate) color: &'static str,
+    pub(crate) points: Vec<Pt>,
     /// Extra attributes on each circle, e.g. ` data-track="twist"`.
-    attrs: String,
+    pub(crate) attrs: String,
 }
 
 /// A horizontal reference line.
-struct HLine {
-    y: f64,
-    label: String,
-    class: &'static str,
+pub(crate) struct HLine {
+    pub(crate) y: f64,
+    pub(crate) label: String,
+    pub(crate) class: &'static str,
 }
 
 const W: f64 = 760.0;
@@ -125,7 +125,7 @@ const MB: f64 = 30.0;
 /// A frame-number plot: x from 1 to `frames`, points joined in frame order;
 /// y values below `floor` are drawn on the bottom edge (class `clipped`),
 /// with their value in the point's title. Keyframes get faint vertical lines.
-fn frame_plot(
+pub(crate) fn frame_plot(
     id: &str,
     frames: usize,
     series: &[Series],
@@ -970,7 +970,7 @@ fn bars(caption: &str, v: &Value, id: &str) -> String {
 }
 
 /// `1-3, 7, 9-10` from increasing frame numbers.
-fn ranges(frames: &[usize]) -> String {
+pub(crate) fn ranges(frames: &[usize]) -> String {
     let mut parts = Vec::new();
     let mut i = 0;
     while i < frames.len() {
@@ -995,7 +995,7 @@ fn slug(s: &str) -> String {
         .collect()
 }
 
-const CSS: &str = r#"
+pub(crate) const CSS: &str = r#"
 body{font:14px/1.45 system-ui,-apple-system,"Segoe UI",sans-serif;margin:0 auto;max-width:800px;padding:12px 18px;color:#1a202c;background:#fff}
 h1{font-size:22px;margin:6px 0}h2{font-size:17px;margin:22px 0 6px;border-bottom:1px solid #e2e8f0}h3{font-size:14px;margin:12px 0 2px}
 .meta,.note{color:#4a5568;margin:4px 0}.verdict{padding:6px 10px;border-radius:4px;font-weight:600}
