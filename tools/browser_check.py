@@ -21,6 +21,13 @@ fails unless:
   records what the viewer shows), and that PNG exists.
 
 It writes a screenshot (DIR/report.png, or --screenshot for the first DIR).
+
+`--check-page DIR/check.html` (repeatable) checks a page of `tubemorph
+check`: no console error, nothing fetched (images are embedded data URIs),
+one `maxdev` point per frame row of its table, and the frames marked
+`regressed` in the plots equal the table's regressed rows, and `--regressed
+3,4` (in order with the pages) says which frames those must be. Screenshot
+beside it (check.png).
 Standard library only.
 """
 
@@ -179,9 +186,62 @@ var pre=document.createElement('pre');pre.id='click-probe';pre.textContent=out.j
     return errors, n_points, len(frames), refused
 
 
+class Rows(html.parser.HTMLParser):
+    """Frame rows of check.html's table: (data-frame, regressed?)."""
+
+    def __init__(self):
+        super().__init__()
+        self.rows = []
+
+    def handle_starttag(self, tag, attrs):
+        a = dict(attrs)
+        if tag == "tr" and a.get("data-frame"):
+            self.rows.append((int(a["data-frame"]), "regressed" in (a.get("class") or "")))
+
+
+def check_page(browser, page, want_regressed):
+    page = os.path.abspath(page)
+    text = open(page, encoding="utf-8").read()
+    errors = []
+    for bad in ("http:", "https:", "//cdn"):
+        if bad in text:
+            errors.append(f"the page mentions {bad!r}")
+    with tempfile.TemporaryDirectory() as profile:
+        dom = run(browser, ["--dump-dom", "file://" + page], profile)
+    for line in dom.stderr.splitlines():
+        if "CONSOLE" in line and ("ERROR" in line or "Uncaught" in line):
+            errors.append("console: " + line.strip())
+    p, r = Points(), Rows()
+    p.feed(dom.stdout)
+    r.feed(dom.stdout)
+    frames = [k for k, _ in r.rows]
+    regressed = [k for k, bad in r.rows if bad]
+    for s in ("maxdev", "rmsdev"):
+        got = [int(fr) for cls, fr in p.circles if s in cls]
+        if got and got != frames:
+            errors.append(f"{s}: points for frames {got}, want {frames}")
+        marked = [int(fr) for cls, fr in p.circles if s in cls and "regressed" in cls]
+        if got and marked != regressed:
+            errors.append(f"{s}: regressed marks on {marked}, table says {regressed}")
+    if want_regressed is not None and regressed != want_regressed:
+        errors.append(f"regressed frames {regressed}, want {want_regressed}")
+    for ref in p.refs:
+        if not ref.startswith("data:image/png;base64,") and not ref.startswith("#"):
+            errors.append(f"reference to {ref[:80]}")
+    shot = os.path.splitext(page)[0] + ".png"
+    with tempfile.TemporaryDirectory() as profile:
+        sh = run(browser, ["--screenshot=" + shot, "--window-size=820,1600",
+                           "--hide-scrollbars", "file://" + page], profile)
+    if sh.returncode != 0 or not os.path.exists(shot):
+        errors.append("no screenshot")
+    return errors, len(frames), regressed, shot
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("dirs", nargs="+")
+    ap.add_argument("dirs", nargs="*")
+    ap.add_argument("--check-page", action="append", default=[])
+    ap.add_argument("--regressed", action="append", default=[])
     ap.add_argument("--install", action="store_true")
     ap.add_argument("--screenshot")
     a = ap.parse_args()
@@ -198,6 +258,18 @@ def main():
         else:
             print(f"browser_check: {d}/report.html: ok ({n_frames} frames, {n_points} points, "
                   f"refused {refused or 'none'}, screenshot {shot})")
+    for i, page in enumerate(a.check_page):
+        want = None
+        if i < len(a.regressed):
+            want = [int(x) for x in a.regressed[i].split(",") if x]
+        errors, n, regressed, shot = check_page(browser, page, want)
+        if errors:
+            failed = True
+            print(f"browser_check: {page}: FAIL", file=sys.stderr)
+            for e in errors:
+                print("  " + e, file=sys.stderr)
+        else:
+            print(f"browser_check: {page}: ok ({n} frames, regressed {regressed or 'none'}, screenshot {shot})")
     sys.exit(1 if failed else 0)
 
 

@@ -153,6 +153,7 @@ pub fn check_html(
     }
     if frames.iter().any(|f| f.psnr.is_some()) {
         body.push_str("<section><h2>Images</h2><p class=\"note\">PSNR over RGBA (identical images are drawn at 100 dB) and the share of differing pixels.</p>");
+        body.push_str("<h3>PSNR, dB</h3>");
         body.push_str(&frame_plot(
             "plot-psnr",
             n,
@@ -170,6 +171,7 @@ pub fn check_html(
             &[],
             None,
         ));
+        body.push_str("<h3>Differing pixels, %</h3>");
         body.push_str(&frame_plot(
             "plot-diffpx",
             n,
@@ -223,7 +225,7 @@ pub fn check_html(
     }
     body.push_str("</table></section>");
     format!(
-        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>tubemorph check</title><style>{CSS}.trio{{display:flex;gap:6px}}.trio figure{{margin:0;flex:1}}.trio img{{width:100%;border:1px solid #cbd5e0}}tr.regressed td{{background:#fff5f5}}.worst.regressed h3{{color:#822727}}</style></head><body>{body}<footer>Written by tubemorph check.</footer></body></html>\n"
+        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>tubemorph check</title><style>{CSS}.trio{{display:flex;gap:6px}}.trio figure{{margin:0;flex:1}}.trio img{{width:100%;border:1px solid #cbd5e0}}tr.regressed td{{background:#fff5f5}}.pt.regressed{{fill:#e53e3e;stroke:#742a2a;stroke-width:1.8}}.worst.regressed h3{{color:#822727}}</style></head><body>{body}<footer>Written by tubemorph check.</footer></body></html>\n"
     )
 }
 
