@@ -9,8 +9,9 @@ is missing) loads the page from disk with the network off, and the check
 fails unless:
 
 - the page logs no console error and no JavaScript exception;
-- it asks for nothing on the network (every request Chromium logs is a
-  `file:` URL inside DIR; the HTML holds no `http:`/`https:` reference);
+- it asks for nothing on the network (Chromium's net log shows no request
+  from the page other than `file:` and `data:` URLs, and the HTML holds no
+  `http:`/`https:` reference);
 - after the script ran (`--dump-dom`), the fold-margin plot holds one point
   per frame of report.json, and exactly the frames report.json lists as
   refused carry the `refused` class, in every per-frame plot; with a
@@ -75,6 +76,32 @@ class Points(html.parser.HTMLParser):
                 self.refs.append(a[k])
 
 
+def page_requests(net_log):
+    """URLs the page (not the browser itself) asked for outside file:, from
+    Chromium's net log: URL_REQUEST_START_JOB events keyed to a file:// page."""
+    try:
+        text = open(net_log, errors="replace").read()
+    except OSError:
+        return ["(no net log written)"]
+    try:
+        d = json.loads(text)
+    except ValueError:
+        # A log the browser did not close: close it.
+        try:
+            d = json.loads(text.rstrip().rstrip(",") + "]}")
+        except ValueError:
+            return ["(net log unreadable)"]
+    start = d["constants"]["logEventTypes"].get("URL_REQUEST_START_JOB")
+    urls = set()
+    for e in d.get("events", []):
+        p = e.get("params") or {}
+        if e.get("type") == start and "file://" in str(p.get("network_isolation_key", "")):
+            u = p.get("url", "")
+            if not u.startswith(("file:", "data:")):
+                urls.add(u)
+    return sorted(urls)
+
+
 def run(browser, args, profile):
     base = [browser, "--headless", "--disable-gpu", "--no-sandbox", "--no-first-run",
             "--no-default-browser-check", "--disable-extensions", "--disable-sync",
@@ -97,7 +124,10 @@ def check(browser, folder, shot):
             errors.append(f"the page mentions {bad!r}")
     url = "file://" + page
     with tempfile.TemporaryDirectory() as profile:
-        dom = run(browser, ["--dump-dom", url], profile)
+        net = os.path.join(profile, "net.json")
+        dom = run(browser, ["--log-net-log=" + net, "--dump-dom", url], profile)
+        for u in page_requests(net):
+            errors.append("network request: " + u)
     if dom.returncode != 0:
         errors.append(f"chromium --dump-dom exited {dom.returncode}: {dom.stderr[-500:]}")
     log = dom.stderr
@@ -207,7 +237,10 @@ def check_page(browser, page, want_regressed):
         if bad in text:
             errors.append(f"the page mentions {bad!r}")
     with tempfile.TemporaryDirectory() as profile:
-        dom = run(browser, ["--dump-dom", "file://" + page], profile)
+        net = os.path.join(profile, "net.json")
+        dom = run(browser, ["--log-net-log=" + net, "--dump-dom", "file://" + page], profile)
+        for u in page_requests(net):
+            errors.append("network request: " + u)
     for line in dom.stderr.splitlines():
         if "CONSOLE" in line and ("ERROR" in line or "Uncaught" in line):
             errors.append("console: " + line.strip())
