@@ -25,6 +25,10 @@ use nalgebra::{Matrix3, Point3, Vector3};
 use serde_json::Value;
 use std::fmt::Write;
 
+/// Most frames a plot shows one by one; longer sequences show every k-th
+/// frame (and every refused or flagged one).
+pub const MAX_PLOTTED_FRAMES: usize = 5000;
+
 /// Escape text for HTML content and attribute values.
 pub(crate) fn esc(s: &str) -> String {
     let mut out = String::with_capacity(s.len());
@@ -372,7 +376,28 @@ pub fn report_html(
     frame_pngs: bool,
 ) -> String {
     let empty = Vec::new();
-    let frames = report["frames"].as_array().unwrap_or(&empty);
+    let all_frames = report["frames"].as_array().unwrap_or(&empty);
+    // A long sequence plots every k-th frame (and every refused or flagged
+    // one), so the page stays a few MB.
+    let every = all_frames.len().div_ceil(MAX_PLOTTED_FRAMES).max(1);
+    let thinned: Vec<Value>;
+    let frames: &[Value] = if every > 1 {
+        thinned = all_frames
+            .iter()
+            .enumerate()
+            .filter(|(i, f)| {
+                i % every == 0
+                    || i + 1 == all_frames.len()
+                    || f["refused"].as_bool() == Some(true)
+                    || f["rcc"].as_str().is_some_and(|r| r != "ok")
+            })
+            .map(|(_, f)| f.clone())
+            .collect();
+        &thinned
+    } else {
+        all_frames
+    };
+    let frames = &frames[..frames.len().min(4 * MAX_PLOTTED_FRAMES)];
     let n = report["frame_count"]
         .as_u64()
         .map_or(frames.len(), |x| x as usize)
@@ -415,7 +440,7 @@ pub fn report_html(
 
     let mut body = String::new();
     // Header and verdict.
-    let verdict = if !refused.is_empty() {
+    let mut verdict = if !refused.is_empty() {
         format!(
             "<p class=\"verdict bad\">{} of {} frames refused (they would fold): {}. Nothing was written for them, nor the single-file outputs.</p>",
             refused.len(),
@@ -431,6 +456,13 @@ pub fn report_html(
     } else {
         format!("<p class=\"verdict ok\">All {n} frames pass the fold check.</p>")
     };
+    if every > 1 {
+        let _ = write!(
+            verdict,
+            "<p class=\"note\">{} frames: the plots show one frame in {every}, and every refused or flagged one.</p>",
+            all_frames.len()
+        );
+    }
     let _ = write!(
         body,
         "<header><h1>{}</h1><p class=\"meta\">{} · mesh {} · {} vertices, {} faces · {} frames at {} fps · skeleton {} sections, length {}</p>{verdict}</header>",
@@ -717,7 +749,14 @@ pub fn report_html(
 
     // Shape space.
     if let Some(ss) = report.get("shape_space").filter(|v| v.is_object()) {
-        body.push_str(&shape_panel(ss, frames, &keyframes, n, centerlines, &mark));
+        body.push_str(&shape_panel(
+            ss,
+            all_frames,
+            &keyframes,
+            n,
+            centerlines,
+            &mark,
+        ));
     }
 
     let png_prefix = if frame_pngs {
@@ -1095,6 +1134,24 @@ mod tests {
         assert!(!html.contains("http"));
         // Frame 3 (margin −29) is clipped to the bottom edge, frame 4 (−1) is not.
         assert_eq!(html.matches(" clipped\"").count(), 1);
+    }
+
+    #[test]
+    fn long_sequences_are_thinned_but_keep_refused_frames() {
+        let n = 3 * MAX_PLOTTED_FRAMES + 7;
+        let frames: Vec<Value> = (1..=n)
+            .map(|k| frame(k, if k == 7 { 30.0 } else { 0.1 }, k == 7))
+            .collect();
+        let report =
+            json!({"scene": "long", "frame_count": n, "refused_frames": [7], "frames": frames});
+        let html = report_html(&report, None, true);
+        let pts = points(&html, &["margin"]);
+        assert!(pts.len() <= MAX_PLOTTED_FRAMES + 2, "{}", pts.len());
+        assert!(
+            pts.contains(&"7") && pts.contains(&"1") && pts.last() == Some(&n.to_string().as_str())
+        );
+        assert_eq!(points(&html, &["margin", "refused"]), ["7"]);
+        assert!(html.len() < 40_000_000, "{}", html.len());
     }
 
     #[test]
