@@ -154,7 +154,9 @@ pub(crate) fn frame_plot(
     }
     if hi - lo < 1e-12 * hi.abs().max(1.0) {
         let pad = if hi == 0.0 { 1.0 } else { 0.1 * hi.abs() };
-        (lo, hi) = (lo - pad, hi + pad);
+        // Not below the floor (counts stay at or above 0).
+        let down = floor.map_or(pad, |f| pad.min(lo - f).max(0.0));
+        (lo, hi) = (lo - down, hi + pad);
     } else {
         let pad = 0.06 * (hi - lo);
         (lo, hi) = (if floor.is_some() { lo } else { lo - pad }, hi + pad);
@@ -635,7 +637,7 @@ pub fn report_html(
             }],
             &[],
             &keyframes,
-            None,
+            Some(0.0),
         ));
     }
     body.push_str("</section>");
