@@ -430,7 +430,12 @@ fn dirty_u_tube_recovers(bend: f64) {
         .iter()
         .map(|&o| y.positions[o as usize])
         .collect();
-    assert!(max_dev(&x.positions, &expected) <= 1e-9 * tube.mesh.diagonal());
+    let dev = max_dev(&x.positions, &expected);
+    assert!(
+        dev <= 1e-9 * tube.mesh.diagonal(),
+        "deviation {dev} of diagonal {}",
+        tube.mesh.diagonal()
+    );
     assert_eq!(
         intersect::new_self_intersecting_faces(&d.positions, &x.positions, &d.triangles),
         0

@@ -68,6 +68,7 @@ impl PointIndex {
         };
         tree.query(&[p.x, p.y, p.z])
             .within::<SquaredEuclidean<f64>>(radius * radius)
+            .unsorted()
             .execute()
             .iter()
             .map(|n| n.item as usize)

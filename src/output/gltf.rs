@@ -259,9 +259,17 @@ pub struct MorphSequenceWriter {
     image_stem: String,
     fps: f64,
     normals: bool,
-    /// Frame deltas as little-endian f32, the start of the binary chunk.
-    bin: Vec<u8>,
+    /// Frame deltas as little-endian f32, the start of the binary chunk,
+    /// spooled to an unnamed temporary file as they come (memory stays flat
+    /// in the frame count); created at the first frame.
+    spool: Option<std::io::BufWriter<std::fs::File>>,
+    /// Folder for the spool (the system's temporary folder by default).
+    spool_dir: Option<std::path::PathBuf>,
+    /// Bytes spooled so far.
+    spooled: usize,
     frames: Vec<FrameTarget>,
+    /// The first spool error, reported by [`MorphSequenceWriter::finish`].
+    error: Option<std::io::Error>,
 }
 
 /// Where one frame's deltas sit in `bin`, and their bounds.
@@ -311,9 +319,19 @@ impl MorphSequenceWriter {
             image_stem: image_stem.to_owned(),
             fps,
             normals: true,
-            bin: Vec::new(),
+            spool: None,
+            spool_dir: None,
+            spooled: 0,
             frames: Vec::new(),
+            error: None,
         }
+    }
+
+    /// Spool frame deltas into `dir` (an unnamed file, gone when the writer
+    /// is: put it on the disk the GLB goes to, not a RAM-backed /tmp).
+    pub fn with_spool_dir(mut self, dir: &Path) -> Self {
+        self.spool_dir = Some(dir.to_path_buf());
+        self
     }
 
     /// Whether to store NORMAL deltas beside the POSITION deltas (default
@@ -332,10 +350,9 @@ impl MorphSequenceWriter {
         self
     }
 
-    /// Reserve, fallibly and at once, the memory for `frames` frames and the
-    /// rest of the file ([`crate::limits::morph_glb_bytes`]), so that a
-    /// sequence too large for the machine fails before the first frame
-    /// instead of aborting half-way.
+    /// Reserve, fallibly and at once, the memory for `frames` frames'
+    /// bookkeeping (the deltas themselves are spooled to disk), so that a
+    /// sequence too large for the machine fails before the first frame.
     ///
     /// # Errors
     /// The allocator's refusal.
@@ -343,15 +360,6 @@ impl MorphSequenceWriter {
         &mut self,
         frames: usize,
     ) -> Result<(), std::collections::TryReserveError> {
-        let bytes = crate::limits::morph_glb_bytes(
-            self.rest_layout.len() as u64,
-            self.surface.triangles.len() as u64,
-            frames as u64,
-            self.normals,
-        );
-        let bytes = usize::try_from(bytes).unwrap_or(usize::MAX);
-        self.bin
-            .try_reserve_exact(bytes.saturating_sub(self.bin.len()))?;
         self.frames.try_reserve_exact(frames)
     }
 
@@ -380,7 +388,9 @@ impl MorphSequenceWriter {
             .iter()
             .zip(&self.rest_layout)
             .map(|(p, r)| vec_f32(&(p - r)));
-        let pos = append_vec3_iter(&mut self.bin, deltas);
+        let mut bin = Vec::with_capacity(24 * layout.len());
+        let at = |(offset, lo, hi): (usize, [f32; 3], [f32; 3])| (self.spooled + offset, lo, hi);
+        let pos = at(append_vec3_iter(&mut bin, deltas));
         let normals = self.normals.then(|| {
             let n = self.surface.normals(positions);
             let n = self.surface.layout(&n);
@@ -388,8 +398,14 @@ impl MorphSequenceWriter {
                 .iter()
                 .zip(&self.rest_normals)
                 .map(|(n, r)| vec_f32(&(n - r)));
-            append_vec3_iter(&mut self.bin, deltas)
+            at(append_vec3_iter(&mut bin, deltas))
         });
+        if self.error.is_none() {
+            if let Err(e) = self.spool_bytes(&bin) {
+                self.error = Some(e);
+            }
+        }
+        self.spooled += bin.len();
         self.frames.push(FrameTarget {
             name: name.to_owned(),
             positions: pos,
@@ -397,10 +413,24 @@ impl MorphSequenceWriter {
         });
     }
 
-    /// Write the GLB to `path` atomically (temporary file + rename).
+    fn spool_bytes(&mut self, bytes: &[u8]) -> std::io::Result<()> {
+        use std::io::Write;
+        if self.spool.is_none() {
+            let file = match &self.spool_dir {
+                Some(dir) => tempfile::tempfile_in(dir)?,
+                None => tempfile::tempfile()?,
+            };
+            self.spool = Some(std::io::BufWriter::with_capacity(1 << 20, file));
+        }
+        self.spool.as_mut().expect("created above").write_all(bytes)
+    }
+
+    /// Write the GLB to `path` atomically (temporary file + rename): the
+    /// JSON, then the binary chunk streamed from the spool.
     ///
     /// # Errors
-    /// The I/O error, for the caller to wrap with the path.
+    /// The I/O error (also one met while spooling frames), for the caller
+    /// to wrap with the path.
     pub fn finish(self, path: &Path) -> std::io::Result<()> {
         let name = path.file_stem().map_or_else(
             || "sequence".to_owned(),
@@ -411,11 +441,16 @@ impl MorphSequenceWriter {
             rest,
             image_stem,
             fps,
-            bin,
+            spool,
+            spooled,
             frames,
+            error,
             ..
         } = self;
-        let mut b = Builder::new(bin);
+        if let Some(e) = error {
+            return Err(e);
+        }
+        let mut b = Builder::after(spooled, Vec::new());
         let mut targets = Vec::with_capacity(frames.len());
         let vertex_count = surface.layout_vertex_count();
         for f in &frames {
@@ -442,7 +477,7 @@ impl MorphSequenceWriter {
             let times: Vec<f32> = (0..n).map(|k| (k as f64 / fps) as f32).collect();
             let offset = b.append_f32(&times);
             let input = b.scalar_accessor(offset, n, Some((times[0], times[n - 1])));
-            let offset = b.bin.len();
+            let offset = b.offset();
             b.bin.reserve(n * n * 4);
             for k in 0..n {
                 for t in 0..n {
@@ -480,18 +515,45 @@ impl MorphSequenceWriter {
                 samplers,
             });
         }
-        let (json_bytes, bin) = b.into_parts(vec![node]);
+        let (mut json_bytes, tail) = b.into_parts(vec![node]);
+        let mut spool = match spool {
+            Some(w) => {
+                let mut f = w.into_inner().map_err(|e| e.into_error())?;
+                std::io::Seek::rewind(&mut f)?;
+                Some(f)
+            }
+            None => None,
+        };
+        // GLB: header, JSON chunk (padded with spaces), BIN chunk (the
+        // spooled deltas, then the rest; already a multiple of 4).
+        while json_bytes.len() % 4 != 0 {
+            json_bytes.push(b' ');
+        }
+        let bin_len = spooled + tail.len();
+        let total = 12 + 8 + json_bytes.len() + if bin_len > 0 { 8 + bin_len } else { 0 };
+        let total = u32::try_from(total).map_err(|_| {
+            std::io::Error::other(format!("a GLB of {total} bytes exceeds glTF's 4 GiB"))
+        })?;
         crate::output::atomic::write_atomic_with(path, |w| {
-            let glb = gltf::binary::Glb {
-                header: gltf::binary::Header {
-                    magic: *b"glTF",
-                    version: 2,
-                    length: 0, // to_writer computes the real length
-                },
-                json: json_bytes.into(),
-                bin: Some(bin.as_slice().into()),
-            };
-            glb.to_writer(w).map_err(std::io::Error::other)
+            use std::io::Write;
+            w.write_all(b"glTF")?;
+            w.write_all(&2u32.to_le_bytes())?;
+            w.write_all(&total.to_le_bytes())?;
+            w.write_all(&(json_bytes.len() as u32).to_le_bytes())?;
+            w.write_all(b"JSON")?;
+            w.write_all(&json_bytes)?;
+            if bin_len > 0 {
+                w.write_all(&(bin_len as u32).to_le_bytes())?;
+                w.write_all(b"BIN\0")?;
+                if let Some(f) = &mut spool {
+                    let copied = std::io::copy(f, w)?;
+                    if copied != spooled as u64 {
+                        return Err(std::io::Error::other("the morph spool file was truncated"));
+                    }
+                }
+                w.write_all(&tail)?;
+            }
+            Ok(())
         })
     }
 }
@@ -777,6 +839,9 @@ fn json_f32s(v: &[f32]) -> serde_json::Value {
 /// A glTF document under construction with its binary chunk.
 struct Builder {
     root: json::Root,
+    /// Bytes of the binary chunk that come before `bin` and are not held
+    /// here (a morph writer's spooled frame deltas), a multiple of 4.
+    base: usize,
     bin: Vec<u8>,
     material: Option<Index<json::Material>>,
     /// The input's `materials`, `textures`, `samplers` and `images`, spliced into the JSON at the end.
@@ -784,9 +849,15 @@ struct Builder {
 }
 
 impl Builder {
-    /// Start with `bin` as the beginning of the binary chunk (the morph
-    /// writer's frame deltas); accessors into it are added later.
+    /// Start with `bin` as the beginning of the binary chunk.
     fn new(bin: Vec<u8>) -> Self {
+        Self::after(0, bin)
+    }
+
+    /// Start after `base` bytes of binary chunk kept elsewhere (accessors
+    /// into them are added later), then `bin`.
+    fn after(base: usize, bin: Vec<u8>) -> Self {
+        debug_assert_eq!(base % 4, 0);
         let root = json::Root {
             asset: json::Asset {
                 generator: Some(GENERATOR.to_owned()),
@@ -796,19 +867,25 @@ impl Builder {
         };
         Builder {
             root,
+            base,
             bin,
             material: None,
             materials: None,
         }
     }
 
+    /// Where the next byte of the binary chunk goes.
+    fn offset(&self) -> usize {
+        self.base + self.bin.len()
+    }
+
     fn append_vec3(&mut self, data: &[[f32; 3]]) -> usize {
-        append_vec3_iter(&mut self.bin, data.iter().copied()).0
+        self.base + append_vec3_iter(&mut self.bin, data.iter().copied()).0
     }
 
     fn append_f32(&mut self, data: &[f32]) -> usize {
         pad4(&mut self.bin);
-        let offset = self.bin.len();
+        let offset = self.offset();
         for x in data {
             self.bin.extend_from_slice(&x.to_le_bytes());
         }
@@ -947,7 +1024,7 @@ impl Builder {
     ) -> Index<json::Accessor> {
         pad4(&mut self.bin);
         let stride = element.next_multiple_of(4);
-        let offset = self.bin.len();
+        let offset = self.offset();
         for e in elements {
             self.bin.extend_from_slice(&e);
             self.bin.resize(self.bin.len() + stride - e.len(), 0);
@@ -981,7 +1058,7 @@ impl Builder {
             match &img.source {
                 ImageSource::Embedded => {
                     pad4(&mut self.bin);
-                    let offset = self.bin.len();
+                    let offset = self.offset();
                     self.bin.extend_from_slice(&img.bytes);
                     let view = self.view(offset, img.bytes.len(), None);
                     obj.insert("bufferView".into(), serde_json::json!(view.value()));
@@ -1096,7 +1173,7 @@ impl Builder {
             for (start, len, material) in groups {
                 let tris = &triangles[start..start + len];
                 pad4(&mut self.bin);
-                let offset = self.bin.len();
+                let offset = self.offset();
                 for i in tris.iter().flatten() {
                     self.bin.extend_from_slice(&i.to_le_bytes());
                 }
@@ -1171,9 +1248,9 @@ impl Builder {
     /// The JSON chunk and the binary chunk, with a scene of `nodes`.
     fn into_parts(mut self, nodes: Vec<Index<json::Node>>) -> (Vec<u8>, Vec<u8>) {
         pad4(&mut self.bin);
-        if !self.bin.is_empty() {
+        if self.offset() > 0 {
             self.root.push(json::Buffer {
-                byte_length: USize64::from(self.bin.len()),
+                byte_length: USize64::from(self.offset()),
                 name: None,
                 uri: None,
                 extensions: None,

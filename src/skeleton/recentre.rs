@@ -121,7 +121,7 @@ pub fn converge(
                 let l = Some(&previous[i])
                     .filter(|e| !e.is_empty())
                     .and_then(|e| ctx.cutter.walk(&pts[i], &tangents[i], e))
-                    .or_else(|| ctx.cutter.section(&pts[i], &tangents[i], ctx.reach[i]));
+                    .or_else(|| ctx.cutter.seek(&pts[i], &tangents[i], ctx.reach[i]));
                 let Some(l) = l else {
                     if debug {
                         no_loop.fetch_add(1, std::sync::atomic::Ordering::Relaxed);

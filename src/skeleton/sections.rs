@@ -12,7 +12,7 @@
 
 use crate::mesh::spatial::PointIndex;
 use nalgebra::{Point3, Vector3};
-use std::collections::HashMap;
+use rustc_hash::{FxHashMap as HashMap, FxHashSet};
 
 /// Cuts one tube (a subset of a mesh's triangles) with planes.
 pub struct SectionCutter<'a> {
@@ -22,6 +22,10 @@ pub struct SectionCutter<'a> {
     /// The faces on each undirected edge `[min, max]`: one (boundary), two,
     /// or more (non-manifold, where walks stop).
     edge_faces: HashMap<(u32, u32), EdgeFaces>,
+    /// Vertex neighbours (CSR: `neighbours[offsets[v]..offsets[v + 1]]`),
+    /// for walking from a seed toward a plane that has moved off it.
+    offsets: Vec<u32>,
+    neighbours: Vec<u32>,
     /// Largest distance from a triangle's centroid to its corners.
     max_reach: f64,
     /// Cuts done, and those redone over every triangle (for diagnostics).
@@ -55,7 +59,7 @@ impl<'a> SectionCutter<'a> {
     /// Index the triangles `triangles` of `positions` for cutting.
     pub fn new(positions: &'a [Point3<f64>], triangles: Vec<[u32; 3]>) -> SectionCutter<'a> {
         let mut edge_faces: HashMap<(u32, u32), EdgeFaces> =
-            HashMap::with_capacity(triangles.len() * 3 / 2 + 1);
+            HashMap::with_capacity_and_hasher(triangles.len() * 3 / 2 + 1, Default::default());
         for (f, t) in triangles.iter().enumerate() {
             for k in 0..3 {
                 let (a, b) = (t[k], t[(k + 1) % 3]);
@@ -73,6 +77,27 @@ impl<'a> SectionCutter<'a> {
                     .or_insert(EdgeFaces::One(f));
             }
         }
+        let mut degree = vec![0u32; positions.len() + 1];
+        for &(a, b) in edge_faces.keys() {
+            degree[a as usize] += 1;
+            degree[b as usize] += 1;
+        }
+        let mut offsets = Vec::with_capacity(degree.len());
+        let mut sum = 0u32;
+        for d in &degree {
+            offsets.push(sum);
+            sum += d;
+        }
+        let mut fill = offsets.clone();
+        let mut neighbours = vec![0u32; sum as usize];
+        let mut keys: Vec<(u32, u32)> = edge_faces.keys().copied().collect();
+        keys.sort_unstable();
+        for (a, b) in keys {
+            neighbours[fill[a as usize] as usize] = b;
+            fill[a as usize] += 1;
+            neighbours[fill[b as usize] as usize] = a;
+            fill[b as usize] += 1;
+        }
         let mut max_reach: f64 = 0.0;
         let centroids: Vec<Point3<f64>> = triangles
             .iter()
@@ -88,12 +113,43 @@ impl<'a> SectionCutter<'a> {
         SectionCutter {
             positions,
             edge_faces,
+            offsets,
+            neighbours,
             centroids: PointIndex::new(&centroids),
             triangles,
             max_reach,
             cuts: Default::default(),
             full_cuts: Default::default(),
         }
+    }
+
+    /// From vertex `v`, greedy steps to the neighbour nearest the plane
+    /// (`side`: signed distance) until an edge crosses it: that edge, or
+    /// `None` when the steps stop getting closer (a fold) or run too long.
+    fn toward_plane(&self, mut v: u32, side: &impl Fn(u32) -> f64) -> Option<[u32; 2]> {
+        let neighbours = |v: u32| {
+            let (a, b) = (self.offsets[v as usize], self.offsets[v as usize + 1]);
+            &self.neighbours[a as usize..b as usize]
+        };
+        let positive = side(v) >= 0.0;
+        for _ in 0..4096 {
+            let d = side(v).abs();
+            let mut best = (d, v);
+            for &u in neighbours(v) {
+                let s = side(u);
+                if (s >= 0.0) != positive {
+                    return Some([v.min(u), v.max(u)]);
+                }
+                if s.abs() < best.0 {
+                    best = (s.abs(), u);
+                }
+            }
+            if best.1 == v {
+                return None;
+            }
+            v = best.1;
+        }
+        None
     }
 
     /// The closed loop that the plane through `center` with unit `normal`
@@ -112,14 +168,36 @@ impl<'a> SectionCutter<'a> {
         let side = |v: u32| (self.positions[v as usize] - center).dot(normal);
         let crosses = |a: u32, b: u32| (side(a) >= 0.0) != (side(b) >= 0.0);
         let point_on = |a: u32, b: u32| {
-            let (i, j) = (a.min(b), a.max(b));
+            // Ordered by position, not by id: the same surface gives the
+            // same points whatever its numbering.
+            let (pa, pb) = (self.positions[a as usize], self.positions[b as usize]);
+            let (i, j) = if (pa.x, pa.y, pa.z) <= (pb.x, pb.y, pb.z) {
+                (a, b)
+            } else {
+                (b, a)
+            };
             let (di, dj) = (side(i), side(j));
             let w = di / (di - dj);
             let (pi, pj) = (self.positions[i as usize], self.positions[j as usize]);
             pi + (pj - pi) * w
         };
         let limit = 4 * self.triangles.len().min(1 << 22) + 16;
-        let mut tried: std::collections::HashSet<(u32, u32)> = Default::default();
+        let mut tried: FxHashSet<(u32, u32)> = Default::default();
+        // The plane may have moved off the old loop: from a few of its
+        // vertices, step over the surface toward the plane until an edge
+        // crosses it.
+        let moved: Vec<[u32; 2]>;
+        let seeds = if seeds.iter().any(|e| crosses(e[0], e[1])) {
+            seeds
+        } else {
+            let step = (seeds.len() / 4).max(1);
+            moved = seeds
+                .iter()
+                .step_by(step)
+                .filter_map(|e| self.toward_plane(e[0], &side))
+                .collect();
+            &moved
+        };
         for seed in seeds {
             let start = (seed[0].min(seed[1]), seed[0].max(seed[1]));
             if !crosses(start.0, start.1) || tried.contains(&start) {
@@ -159,13 +237,16 @@ impl<'a> SectionCutter<'a> {
                 face = next;
                 entry = exit;
             }
-            tried.extend(edges.iter().map(|e| (e[0], e[1])));
+            // Remember the edges of a loop that is not the one, so that no
+            // other seed on it walks it again.
+            let walked: Vec<(u32, u32)> = edges.iter().map(|e| (e[0], e[1])).collect();
             if closed && points.len() >= 3 {
                 let l = describe_loop(points, edges, center, normal);
                 if l.contains_center {
                     return Some(l);
                 }
             }
+            tried.extend(walked);
         }
         None
     }
@@ -274,17 +355,24 @@ impl<'a> SectionCutter<'a> {
         } else {
             self.full_cuts.fetch_add(1, Relaxed);
         }
+        // Signed distance per vertex, with 0 counted as positive (symbolic perturbation).
+        let side = |v: u32| -> f64 { (self.positions[v as usize] - center).dot(normal) };
+        let straddles = |f: &usize| {
+            let pos = self.triangles[*f].map(|v| side(v) >= 0.0);
+            !(pos[0] == pos[1] && pos[1] == pos[2])
+        };
+        // Only the faces the plane crosses, in index order (the ball around
+        // the point holds a whole stretch of tube; most of it is off the plane).
         let candidates: Vec<usize> = match radius {
             Some(r) => {
                 let mut c = self.centroids.within(center, r + self.max_reach);
+                c.retain(straddles);
                 c.sort_unstable();
                 c
             }
-            None => (0..self.triangles.len()).collect(),
+            None => (0..self.triangles.len()).filter(straddles).collect(),
         };
-        // Signed distance per vertex, with 0 counted as positive (symbolic perturbation).
-        let side = |v: u32| -> f64 { (self.positions[v as usize] - center).dot(normal) };
-        let mut points: HashMap<(u32, u32), usize> = HashMap::new();
+        let mut points: HashMap<(u32, u32), usize> = HashMap::default();
         let mut point_pos: Vec<Point3<f64>> = Vec::new();
         let mut point_edge: Vec<[u32; 2]> = Vec::new();
         let mut segments: Vec<[usize; 2]> = Vec::new();
@@ -336,6 +424,21 @@ impl<'a> SectionCutter<'a> {
                 .collect(),
             open,
         )
+    }
+
+    /// The loop around `center` without a previous loop to walk from: a
+    /// walk from the face nearest the point, stepped onto the plane, and
+    /// only when that finds no loop around the point, [`Self::section`]
+    /// (the bounded cut scans every face within `reach`, which at a
+    /// million vertices is most of the skeleton's time).
+    pub fn seek(&self, center: &Point3<f64>, normal: &Vector3<f64>, reach: f64) -> Option<CutLoop> {
+        let near = self
+            .centroids
+            .nearest(center)
+            .map(|(f, _)| self.triangles[f])
+            .map(|t| [[t[0], t[1]], [t[1], t[2]], [t[2], t[0]]]);
+        near.and_then(|seeds| self.walk(center, normal, &seeds))
+            .or_else(|| self.section(center, normal, reach))
     }
 
     /// The cross section at `center`: the closed loop that winds around it
@@ -422,13 +525,36 @@ fn assemble_loops(points: &[Point3<f64>], segments: &[[usize; 2]]) -> (Vec<Vec<u
 }
 
 fn describe_loop(
-    points: Vec<Point3<f64>>,
-    edges: Vec<[u32; 2]>,
+    mut points: Vec<Point3<f64>>,
+    mut edges: Vec<[u32; 2]>,
     center: &Point3<f64>,
     normal: &Vector3<f64>,
 ) -> CutLoop {
     let u = crate::curve::frames::any_perpendicular(normal);
     let v = normal.cross(&u);
+    // One form per loop, however it was found (walked from any seed, in
+    // either direction, or assembled from a cut): starting at its smallest
+    // point (by coordinates), counter-clockwise about the normal. Later sums then see the
+    // same points in the same order.
+    if let Some(k) = (0..points.len()).min_by(|&i, &j| {
+        let (p, q) = (points[i], points[j]);
+        (p.x, p.y, p.z)
+            .partial_cmp(&(q.x, q.y, q.z))
+            .unwrap_or(std::cmp::Ordering::Equal)
+    }) {
+        points.rotate_left(k);
+        edges.rotate_left(k);
+    }
+    let turn: f64 = (0..points.len())
+        .map(|i| {
+            let (a, b) = (points[i] - center, points[(i + 1) % points.len()] - center);
+            a.cross(&b).dot(normal)
+        })
+        .sum();
+    if turn < 0.0 && points.len() > 1 {
+        points[1..].reverse();
+        edges[1..].reverse();
+    }
     let uv: Vec<(f64, f64)> = points
         .iter()
         .map(|p| {

@@ -58,7 +58,7 @@ impl CutContext<'_> {
         Some(seeds)
             .filter(|s| !s.is_empty())
             .and_then(|s| self.cutter.walk(center, normal, s))
-            .or_else(|| self.cutter.section(center, normal, self.reach[i]))
+            .or_else(|| self.cutter.seek(center, normal, self.reach[i]))
             .map(|l| (l.points, l.edges))
             .unwrap_or_default()
     }
