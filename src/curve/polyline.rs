@@ -169,6 +169,18 @@ pub fn catmull_rom(points: &[Point3<f64>], per_span: usize) -> Vec<Point3<f64>> 
     out
 }
 
+/// Distance from `p` to the segment `a`–`b` (to `a` when the segment is a point).
+pub fn point_segment_distance(p: &Point3<f64>, a: &Point3<f64>, b: &Point3<f64>) -> f64 {
+    let ab = b - a;
+    let len2 = ab.norm_squared();
+    let t = if len2 > 0.0 {
+        ((p - a).dot(&ab) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (p - (a + ab * t)).norm()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

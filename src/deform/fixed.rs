@@ -115,7 +115,7 @@ pub fn select_fixed(
                 let m = pts.len();
                 let k = k as usize;
                 for (a, b) in [(pts[(k + m - 1) % m], pts[k]), (pts[k], pts[(k + 1) % m])] {
-                    let d = point_segment_distance(&x, &a, &b);
+                    let d = crate::curve::polyline::point_segment_distance(&x, &a, &b);
                     if best.is_none_or(|(bd, _)| d < bd) {
                         best = Some((d, sec as usize));
                     }
@@ -192,15 +192,4 @@ pub fn select_fixed(
         rejected_neighbours: rejected_neighbours.into_inner(),
     };
     (fixed, stats)
-}
-
-fn point_segment_distance(p: &Point3<f64>, a: &Point3<f64>, b: &Point3<f64>) -> f64 {
-    let ab = b - a;
-    let len2 = ab.norm_squared();
-    let t = if len2 > 0.0 {
-        ((p - a).dot(&ab) / len2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    (p - (a + ab * t)).norm()
 }

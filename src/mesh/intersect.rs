@@ -478,6 +478,34 @@ fn edge_hits(p: &Vector3<f64>, q: &Vector3<f64>, f: &Face) -> bool {
     wa > MIN_BARYCENTRIC && wb > MIN_BARYCENTRIC && wc > MIN_BARYCENTRIC
 }
 
+/// Where the ray `origin + t·dir` meets the triangle `[a, b, c]`
+/// (Möller–Trumbore): `t`, which may be ≤ 0; `None` when it misses or runs
+/// parallel to the triangle.
+pub fn ray_triangle(
+    origin: &Point3<f64>,
+    dir: &Vector3<f64>,
+    [a, b, c]: [Point3<f64>; 3],
+) -> Option<f64> {
+    let (e1, e2) = (b - a, c - a);
+    let p = dir.cross(&e2);
+    let det = e1.dot(&p);
+    if det.abs() < 1e-300 {
+        return None;
+    }
+    let inv = 1.0 / det;
+    let s = origin - a;
+    let u = s.dot(&p) * inv;
+    if !(0.0..=1.0).contains(&u) {
+        return None;
+    }
+    let q = s.cross(&e1);
+    let v = dir.dot(&q) * inv;
+    if v < 0.0 || u + v > 1.0 {
+        return None;
+    }
+    Some(e2.dot(&q) * inv)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

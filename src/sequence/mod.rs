@@ -1030,7 +1030,7 @@ impl Prepared {
                 let mut m =
                     MorphSequenceWriter::for_surface(self.surface.clone(), rest, scene.fps, name)
                         .with_normals(o.morph_normals)
-                        .with_spool_dir(&job.out_dir);
+                        .with_spool_dir(job.out_dir);
                 m.try_reserve_frames(n).map_err(|_| {
                     SequenceError::Limit(format!(
                         "{}: not enough memory for the morph-target GLB of {n} frames ({}); \

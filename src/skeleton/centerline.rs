@@ -654,26 +654,10 @@ pub fn ray_hit(
     let mut best = max_t;
     let mut found = false;
     for t in triangles {
-        let [a, b, c] = t.map(|i| positions[i as usize]);
-        let e1 = b - a;
-        let e2 = c - a;
-        let p = dir.cross(&e2);
-        let det = e1.dot(&p);
-        if det.abs() < 1e-300 {
+        let corners = t.map(|i| positions[i as usize]);
+        let Some(dist) = crate::mesh::intersect::ray_triangle(origin, dir, corners) else {
             continue;
-        }
-        let inv = 1.0 / det;
-        let s = origin - a;
-        let u = s.dot(&p) * inv;
-        if !(0.0..=1.0).contains(&u) {
-            continue;
-        }
-        let q = s.cross(&e1);
-        let v = dir.dot(&q) * inv;
-        if v < 0.0 || u + v > 1.0 {
-            continue;
-        }
-        let dist = e2.dot(&q) * inv;
+        };
         if dist > 0.0 && dist < best {
             best = dist;
             found = true;

@@ -225,7 +225,13 @@ pub fn converge(
                 let lo = i.saturating_sub(2);
                 let hi = (i + 2).min(n - 1);
                 (lo..hi)
-                    .map(|j| point_segment_distance(&pts[i], &before[j], &before[j + 1]))
+                    .map(|j| {
+                        crate::curve::polyline::point_segment_distance(
+                            &pts[i],
+                            &before[j],
+                            &before[j + 1],
+                        )
+                    })
                     .fold(f64::INFINITY, f64::min)
             })
             .fold(0.0, f64::max);
@@ -602,17 +608,6 @@ pub fn whittaker(known: &[Option<Point3<f64>>], lambda: f64) -> Vec<Option<Point
         }
     }
     y.into_iter().map(|v| Some(origin + v)).collect()
-}
-
-fn point_segment_distance(p: &Point3<f64>, a: &Point3<f64>, b: &Point3<f64>) -> f64 {
-    let ab = b - a;
-    let len2 = ab.norm_squared();
-    let t = if len2 > 0.0 {
-        ((p - a).dot(&ab) / len2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    (p - (a + ab * t)).norm()
 }
 
 #[cfg(test)]

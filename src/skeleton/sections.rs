@@ -263,25 +263,10 @@ impl<'a> SectionCutter<'a> {
         let mid = origin + dir * (0.5 * max_t);
         let mut best: Option<(f64, usize)> = None;
         for f in self.centroids.within(&mid, 0.5 * max_t + self.max_reach) {
-            let [a, b, c] = self.triangles[f].map(|i| self.positions[i as usize]);
-            let (e1, e2) = (b - a, c - a);
-            let p = dir.cross(&e2);
-            let det = e1.dot(&p);
-            if det.abs() < 1e-300 {
+            let corners = self.triangles[f].map(|i| self.positions[i as usize]);
+            let Some(t) = crate::mesh::intersect::ray_triangle(origin, dir, corners) else {
                 continue;
-            }
-            let inv = 1.0 / det;
-            let s = origin - a;
-            let u = s.dot(&p) * inv;
-            if !(0.0..=1.0).contains(&u) {
-                continue;
-            }
-            let q = s.cross(&e1);
-            let v = dir.dot(&q) * inv;
-            if v < 0.0 || u + v > 1.0 {
-                continue;
-            }
-            let t = e2.dot(&q) * inv;
+            };
             if t > 0.0 && t <= max_t && best.is_none_or(|(bt, _)| t < bt) {
                 best = Some((t, f));
             }
