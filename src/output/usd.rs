@@ -168,9 +168,13 @@ struct Samples {
 }
 
 impl Samples {
-    fn new() -> std::io::Result<Samples> {
+    fn new(dir: Option<&Path>) -> std::io::Result<Samples> {
+        let file = match dir {
+            Some(d) => tempfile::tempfile_in(d)?,
+            None => tempfile::tempfile()?,
+        };
         Ok(Samples {
-            out: BufWriter::with_capacity(1 << 20, tempfile::tempfile()?),
+            out: BufWriter::with_capacity(1 << 20, file),
         })
     }
 
@@ -196,7 +200,10 @@ pub struct UsdaWriter {
 }
 
 impl UsdaWriter {
-    /// Start a stage of `surface` (rest positions `rest`, `#V`) named `name` at `fps`.
+    /// Start a stage of `surface` (rest positions `rest`, `#V`) named `name`
+    /// at `fps`, its samples spooled into unnamed files in `spool_dir` (put
+    /// them on the disk the stage goes to; `None`: the system's temporary
+    /// folder).
     ///
     /// # Errors
     /// The I/O error creating the temporary sample files.
@@ -205,15 +212,16 @@ impl UsdaWriter {
         rest: &[Point3<f64>],
         name: &str,
         fps: f64,
+        spool_dir: Option<&Path>,
     ) -> std::io::Result<Self> {
         Ok(UsdaWriter {
             surface,
             rest: rest.to_vec(),
             name: name.to_string(),
             fps,
-            points: Samples::new()?,
-            normals: Samples::new()?,
-            extents: Samples::new()?,
+            points: Samples::new(spool_dir)?,
+            normals: Samples::new(spool_dir)?,
+            extents: Samples::new(spool_dir)?,
             first: None,
             last: 0,
         })

@@ -1060,8 +1060,14 @@ impl Prepared {
         let mut usd = if full && o.usd {
             guard(&job, &usd_path)?;
             Some(
-                crate::output::usd::UsdaWriter::new(self.surface.clone(), rest, name, scene.fps)
-                    .map_err(io_err(&usd_path))?,
+                crate::output::usd::UsdaWriter::new(
+                    self.surface.clone(),
+                    rest,
+                    name,
+                    scene.fps,
+                    Some(job.out_dir),
+                )
+                .map_err(io_err(&usd_path))?,
             )
         } else {
             None
