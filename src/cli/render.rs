@@ -205,40 +205,21 @@ fn render_scene(
     if !crossing.is_empty() {
         eprintln!(
             "tubemorph: warning: {name}: faces intersect that did not at rest in frames {}",
-            list(&crossing)
+            tubemorph::output::report_html::ranges(&crossing)
         );
     }
     if !summary.flagged.is_empty() {
         eprintln!(
             "tubemorph: warning: {name}: frames {} violate the relative curvature condition (written: folding allowed)",
-            list(&summary.flagged)
+            tubemorph::output::report_html::ranges(&summary.flagged)
         );
     }
     if !summary.refused.is_empty() {
         eprintln!(
             "tubemorph: refused: {name}: frames {} would fold the surface; they were not written, nor were the single-file outputs (allow_folding: true in the scene, or --allow-folding, writes them anyway)",
-            list(&summary.refused)
+            tubemorph::output::report_html::ranges(&summary.refused)
         );
         return Ok(ExitCode::from(EXIT_REFUSED));
     }
     Ok(ExitCode::SUCCESS)
-}
-
-/// `1-3, 7, 9-12`.
-fn list(frames: &[usize]) -> String {
-    let mut parts = Vec::new();
-    let mut i = 0;
-    while i < frames.len() {
-        let mut j = i;
-        while j + 1 < frames.len() && frames[j + 1] == frames[j] + 1 {
-            j += 1;
-        }
-        parts.push(if i == j {
-            frames[i].to_string()
-        } else {
-            format!("{}-{}", frames[i], frames[j])
-        });
-        i = j + 1;
-    }
-    parts.join(", ")
 }

@@ -1011,7 +1011,7 @@ fn bars(caption: &str, v: &Value, id: &str) -> String {
 }
 
 /// `1-3, 7, 9-10` from increasing frame numbers.
-pub(crate) fn ranges(frames: &[usize]) -> String {
+pub fn ranges(frames: &[usize]) -> String {
     let mut parts = Vec::new();
     let mut i = 0;
     while i < frames.len() {

@@ -239,14 +239,16 @@ impl<'a> SectionCutter<'a> {
             }
             // Remember the edges of a loop that is not the one, so that no
             // other seed on it walks it again.
-            let walked: Vec<(u32, u32)> = edges.iter().map(|e| (e[0], e[1])).collect();
-            if closed && points.len() >= 3 {
+            let edges = if closed && points.len() >= 3 {
                 let l = describe_loop(points, edges, center, normal);
                 if l.contains_center {
                     return Some(l);
                 }
-            }
-            tried.extend(walked);
+                l.edges
+            } else {
+                edges
+            };
+            tried.extend(edges.iter().map(|e| (e[0], e[1])));
         }
         None
     }
