@@ -151,8 +151,12 @@ fn a_path_with_refused_frames_gets_a_page_and_a_shape_space() {
         assert!(!pts.is_empty());
         assert!(html.contains(&format!("data-track=\"{track}\"")), "{track}");
     }
+    // The timings are on their own page; report.html links to it.
+    assert!(html.contains("href=\"timings.html\""));
+    assert!(points(&html, &["timing"]).is_empty());
+    let timings = std::fs::read_to_string(out.join("timings.html")).unwrap();
     for stage in ["deform", "render", "write"] {
-        assert_eq!(points(&html, &["timing", stage]).len(), 7, "{stage}");
+        assert_eq!(points(&timings, &["timing", stage]).len(), 7, "{stage}");
     }
     let labels = html.matches("<text class=\"label\"").count();
     assert_eq!(labels, 3, "frames 1, 4 and 7");

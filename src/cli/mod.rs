@@ -3,9 +3,11 @@
 //! target); errors become status 1 with one line on stderr.
 pub mod check;
 pub mod deform;
+pub mod merge;
 pub mod render;
 pub mod render_mesh;
 pub mod report;
+pub mod rig;
 pub mod skeleton;
 pub mod unfold;
 
@@ -38,8 +40,12 @@ pub enum Command {
     Skeleton(skeleton::SkeletonArgs),
     /// Deform a mesh onto a target curve; same vertices and faces out.
     Deform(deform::DeformArgs),
-    /// Render a RON scene into a folder of frames.
+    /// Render a RON scene into a folder of frames (or one shard of them).
     Render(render::RenderArgs),
+    /// Build a scene's rig once and write it as a rig cache (render --rig-cache).
+    Rig(rig::RigArgs),
+    /// Write a sharded render's single-file outputs once every shard is done.
+    Merge(merge::MergeArgs),
     /// Compare two render folders frame by frame.
     Check(check::CheckArgs),
     /// Render one mesh to an EXR or PNG image.
@@ -142,6 +148,8 @@ pub fn main() -> ExitCode {
             Some(Command::Skeleton(a)) => skeleton::run(a, sandbox),
             Some(Command::Deform(a)) => deform::run(a, sandbox),
             Some(Command::Render(a)) => render::run(a, sandbox),
+            Some(Command::Rig(a)) => rig::run(a, sandbox),
+            Some(Command::Merge(a)) => merge::run(a, sandbox),
             Some(Command::Check(a)) => check::run(a, sandbox),
             Some(Command::RenderMesh(a)) => {
                 render_mesh::run(a, sandbox).map(|()| ExitCode::SUCCESS)

@@ -18,7 +18,7 @@ use tubemorph::output::gltf::skeleton_glb_bytes;
 use tubemorph::output::lock::FolderLock;
 use tubemorph::sandbox::Sandbox;
 use tubemorph::scene::{default_out_dir, Scene};
-use tubemorph::sequence::{self, RenderOptions};
+use tubemorph::sequence::{self, RenderOptions, Shard};
 
 /// The demo scene, rendered by `tubemorph` with no arguments.
 pub const DEMO_SCENE: &str = include_str!("../../scenes/demo.ron");
@@ -33,8 +33,25 @@ pub struct RenderArgs {
     /// Render only frames A..B (1-based, inclusive) with the full sequence's
     /// numbering and bytes, e.g. `--frames 10..20`; single-file outputs
     /// (morph GLB, PC2, contact sheet, report.json) are written by full renders only.
-    #[arg(long, value_parser = parse_range)]
+    #[arg(long, value_parser = parse_range, conflicts_with = "shard")]
     pub frames: Option<FrameRange>,
+    /// Render shard K of N (a render farm): the K-th of N contiguous,
+    /// near-equal frame blocks, plus a record in DIR/shards/ for
+    /// `tubemorph merge DIR`, which writes the single-file outputs once
+    /// every shard is done. `env` reads K and N from a Slurm array task
+    /// (SLURM_ARRAY_TASK_ID, SLURM_ARRAY_TASK_COUNT) or a Kubernetes
+    /// Indexed Job (JOB_COMPLETION_INDEX, with --shards N).
+    #[arg(long, value_name = "K/N|env")]
+    pub shard: Option<String>,
+    /// The shard count for `--shard env` with JOB_COMPLETION_INDEX (a
+    /// Kubernetes Indexed Job's completions); checked against a Slurm array's.
+    #[arg(long, value_name = "N", requires = "shard")]
+    pub shards: Option<usize>,
+    /// Load the rig from FILE when it holds this mesh's rig with these
+    /// settings (built by `tubemorph rig` or an earlier render); else build
+    /// it and write FILE. A stale or damaged cache is rebuilt with a note.
+    #[arg(long, value_name = "FILE")]
+    pub rig_cache: Option<PathBuf>,
     /// Skip the renders (EXR, PNG, contact sheet).
     #[arg(long)]
     pub no_images: bool,
@@ -65,16 +82,44 @@ fn parse_range(s: &str) -> Result<FrameRange, String> {
 }
 
 pub fn run(args: &RenderArgs, sandbox: &Sandbox) -> anyhow::Result<ExitCode> {
+    let shard = match args.shard.as_deref() {
+        None => {
+            if args.shards.is_some() {
+                anyhow::bail!("--shards N goes with --shard env");
+            }
+            None
+        }
+        Some("env") => Some(
+            Shard::from_env(&|k| std::env::var(k).ok(), args.shards).map_err(anyhow::Error::msg)?,
+        ),
+        Some(s) => {
+            if args.shards.is_some() {
+                anyhow::bail!("--shards N goes with --shard env, not --shard {s}");
+            }
+            Some(Shard::parse(s).map_err(|e| anyhow::anyhow!("--shard {e}"))?)
+        }
+    };
     let mut scene = Scene::load_in(&args.scene, sandbox)?;
     scene.allow_folding |= args.allow_folding;
     let out = args.out.clone().unwrap_or_else(|| default_out_dir(&scene));
     render_scene(
         scene,
         &out,
-        args.frames.as_ref().map(|r| r.0.clone()),
+        Slice {
+            range: args.frames.as_ref().map(|r| r.0.clone()),
+            shard,
+        },
+        args.rig_cache.as_deref(),
         !args.no_images,
         args.quiet,
     )
+}
+
+/// Which frames a render writes: all, a `--frames` range or a `--shard`.
+#[derive(Clone, Debug, Default)]
+struct Slice {
+    range: Option<RangeInclusive<usize>>,
+    shard: Option<Shard>,
 }
 
 /// `tubemorph` with no arguments.
@@ -86,7 +131,7 @@ pub fn run_demo() -> anyhow::Result<ExitCode> {
         "tubemorph: rendering the built-in demo scene into {}/ (tubemorph --help for the commands)",
         out.display()
     );
-    render_scene(scene, &out, None, true, false)
+    render_scene(scene, &out, Slice::default(), None, true, false)
 }
 
 fn bar(quiet: bool, len: Option<u64>) -> ProgressBar {
@@ -102,13 +147,19 @@ fn bar(quiet: bool, len: Option<u64>) -> ProgressBar {
 fn render_scene(
     scene: Scene,
     out: &Path,
-    range: Option<RangeInclusive<usize>>,
+    slice: Slice,
+    rig_cache: Option<&Path>,
     images: bool,
     quiet: bool,
 ) -> anyhow::Result<ExitCode> {
     let t_all = Instant::now();
     let name = scene.name.clone();
     let n = scene.frames;
+    let Slice { range, shard } = slice;
+    if let Some(s) = shard {
+        s.frames(n)
+            .map_err(|e| anyhow::anyhow!("--shard {s}: {e}"))?;
+    }
     if let Some(r) = &range {
         if *r.end() > n {
             anyhow::bail!(
@@ -119,16 +170,23 @@ fn render_scene(
             );
         }
     }
-    // One render per folder at a time; held until the last file is written.
-    let _lock = FolderLock::acquire(out).with_context(|| format!("{}", out.display()))?;
+    // One render per folder at a time (shards share it); held until the last file is written.
+    let _lock = match shard {
+        Some(_) => FolderLock::acquire_shared(out),
+        None => FolderLock::acquire(out),
+    }
+    .with_context(|| format!("{}", out.display()))?;
     let spinner = bar(quiet, None);
     spinner.set_style(
         ProgressStyle::with_template("{spinner} {msg} {elapsed}").expect("valid template"),
     );
     spinner.set_message(format!("{name}: loading the mesh and building the rig"));
     spinner.enable_steady_tick(Duration::from_millis(120));
-    let prepared = sequence::prepare(scene)?;
+    let prepared = sequence::prepare_with_cache(scene, rig_cache)?;
     spinner.finish_and_clear();
+    if let Some(note) = prepared.rig_cache.as_ref().and_then(|c| c.note.as_ref()) {
+        super::note(note);
+    }
     for note in &prepared.mesh_notes {
         super::note(&format!("{}: {note}", prepared.mesh_name));
     }
@@ -160,7 +218,11 @@ fn render_scene(
         write_atomic(&path, &bytes).with_context(|| format!("writing {}", path.display()))?;
     }
 
-    let count = range.as_ref().map_or(n, |r| r.end() - r.start() + 1);
+    let count = match (&shard, &range) {
+        (Some(s), _) => s.frames(n).map_or(n, |r| r.count()),
+        (None, Some(r)) => r.end() - r.start() + 1,
+        (None, None) => n,
+    };
     let pb = bar(quiet, Some(count as u64));
     pb.set_style(
         ProgressStyle::with_template(
@@ -174,6 +236,7 @@ fn render_scene(
         out_dir: out.to_path_buf(),
         range,
         images,
+        shard,
     };
     let summary = prepared.render(&options, &mut |r| {
         pb.inc(1);
@@ -189,10 +252,12 @@ fn render_scene(
     if !quiet {
         let secs = t_all.elapsed().as_secs_f64();
         eprintln!(
-            "tubemorph: {name}: {frames} frames into {}/ in {secs:.1} s (rig {:.2} s, frames {:.1} frames/s); report {}",
+            "tubemorph: {name}: {frames} frames into {}/ in {secs:.1} s ({} {:.2} s, frames {:.1} frames/s); {} {}",
             out.display(),
+            if prepared.rig_cache.as_ref().is_some_and(|c| c.used) { "rig loaded from the cache in" } else { "rig" },
             prepared.rig_ms / 1e3,
             frames as f64 / (summary.frames_ms / 1e3).max(1e-9),
+            if shard.is_some() { "shard record (tubemorph merge when every shard is done)" } else { "report" },
             summary.report_path.display()
         );
     }

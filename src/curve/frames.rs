@@ -6,7 +6,7 @@ use nalgebra::{Matrix3, Point3, Rotation3, UnitQuaternion, Vector3};
 
 /// An orthonormal right-handed frame on a curve: `t` the unit tangent, `u`
 /// and `v` spanning the normal plane, `v = t × u`.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Frame {
     pub t: Vector3<f64>,
     pub u: Vector3<f64>,

@@ -27,8 +27,10 @@ enum Factor {
     Sparse(Llt<usize, f64>),
 }
 
-/// The factorized system of one region.
-pub struct RegionSystem {
+/// The assembled system of one region: `Q_UU` and `Q_UF` over its unknown
+/// and fixed vertices.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+pub struct RegionParts {
     /// Global ids of the unknown vertices, `#U`.
     pub unknown: Vec<u32>,
     /// Global ids of the region's fixed vertices, `#F`.
@@ -37,7 +39,64 @@ pub struct RegionSystem {
     pub rest_fixed: Vec<Point3<f64>>,
     /// `Q_UF` as rows: for each unknown `u`, `(fixed index, value)`.
     q_uf: Vec<Vec<(u32, f64)>>,
+    /// `Q_UU`'s lower triangle as `(row, column, value)`, sorted by column then row.
+    q_uu: Vec<(u32, u32, f64)>,
+}
+
+impl RegionParts {
+    /// Whether every index is in range: vertex ids below `vertices`, one
+    /// `Q_UF` row per unknown with fixed indices below `#F`, `Q_UU` entries
+    /// in the lower triangle, sorted and unique, and every value finite.
+    pub fn check(&self, vertices: usize) -> Result<(), String> {
+        let (nu, nf) = (self.unknown.len(), self.fixed.len());
+        if nu == 0 || nf == 0 {
+            return Err("a region without unknown or fixed vertices".into());
+        }
+        if self
+            .unknown
+            .iter()
+            .chain(&self.fixed)
+            .any(|&v| v as usize >= vertices)
+        {
+            return Err(format!("a region vertex id is not below {vertices}"));
+        }
+        if self.rest_fixed.len() != nf || self.q_uf.len() != nu {
+            return Err("region arrays of different lengths".into());
+        }
+        if self
+            .rest_fixed
+            .iter()
+            .any(|p| !p.coords.iter().all(|x| x.is_finite()))
+        {
+            return Err("a non-finite rest position".into());
+        }
+        for row in &self.q_uf {
+            if row.iter().any(|&(f, v)| f as usize >= nf || !v.is_finite()) {
+                return Err("a Q_UF entry out of range".into());
+            }
+        }
+        let mut last = None;
+        for &(i, j, v) in &self.q_uu {
+            if i as usize >= nu || j > i || !v.is_finite() || last >= Some((j, i)) {
+                return Err("a Q_UU entry out of range or order".into());
+            }
+            last = Some((j, i));
+        }
+        Ok(())
+    }
+}
+
+/// The factorized system of one region.
+pub struct RegionSystem {
+    parts: RegionParts,
     factor: Factor,
+}
+
+impl std::ops::Deref for RegionSystem {
+    type Target = RegionParts;
+    fn deref(&self) -> &RegionParts {
+        &self.parts
+    }
 }
 
 impl RegionSystem {
@@ -122,15 +181,41 @@ impl RegionSystem {
             })
             .collect();
         q_uf.shrink_to_fit();
+        let mut q_uu: Vec<(u32, u32, f64)> = uu
+            .into_iter()
+            .map(|((i, j), v)| (i as u32, j as u32, v))
+            .collect();
+        q_uu.sort_unstable_by_key(|&(i, j, _)| (j, i));
+        let rest_fixed = fixed.iter().map(|&v| rest[v as usize]).collect();
+        Self::factorize(RegionParts {
+            unknown,
+            fixed,
+            rest_fixed,
+            q_uf,
+            q_uu,
+        })
+    }
+
+    /// Factorize an assembled system (from [`RegionSystem::new`] or a rig
+    /// cache, checked by [`RegionParts::check`]).
+    ///
+    /// # Errors
+    /// `DeformError::Internal` if the factorization fails.
+    pub fn factorize(parts: RegionParts) -> Result<RegionSystem, DeformError> {
+        let nu = parts.unknown.len();
+        let uu = &parts.q_uu;
         // A tiny ridge keeps round-off from breaking positive definiteness.
-        let diag_mean = (0..nu)
-            .map(|i| uu.get(&(i, i)).copied().unwrap_or(0.0))
+        let diag_mean = uu
+            .iter()
+            .filter(|&&(i, j, _)| i == j)
+            .map(|&(_, _, v)| v)
             .sum::<f64>()
             / nu.max(1) as f64;
         let ridge = 1e-12 * diag_mean.max(1e-300);
         let factor = if nu <= DENSE_LIMIT {
             let mut a = DMatrix::<f64>::zeros(nu, nu);
-            for (&(i, j), &v) in &uu {
+            for &(i, j, v) in uu {
+                let (i, j) = (i as usize, j as usize);
                 a[(i, j)] += v;
                 if i != j {
                     a[(j, i)] += v;
@@ -147,9 +232,9 @@ impl RegionSystem {
         } else {
             let mut trip: Vec<Triplet<usize, usize, f64>> = uu
                 .iter()
-                .map(|(&(i, j), &v)| Triplet {
-                    row: i,
-                    col: j,
+                .map(|&(i, j, v)| Triplet {
+                    row: i as usize,
+                    col: j as usize,
                     val: v,
                 })
                 .collect();
@@ -170,14 +255,12 @@ impl RegionSystem {
             })?;
             Factor::Sparse(llt)
         };
-        let rest_fixed = fixed.iter().map(|&v| rest[v as usize]).collect();
-        Ok(RegionSystem {
-            unknown,
-            fixed,
-            rest_fixed,
-            q_uf,
-            factor,
-        })
+        Ok(RegionSystem { parts, factor })
+    }
+
+    /// The assembled system, without its factor (what a rig cache stores).
+    pub fn parts(&self) -> &RegionParts {
+        &self.parts
     }
 
     /// Solve for the unknowns' displacement `g_U` given the fixed displacement `g_F` (`#F`).

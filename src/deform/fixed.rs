@@ -12,7 +12,7 @@ use rayon::prelude::*;
 use std::sync::atomic::{AtomicUsize, Ordering::Relaxed};
 
 /// A vertex whose displacement the skeleton fixes.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, serde::Serialize, serde::Deserialize)]
 pub struct FixedVertex {
     pub vertex: u32,
     /// The centerline interval `[segment, segment + 1]` holding its parameter.
@@ -24,7 +24,7 @@ pub struct FixedVertex {
 }
 
 /// Why tube vertices were left free, for reports.
-#[derive(Clone, Copy, Debug, Default, serde::Serialize)]
+#[derive(Clone, Copy, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct FixingStats {
     /// No sweep interval brackets the vertex near its section.
     pub not_located: usize,

@@ -16,6 +16,7 @@
 //! ```
 
 pub mod bilaplacian;
+pub mod cache;
 pub mod fixed;
 pub mod kabsch;
 pub mod safety;
@@ -77,7 +78,7 @@ impl Default for RigSettings {
 }
 
 /// Counts and timings of the rig, for reports.
-#[derive(Clone, Debug, Default, serde::Serialize)]
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct RigStats {
     pub fixed_vertices: usize,
     pub regions: usize,
@@ -91,7 +92,7 @@ pub struct RigStats {
 }
 
 /// A vertex set that moves with one cross section's rigid motion.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 struct RigidGroup {
     section: usize,
     vertices: Vec<u32>,

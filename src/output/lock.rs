@@ -22,6 +22,9 @@ struct Held {
     _file: std::fs::File,
     count: usize,
     path: CString,
+    /// A shared lock (render-farm shards): the file stays when released,
+    /// since other shards may hold it.
+    shared: bool,
 }
 
 fn held() -> std::sync::MutexGuard<'static, Vec<Held>> {
@@ -41,6 +44,22 @@ impl FolderLock {
     /// `WouldBlock` with a message when another process renders into `dir`;
     /// the I/O error otherwise.
     pub fn acquire(dir: &Path) -> std::io::Result<FolderLock> {
+        Self::take(dir, false)
+    }
+
+    /// Lock `dir` shared, as one of several render-farm shards writing
+    /// their frames into it at once: shards coexist, while a full render
+    /// or `merge` (which take [`FolderLock::acquire`]) wait for them all.
+    /// The lock file is left in place when released (other shards may hold
+    /// it); the next exclusive holder removes it.
+    ///
+    /// # Errors
+    /// As [`FolderLock::acquire`].
+    pub fn acquire_shared(dir: &Path) -> std::io::Result<FolderLock> {
+        Self::take(dir, true)
+    }
+
+    fn take(dir: &Path, shared: bool) -> std::io::Result<FolderLock> {
         std::fs::create_dir_all(dir)?;
         let canonical = dir.canonicalize()?;
         let mut held = held();
@@ -59,7 +78,12 @@ impl FolderLock {
                 .create(true)
                 .truncate(false)
                 .open(&path)?;
-            match file.try_lock() {
+            let locked = if shared {
+                file.try_lock_shared()
+            } else {
+                file.try_lock()
+            };
+            match locked {
                 Ok(()) => {}
                 Err(std::fs::TryLockError::WouldBlock) => {
                     return Err(std::io::Error::new(
@@ -77,6 +101,7 @@ impl FolderLock {
                     _file: file,
                     count: 1,
                     path: c,
+                    shared,
                 });
                 return Ok(FolderLock { dir: canonical });
             }
@@ -93,7 +118,9 @@ impl Drop for FolderLock {
             if held[i].count == 0 {
                 let h = held.remove(i);
                 // Unlink while still locked, then close.
-                let _ = std::fs::remove_file(h.dir.join(LOCK_FILE));
+                if !h.shared {
+                    let _ = std::fs::remove_file(h.dir.join(LOCK_FILE));
+                }
                 drop(h);
             }
         }
@@ -133,7 +160,7 @@ fn c_path(path: &Path) -> CString {
 /// when the process ends.
 pub fn remove_lock_files() {
     let Ok(held) = HELD.try_lock() else { return };
-    for h in held.iter() {
+    for h in held.iter().filter(|h| !h.shared) {
         #[cfg(unix)]
         unsafe {
             libc::unlink(h.path.as_ptr());
@@ -207,6 +234,26 @@ mod tests {
         assert!(dir.path().join(LOCK_FILE).exists());
         drop(b);
         assert!(!dir.path().join(LOCK_FILE).exists());
+    }
+
+    #[test]
+    fn shards_share_the_folder_and_keep_a_full_render_out() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join(LOCK_FILE);
+        let a = FolderLock::acquire_shared(dir.path()).unwrap();
+        // Another process's shard: another open file description, shared.
+        let other = std::fs::File::open(&path).unwrap();
+        other.try_lock_shared().unwrap();
+        // A full render (exclusive) from another process cannot.
+        let third = std::fs::File::open(&path).unwrap();
+        assert!(matches!(
+            third.try_lock(),
+            Err(std::fs::TryLockError::WouldBlock)
+        ));
+        drop(a);
+        assert!(path.exists(), "a shard leaves the lock file to the others");
+        drop(other);
+        third.try_lock().unwrap();
     }
 
     #[test]

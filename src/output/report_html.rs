@@ -377,6 +377,30 @@ pub fn report_html(
     centerlines: Option<&[Vec<Point3<f64>>]>,
     frame_pngs: bool,
 ) -> String {
+    page(report, centerlines, frame_pngs, Page::Report)
+}
+
+/// `timings.html`: the header of [`report_html`] and the timing panels
+/// (per-frame stages, the whole render, the rig build). They live on their
+/// own page so that `report.html` depends only on what was rendered: two
+/// renders of a scene — or a farm's shards merged — give the same
+/// `report.html`, and only this page and `report.json`'s `timings_ms` differ.
+pub fn timings_html(report: &Value) -> String {
+    page(report, None, false, Page::Timings)
+}
+
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Page {
+    Report,
+    Timings,
+}
+
+fn page(
+    report: &Value,
+    centerlines: Option<&[Vec<Point3<f64>>]>,
+    frame_pngs: bool,
+    which: Page,
+) -> String {
     let empty = Vec::new();
     let all_frames = report["frames"].as_array().unwrap_or(&empty);
     // A long sequence plots every k-th frame (and every refused or flagged
@@ -478,6 +502,7 @@ pub fn report_html(
         report["skeleton"]["sections"],
         num(report["skeleton"]["centerline_length"].as_f64().unwrap_or(f64::NAN)),
     );
+    let header_len = body.len();
 
     // Frames: contact sheet and viewer.
     let sheet = format!("{scene}_contact.png");
@@ -701,8 +726,12 @@ pub fn report_html(
     }
     body.push_str("</section>");
 
-    // Timings.
+    // Timings: on their own page (see [`timings_html`]).
     body.push_str(
+        "<section id=\"timings\"><h2>Timings</h2><p class=\"note\">Timings change from run to run, so they are on their own page: <a href=\"timings.html\">timings.html</a>.</p></section>",
+    );
+    let mut timing = String::new();
+    timing.push_str(
         "<section id=\"timings\"><h2>Timings</h2><p class=\"note\">Per frame, ms, on its worker thread.</p>",
     );
     let stage = |key: &'static str, color: &'static str| Series {
@@ -736,18 +765,18 @@ pub fn report_html(
     }) {
         stages.push(stage("self_intersection_audit", "#b7791f"));
     }
-    body.push_str(&frame_plot("plot-timings", n, &stages, &[], &[], None));
-    body.push_str(&bars(
+    timing.push_str(&frame_plot("plot-timings", n, &stages, &[], &[], None));
+    timing.push_str(&bars(
         "Whole render, ms",
         &report["timings_ms"],
         "timings-total",
     ));
-    body.push_str(&bars(
+    timing.push_str(&bars(
         "Rig build, ms",
         &report["rig"]["timings_ms"],
         "timings-rig",
     ));
-    body.push_str("</section>");
+    timing.push_str("</section>");
 
     // Shape space.
     if let Some(ss) = report.get("shape_space").filter(|v| v.is_object()) {
@@ -767,8 +796,18 @@ pub fn report_html(
         String::new()
     };
     let refused_attr: Vec<String> = refused.iter().map(|k| k.to_string()).collect();
+    let (body, title) = match which {
+        Page::Report => (body, "report"),
+        Page::Timings => (
+            format!(
+                "{}<p class=\"note\">The rest of the report: <a href=\"report.html\">report.html</a>.</p>{timing}",
+                &body[..header_len]
+            ),
+            "timings",
+        ),
+    };
     format!(
-        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><meta name=\"viewport\" content=\"width=device-width, initial-scale=1\"><title>{} — tubemorph report</title><style>{CSS}</style></head><body data-png-prefix=\"{}\" data-refused=\"{}\">{body}<footer>Written by tubemorph from report.json.</footer><script>{JS}</script></body></html>\n",
+        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><meta name=\"viewport\" content=\"width=device-width, initial-scale=1\"><title>{} — tubemorph {title}</title><style>{CSS}</style></head><body data-png-prefix=\"{}\" data-refused=\"{}\">{body}<footer>Written by tubemorph from report.json.</footer><script>{JS}</script></body></html>\n",
         esc(scene),
         esc(&png_prefix),
         refused_attr.join(" "),

@@ -98,16 +98,23 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+pub mod merge;
+mod report;
+pub mod shard;
+mod singles;
+
+pub use shard::{Shard, ShardError, SHARD_DIR};
+use singles::{Singles, Sink};
+
 use crate::curve::target::ResolvedTarget;
 use crate::curve::Target;
 use crate::deform::unfold::{unfold_positions, Slit, SlitChoice, UnfoldError};
 use crate::deform::{DeformError, Deformed, Rig};
 use crate::mesh::{intersect, MeshError, Surface, TriMesh};
 use crate::output::atomic::write_atomic;
-use crate::output::gltf::{surface_glb_bytes, write_external_images, MorphSequenceWriter};
-use crate::output::image::{contact_sheet, frame_file_name, to_rgba8, write_exr, write_png};
+use crate::output::gltf::{surface_glb_bytes, write_external_images};
+use crate::output::image::{frame_file_name, to_rgba8, write_exr, write_png};
 use crate::output::lock::{remove_stale_temporaries, FolderLock};
-use crate::output::pc2::{yup_to_blender, Pc2Writer};
 use crate::render::{self, overlay::Polyline, RenderError};
 use crate::sandbox::FileId;
 use crate::scene::{FrameParams, Scene, SceneError};
@@ -154,6 +161,18 @@ pub enum SequenceError {
     /// An output over a size limit (see [`crate::limits`]).
     #[error("{0}")]
     Limit(String),
+    /// A rig cache that cannot be used or replaced.
+    #[error("{}: {error}", path.display())]
+    RigCache {
+        path: PathBuf,
+        error: crate::deform::cache::CacheError,
+    },
+    /// A shard that cannot be rendered (`--shard`).
+    #[error("--shard {shard}: {error}")]
+    Shard { shard: Shard, error: ShardError },
+    /// Shards that cannot be merged; the message names them and their frames.
+    #[error("{0}")]
+    Merge(String),
 }
 
 fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> SequenceError + '_ {
@@ -177,7 +196,10 @@ pub struct Prepared {
     pub mesh_notes: Vec<String>,
     pub rig: Rig,
     pub load_ms: f64,
+    /// Milliseconds to build the rig, or to load it from the rig cache.
     pub rig_ms: f64,
+    /// The rig cache used or written (`render --rig-cache`), if any.
+    pub rig_cache: Option<RigCacheUse>,
     /// Per section: the largest distance of a rest vertex whose nearest
     /// centerline point is this section's (a bounding sphere for framing).
     section_radii: Vec<f64>,
@@ -197,12 +219,110 @@ pub struct Prepared {
     surface: Surface,
 }
 
+/// What became of a rig cache in [`prepare_with_cache`].
+#[derive(Clone, Debug)]
+pub struct RigCacheUse {
+    pub path: PathBuf,
+    /// The rig was loaded from it (else built, and the file written).
+    pub used: bool,
+    /// Why it was rebuilt (stale or damaged), for a one-line note.
+    pub note: Option<String>,
+    /// Milliseconds spent writing it (0 when it was used).
+    pub write_ms: f64,
+}
+
 /// Load the scene's mesh and build its rig (skeleton, fixed vertices, factorizations).
 ///
 /// # Errors
 /// [`SequenceError::Mesh`] if the mesh cannot be loaded,
 /// [`SequenceError::Rig`] if it is not a usable tube.
 pub fn prepare(scene: Scene) -> Result<Prepared, SequenceError> {
+    prepare_with_cache(scene, None)
+}
+
+/// Build the rig of `mesh` for `scene`, or load it from `cache` when that
+/// holds this mesh's rig with these settings (see [`crate::deform::cache`]).
+/// A missing, stale or damaged cache is (re)built and written; a file that
+/// is not a rig cache, or is one of the render's inputs, is refused.
+fn rig_for(
+    scene: &Scene,
+    mesh: &TriMesh,
+    mesh_name: &str,
+    cache: Option<&Path>,
+) -> Result<(Rig, f64, Option<RigCacheUse>), SequenceError> {
+    use crate::deform::cache::{self, CacheError};
+    let build = || {
+        let t = Instant::now();
+        Rig::build(mesh, &scene.rig)
+            .map(|rig| (rig, ms(t)))
+            .map_err(|error| SequenceError::Rig {
+                mesh: mesh_name.to_owned(),
+                error,
+            })
+    };
+    let Some(path) = cache else {
+        let (rig, rig_ms) = build()?;
+        return Ok((rig, rig_ms, None));
+    };
+    let refuse = |error| SequenceError::RigCache {
+        path: path.to_path_buf(),
+        error,
+    };
+    let mut inputs = scene.sandbox.files_read();
+    inputs.extend(FileId::of(&scene.path).map(|id| (id, scene.path.clone())));
+    crate::output::atomic::check_outputs(&inputs, &[("the rig cache", path)])
+        .map_err(|e| refuse(CacheError::Io(std::io::Error::other(e))))?;
+    let mut note = None;
+    if std::fs::symlink_metadata(path).is_ok() {
+        let t = Instant::now();
+        match cache::load(path, mesh, &scene.rig) {
+            Ok(rig) => {
+                let rig_ms = ms(t);
+                return Ok((
+                    rig,
+                    rig_ms,
+                    Some(RigCacheUse {
+                        path: path.to_path_buf(),
+                        used: true,
+                        note: None,
+                        write_ms: 0.0,
+                    }),
+                ));
+            }
+            Err(CacheError::NotACache) => {
+                return Err(refuse(std::io::Error::other(
+                    "is not a tubemorph rig cache; refusing to replace it (remove it or choose another --rig-cache)",
+                ).into()))
+            }
+            Err(CacheError::Io(e)) => return Err(refuse(CacheError::Io(e))),
+            Err(e @ (CacheError::Stale(_) | CacheError::Corrupt(_))) => {
+                note = Some(format!("rig cache {} {e}; rebuilding it", path.display()));
+            }
+        }
+    }
+    let (rig, rig_ms) = build()?;
+    let t = Instant::now();
+    cache::save(&rig, &cache::rig_key(mesh, &scene.rig), path)
+        .map_err(|e| refuse(CacheError::Io(e)))?;
+    Ok((
+        rig,
+        rig_ms,
+        Some(RigCacheUse {
+            path: path.to_path_buf(),
+            used: false,
+            note,
+            write_ms: ms(t),
+        }),
+    ))
+}
+
+/// [`prepare`], with the rig from `cache` when it holds it (`render
+/// --rig-cache`; see [`rig_for`] for a missing, stale or foreign file).
+///
+/// # Errors
+/// As [`prepare`]; [`SequenceError::RigCache`] for a cache that is not one
+/// or cannot be written.
+pub fn prepare_with_cache(scene: Scene, cache: Option<&Path>) -> Result<Prepared, SequenceError> {
     let t = Instant::now();
     let loaded = scene.load_mesh()?;
     let load_ms = ms(t);
@@ -216,12 +336,7 @@ pub fn prepare(scene: Scene) -> Result<Prepared, SequenceError> {
         )
         .map_err(|e| SequenceError::Limit(format!("{}: {e}", scene.path.display())))?;
     }
-    let t = Instant::now();
-    let rig = Rig::build(&loaded.mesh, &scene.rig).map_err(|error| SequenceError::Rig {
-        mesh: mesh_name.clone(),
-        error,
-    })?;
-    let rig_ms = ms(t);
+    let (rig, rig_ms, rig_cache) = rig_for(&scene, &loaded.mesh, &mesh_name, cache)?;
     let t = Instant::now();
     let slit = match &scene.unfold {
         Some(u) => Some(cut_slit(&rig, u.slit, &mesh_name)?),
@@ -261,6 +376,7 @@ pub fn prepare(scene: Scene) -> Result<Prepared, SequenceError> {
         rig,
         load_ms,
         rig_ms,
+        rig_cache,
         section_radii,
         rest_curvature,
         rest_intersections,
@@ -337,6 +453,8 @@ pub struct RenderOptions {
     pub range: Option<RangeInclusive<usize>>,
     /// `false` skips every render (`--no-images`).
     pub images: bool,
+    /// Render this shard of the frames (`--shard K/N`; `range` is then ignored).
+    pub shard: Option<Shard>,
 }
 
 /// Milliseconds spent on one frame, by stage (on its worker thread).
@@ -401,16 +519,45 @@ pub struct Summary {
 
 /// The FNV-1a 64 checksum of positions as little-endian f32 `x y z`.
 pub fn positions_checksum(positions: &[Point3<f64>]) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for p in positions {
-        for c in [p.x as f32, p.y as f32, p.z as f32] {
-            for b in c.to_le_bytes() {
-                h ^= u64::from(b);
-                h = h.wrapping_mul(0x0000_0100_0000_01b3);
-            }
-        }
+    fnv1a64(FNV_OFFSET, &f32_bytes(positions))
+}
+
+/// FNV-1a 64's starting value.
+const FNV_OFFSET: u64 = 0xcbf2_9ce4_8422_2325;
+
+/// FNV-1a 64 of `bytes`, continuing from `h`.
+fn fnv1a64(mut h: u64, bytes: &[u8]) -> u64 {
+    for &b in bytes {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
     }
     h
+}
+
+/// Positions as little-endian f32 `x y z` (a GLB's `POSITION` data).
+fn f32_bytes(positions: &[Point3<f64>]) -> Vec<u8> {
+    let mut out = Vec::with_capacity(12 * positions.len());
+    for p in positions {
+        for c in [p.x as f32, p.y as f32, p.z as f32] {
+            out.extend_from_slice(&c.to_le_bytes());
+        }
+    }
+    out
+}
+
+/// Lower-case hex of `bytes`.
+fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// The scene file a shard renders: its absolute path and a hash of its bytes.
+fn scene_identity(scene: &Scene) -> Result<merge::SceneIdentity, SequenceError> {
+    let path = scene.path.canonicalize().map_err(io_err(&scene.path))?;
+    let bytes = std::fs::read(&path).map_err(io_err(&path))?;
+    Ok(merge::SceneIdentity {
+        hash: merge::hash_hex(&bytes),
+        path,
+    })
 }
 
 /// Paths of the per-frame files.
@@ -826,7 +973,12 @@ impl Prepared {
         progress: &mut dyn FnMut(&FrameRecord),
     ) -> Result<Summary, SequenceError> {
         let out = &options.out_dir;
-        let lock = FolderLock::acquire(out).map_err(io_err(out))?;
+        // Shards share the folder; a full render has it to itself.
+        let lock = match options.shard {
+            Some(_) => FolderLock::acquire_shared(out),
+            None => FolderLock::acquire(out),
+        }
+        .map_err(io_err(out))?;
         let written = Mutex::new(Vec::new());
         let result = self.render_locked(options, progress, &written);
         if result.is_err() {
@@ -882,7 +1034,18 @@ impl Prepared {
     /// # Errors
     /// A frame whose target cannot be sampled.
     pub fn target_centerlines(&self) -> Result<Vec<Vec<Point3<f64>>>, SequenceError> {
-        (1..=self.scene.frames)
+        self.target_centerlines_of(1..=self.scene.frames)
+    }
+
+    /// The target centerlines of `frames`, in order.
+    ///
+    /// # Errors
+    /// A frame whose target cannot be sampled.
+    pub fn target_centerlines_of(
+        &self,
+        frames: RangeInclusive<usize>,
+    ) -> Result<Vec<Vec<Point3<f64>>>, SequenceError> {
+        frames
             .into_par_iter()
             .map(|k| {
                 let params = self.scene.frame(k);
@@ -928,7 +1091,12 @@ impl Prepared {
         let t_all = Instant::now();
         let scene = &self.scene;
         let n = scene.frames;
-        let range = options.range.clone().unwrap_or(1..=n);
+        let range = match options.shard {
+            Some(shard) => shard
+                .frames(n)
+                .map_err(|error| SequenceError::Shard { shard, error })?,
+            None => options.range.clone().unwrap_or(1..=n),
+        };
         if range.is_empty() || *range.start() < 1 || *range.end() > n {
             return Err(SequenceError::Range {
                 start: *range.start(),
@@ -936,7 +1104,8 @@ impl Prepared {
                 frames: n,
             });
         }
-        let full = *range.start() == 1 && *range.end() == n;
+        // A shard is never the full render, even 1/1: merge finishes it.
+        let full = *range.start() == 1 && *range.end() == n && options.shard.is_none();
         let out = &options.out_dir;
         let images = options.images
             && scene.outputs.images
@@ -949,10 +1118,17 @@ impl Prepared {
             dirs.push(out.join("frames"));
         }
         dirs.push(out.clone());
+        if options.shard.is_some() {
+            dirs.push(out.join(SHARD_DIR));
+        }
         for d in &dirs {
             std::fs::create_dir_all(d).map_err(io_err(d))?;
         }
-        remove_stale_temporaries(&dirs);
+        // Other shards, maybe on other machines, write into the folder at
+        // the same time: their temporaries are not stale (merge cleans up).
+        if options.shard.is_none() {
+            remove_stale_temporaries(&dirs);
+        }
         let inputs = self.input_ids();
         let name = &scene.name;
         let o = &scene.outputs;
@@ -963,23 +1139,20 @@ impl Prepared {
             crate::limits::check_morph_glb(morph_vertices, triangles.len(), n, o.morph_normals)
                 .map_err(|e| SequenceError::Limit(format!("{}: {e}", scene.path.display())))?;
         }
-        let report_path = if full {
-            out.join("report.json")
-        } else {
-            out.join(format!(
+        let shard = options.shard;
+        let shard_dir = out.join(SHARD_DIR);
+        let report_path = match shard {
+            Some(s) => shard_dir.join(s.record_name()),
+            None if full => out.join("report.json"),
+            None => out.join(format!(
                 "report.{:04}-{:04}.json",
                 range.start(),
                 range.end()
-            ))
+            )),
         };
-        // Single-file outputs: only for a full render.
-        let morph_path = out.join(format!("{name}.glb"));
-        let pc2_path = out.join(format!("{name}.pc2"));
-        let usd_path = out.join(format!("{name}.usda"));
-        let rest_path = out.join(format!("{name}_rest.glb"));
-        let sheet_path = out.join(format!("{name}_contact.png"));
-        let html_path = out.join("report.html");
-        let centerlines_path = out.join("centerlines.json");
+        let paths = singles::Paths::of(out, name);
+        let pages = report::Pages::of(out);
+        let positions_path = shard.map(|s| shard_dir.join(s.positions_name()));
         let job = Job {
             out_dir: out,
             images,
@@ -996,27 +1169,26 @@ impl Prepared {
         self.check_targets(&range)?;
         // A report from an earlier render would describe other frames: it
         // goes first, and comes back only when this render completes. So do
-        // a full render's single-file outputs.
-        let mut stale = vec![&report_path];
+        // a full render's single-file outputs, and a shard's record.
+        let mut stale = vec![report_path.clone()];
         if full {
             stale.extend([
-                &morph_path,
-                &pc2_path,
-                &usd_path,
-                &rest_path,
-                &sheet_path,
-                &html_path,
-                &centerlines_path,
+                paths.morph.clone(),
+                paths.pc2.clone(),
+                paths.usd.clone(),
+                paths.rest.clone(),
+                paths.sheet.clone(),
             ]);
+            stale.extend(pages.all());
         }
-        for p in stale {
+        stale.extend(positions_path.clone());
+        for p in &stale {
             if std::fs::symlink_metadata(p).is_ok_and(|m| m.is_file()) {
                 guard(&job, p)?;
                 std::fs::remove_file(p).map_err(io_err(p))?;
             }
         }
 
-        let mut sequence_files = Vec::new();
         if let Some(slit) = &self.slit {
             let path = out.join(format!("{name}_index_map.json"));
             let text = serde_json::to_string(&index_map_json(slit)).expect("plain JSON");
@@ -1024,74 +1196,36 @@ impl Prepared {
             write_atomic(&path, text.as_bytes()).map_err(io_err(&path))?;
             wrote(&job, &path);
         }
-
-        let mut morph = match full && o.morph {
-            true => {
-                let mut m =
-                    MorphSequenceWriter::for_surface(self.surface.clone(), rest, scene.fps, name)
-                        .with_normals(o.morph_normals)
-                        .with_spool_dir(job.out_dir);
-                m.try_reserve_frames(n).map_err(|_| {
-                    SequenceError::Limit(format!(
-                        "{}: not enough memory for the morph-target GLB of {n} frames ({}); \
-                         set outputs: (morph: false)",
-                        scene.path.display(),
-                        crate::limits::human_bytes(crate::limits::morph_glb_bytes(
-                            morph_vertices as u64,
-                            triangles.len() as u64,
-                            n as u64,
-                            o.morph_normals
-                        ))
-                    ))
-                })?;
-                guard(&job, &morph_path)?;
-                Some(m)
-            }
-            false => None,
+        // External textures beside the frame GLBs (the single-file writers
+        // put them beside theirs).
+        if let (Some(m), true) = (&self.surface.attributes.materials, o.frame_meshes) {
+            write_external_images(m, &out.join("mesh"), name)
+                .map_err(|(path, error)| SequenceError::Io { path, error })?;
+        }
+        let contact = images && o.contact_sheet && (full || shard.is_some());
+        let sink = Sink {
+            scene,
+            surface: &self.surface,
+            rest,
         };
-        let pc2_vertices = self.surface.layout_vertex_count();
-        let mut pc2 = if full && o.pc2 {
-            guard(&job, &pc2_path)?;
-            guard(&job, &rest_path)?;
-            Some(Pc2Writer::create(&pc2_path, pc2_vertices, 0.0, 1.0).map_err(io_err(&pc2_path))?)
+        let mut singles = if full {
+            Some(Singles::open(&sink, &job, contact)?)
         } else {
             None
         };
-        let mut usd = if full && o.usd {
-            guard(&job, &usd_path)?;
-            Some(
-                crate::output::usd::UsdaWriter::new(
-                    self.surface.clone(),
-                    rest,
-                    name,
-                    scene.fps,
-                    Some(job.out_dir),
-                )
-                .map_err(io_err(&usd_path))?,
-            )
-        } else {
-            None
+        // A shard keeps its frames' positions for merge when no frame GLB holds them.
+        let mut spool = match &positions_path {
+            Some(p) if !o.frame_meshes && (o.morph || o.pc2 || o.usd) => {
+                guard(&job, p)?;
+                Some((
+                    crate::output::atomic::TempFile::beside(p).map_err(io_err(p))?,
+                    p.clone(),
+                ))
+            }
+            _ => None,
         };
-        // External textures beside every GLB that refers to them.
-        if let Some(m) = &self.surface.attributes.materials {
-            let mut dirs = Vec::new();
-            if o.frame_meshes {
-                dirs.push(out.join("mesh"));
-            }
-            if full && (o.morph || o.pc2) {
-                dirs.push(out.clone());
-            }
-            for d in dirs {
-                write_external_images(m, &d, name)
-                    .map_err(|(path, error)| SequenceError::Io { path, error })?;
-            }
-        }
-        let contact = full && images && o.contact_sheet;
-        if contact {
-            guard(&job, &sheet_path)?;
-        }
-        let thumb_width = contact.then_some(if n <= 64 { 320 } else { 160 });
-        let thumb_every = n.div_ceil(crate::limits::MAX_CONTACT_THUMBNAILS);
+        let (thumb_w, thumb_every) = singles::thumbnails(n);
+        let thumb_width = contact.then_some(thumb_w);
 
         let (sequence_spheres, view) = if images {
             let (s, plane) = self.sequence_framing()?;
@@ -1106,7 +1240,8 @@ impl Prepared {
             (None, None)
         };
         let job = Job {
-            keep_positions: morph.is_some() || pc2.is_some() || usd.is_some(),
+            keep_positions: singles.as_ref().is_some_and(|s| s.wants_positions())
+                || spool.is_some(),
             thumb_width,
             thumb_every,
             sequence_spheres,
@@ -1118,26 +1253,40 @@ impl Prepared {
         let frames: Vec<usize> = range.clone().collect();
         let batch = (2 * rayon::current_num_threads()).max(2);
         let mut records = Vec::with_capacity(frames.len());
-        let mut thumbs = Vec::new();
+        let mut shard_thumbs = Vec::new();
         for chunk in frames.chunks(batch) {
             let outs: Vec<Result<FrameOut, SequenceError>> =
                 chunk.par_iter().map(|&k| self.frame(k, &job)).collect();
             for r in outs {
                 let f = r?;
+                let k = f.record.frame;
                 if let Some(p) = &f.positions {
-                    if let Some(w) = &mut pc2 {
-                        w.write_frame_mapped(&self.surface.layout(p), yup_to_blender)
-                            .map_err(io_err(&pc2_path))?;
+                    if let Some(s) = &mut singles {
+                        s.add(&sink, k, p)?;
                     }
-                    if let Some(m) = &mut morph {
-                        m.add_frame(&format!("{name}.{:04}", f.record.frame), p);
-                    }
-                    if let Some(u) = &mut usd {
-                        u.add_frame(f.record.frame, p).map_err(io_err(&usd_path))?;
+                    if let Some((file, path)) = &mut spool {
+                        use std::io::Write;
+                        let stored = singles::as_stored(p);
+                        let bytes = f32_bytes(&self.surface.layout(&stored));
+                        file.as_file_mut().write_all(&bytes).map_err(io_err(path))?;
                     }
                 }
                 if let Some(t) = f.thumbnail {
-                    thumbs.push(t);
+                    match &mut singles {
+                        Some(s) => s.add_thumbnail(t),
+                        None => {
+                            let file = shard::thumbnail_name(name, k);
+                            let path = out.join(&file);
+                            guard(&job, &path)?;
+                            write_png_rgba8(&path, &t)?;
+                            wrote(&job, &path);
+                            shard_thumbs.push(json!({
+                                "frame": k,
+                                "file": file,
+                                "checksum": format!("fnv1a64:{:016x}", fnv1a64(FNV_OFFSET, t.as_raw())),
+                            }));
+                        }
+                    }
                 }
                 progress(&f.record);
                 records.push(f.record);
@@ -1157,46 +1306,20 @@ impl Prepared {
             .collect();
         let t_finish = Instant::now();
         let mut sheet_layout = None;
-        if refused.is_empty() && full {
-            if let Some(m) = morph.take() {
-                m.finish(&morph_path).map_err(io_err(&morph_path))?;
-                wrote(&job, &morph_path);
-                sequence_files.push(morph_path);
-            }
-            if let Some(u) = usd.take() {
-                u.finish(&usd_path).map_err(io_err(&usd_path))?;
-                wrote(&job, &usd_path);
-                sequence_files.push(usd_path);
-            }
-            if let Some(w) = pc2.take() {
-                w.finish().map_err(io_err(&pc2_path))?;
-                wrote(&job, &pc2_path);
-                write_atomic(&rest_path, &surface_glb_bytes(&self.surface, rest, name))
-                    .map_err(io_err(&rest_path))?;
-                wrote(&job, &rest_path);
-                sequence_files.push(pc2_path);
-                sequence_files.push(rest_path);
-            }
-            if contact && !thumbs.is_empty() {
-                // Columns for a roughly 16:9 sheet whatever the frame's aspect.
-                let (tw, th) = thumbs[0].dimensions();
-                let columns = (thumbs.len() as f64 * 16.0 / 9.0 * f64::from(th) / f64::from(tw))
-                    .sqrt()
-                    .ceil()
-                    .clamp(1.0, thumbs.len() as f64) as u32;
-                sheet_layout = Some(json!({
-                    "file": format!("{name}_contact.png"),
-                    "columns": columns,
-                    "thumbnails": thumbs.len(),
-                    "every": thumb_every,
-                }));
-                let sheet = contact_sheet(&thumbs, columns, tw);
-                write_png_rgba8(&sheet_path, &sheet)?;
-                wrote(&job, &sheet_path);
-                sequence_files.push(sheet_path);
+        let mut sequence_files = Vec::new();
+        if let Some(s) = singles.take() {
+            if refused.is_empty() {
+                (sequence_files, sheet_layout) = s.finish(&sink, &job)?;
             }
         }
-        drop(pc2);
+        let positions_file = match spool.take() {
+            Some((file, path)) => {
+                file.persist().map_err(io_err(&path))?;
+                wrote(&job, &path);
+                Some(path)
+            }
+            None => None,
+        };
         let finish_ms = ms(t_finish);
 
         let total_ms = ms(t_all);
@@ -1211,77 +1334,79 @@ impl Prepared {
             finish_ms,
             total_ms,
         };
-        let mut report = self.report(&summary, &range, images);
-        if let Some(layout) = sheet_layout {
-            // Where each frame sits on the sheet (report.html maps clicks).
-            report["contact_sheet"] = layout;
+        let head = self.report_head(images);
+        if let Some(s) = shard {
+            // The shard's record: what merge needs to finish the sequence.
+            let centerlines = (scene.wants_shape_space()
+                && n <= crate::limits::MAX_SHAPE_SPACE_FRAMES)
+                .then(|| self.target_centerlines_of(range.clone()))
+                .transpose()?;
+            let record = merge::ShardRecord {
+                shard: s,
+                frames: range.clone(),
+                scene: scene_identity(scene)?,
+                mesh_key: hex(&crate::deform::cache::rig_key(&self.mesh, &scene.rig)),
+                images,
+                allow_folding: scene.allow_folding,
+                rig_cache: self.rig_cache.as_ref().map(|c| c.path.clone()),
+                head,
+                records: serde_json::to_value(&summary.records).expect("plain JSON"),
+                thumbnails: shard_thumbs,
+                positions: positions_file.map(|p| {
+                    json!({
+                        "file": format!("{SHARD_DIR}/{}", p.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default()),
+                        "layout_vertices": self.surface.layout_vertex_count(),
+                    })
+                }),
+                centerlines,
+                timings: self.timings_json(&summary),
+            };
+            let text = serde_json::to_string_pretty(&record.to_json()).expect("plain JSON");
+            guard(&job, &report_path)?;
+            write_atomic(&report_path, text.as_bytes()).map_err(io_err(&report_path))?;
+            return Ok(summary);
         }
+        let tail = report::Tail {
+            range: (*range.start(), *range.end()),
+            full,
+            refused: &summary.refused,
+            flagged: &summary.flagged,
+            sequence_files: &summary.sequence_files,
+            frames: serde_json::to_value(&summary.records).expect("plain JSON"),
+            timings: self.timings_json(&summary),
+            contact_sheet: sheet_layout,
+        };
+        let mut report = report::assemble(head, tail);
         // The shape-space panel: every frame's target centerline and the
         // distances between them (full renders).
-        let shape = if full
-            && scene.wants_shape_space()
-            && n > crate::limits::MAX_SHAPE_SPACE_FRAMES
-        {
-            report["shape_space"] = json!({
-                "skipped": format!("more than {} frames", crate::limits::MAX_SHAPE_SPACE_FRAMES),
-            });
-            None
-        } else if full && scene.wants_shape_space() {
-            let t = Instant::now();
-            let curves = self.target_centerlines()?;
-            let space = crate::curve::shape_space::ShapeSpace::of(&curves);
-            report["shape_space"] = json!({
-                "distance": "SRVF, rotation aligned: the great-circle angle (radians) between the unit-norm square-root velocity functions of the frames' target centerlines (crate::curve::shape_space)",
-                "centerlines": "centerlines.json",
-                "path_length": space.path_length,
-                "from_start": space.from_start,
-                "distances": space.distances,
-                "embedding": space.embedding,
-                "ms": ms(t),
-            });
-            let frames: Vec<Value> = curves
-                .iter()
-                .enumerate()
-                .map(|(i, c)| {
-                    let pts: Vec<[f64; 3]> = c.iter().map(|p| [p.x, p.y, p.z]).collect();
-                    json!({"frame": i + 1, "centerline": pts})
-                })
-                .collect();
-            let text = serde_json::to_string(&json!({"scene": name, "frames": frames}))
-                .expect("plain JSON");
-            guard(&job, &centerlines_path)?;
-            write_atomic(&centerlines_path, text.as_bytes()).map_err(io_err(&centerlines_path))?;
-            wrote(&job, &centerlines_path);
-            Some(curves)
-        } else {
-            None
-        };
-        let text = serde_json::to_string_pretty(&report).expect("a report is plain JSON");
-        guard(&job, &report_path)?;
-        write_atomic(&report_path, text.as_bytes()).map_err(io_err(&report_path))?;
-        if full {
-            let page =
-                crate::output::report_html::report_html(&report, shape.as_deref(), images && o.png);
-            guard(&job, &html_path)?;
-            write_atomic(&html_path, page.as_bytes()).map_err(io_err(&html_path))?;
-        }
+        let curves =
+            if full && scene.wants_shape_space() && n <= crate::limits::MAX_SHAPE_SPACE_FRAMES {
+                Some(self.target_centerlines()?)
+            } else {
+                None
+            };
+        report::write(
+            &job,
+            &mut report,
+            &report::Finish {
+                scene,
+                full,
+                curves,
+                report_path: &report_path,
+                pages: &pages,
+                page_pngs: images && o.png,
+            },
+        )?;
         Ok(summary)
     }
 
-    /// The report as JSON.
-    fn report(&self, s: &Summary, range: &RangeInclusive<usize>, images: bool) -> Value {
+    /// The report's parts that do not depend on which frames were rendered
+    /// (nor on timings): the scene, mesh, skeleton and rig.
+    fn report_head(&self, images: bool) -> Value {
         let scene = &self.scene;
         let sk = &self.rig.skeleton;
         let st = &sk.stats;
         let rig = &self.rig.stats;
-        let sum = |f: &dyn Fn(&FrameTimings) -> f64| -> f64 {
-            (s.records.iter().map(|r| f(&r.timings_ms)).sum::<f64>() * 1e3).round() / 1e3
-        };
-        let names: Vec<String> = s
-            .sequence_files
-            .iter()
-            .filter_map(|p| p.file_name().map(|n| n.to_string_lossy().into_owned()))
-            .collect();
         json!({
             "scene": scene.name,
             "scene_file": scene.path.display().to_string(),
@@ -1310,14 +1435,9 @@ impl Prepared {
             })),
             "frame_count": scene.frames,
             "fps": scene.fps,
-            "range": [range.start(), range.end()],
-            "full_render": s.full,
             "images": images,
             "allow_folding": scene.allow_folding,
-            "refused_frames": s.refused,
             "keyframes": scene.keyframes(),
-            "flagged_frames": s.flagged,
-            "sequence_files": names,
             "skeleton": {
                 "sections": sk.sections.len(),
                 "centerline_length": sk.length(),
@@ -1341,19 +1461,32 @@ impl Prepared {
                     .map(|(k, v)| (k.clone(), json!(v)))
                     .collect::<serde_json::Map<String, Value>>(),
             },
-            "timings_ms": {
-                "load": self.load_ms,
-                "rig": self.rig_ms,
-                "slit": self.slit_ms,
-                "frames_wall": s.frames_ms,
-                "deform_sum": sum(&|t| t.deform),
-                "render_sum": sum(&|t| t.render),
-                "write_sum": sum(&|t| t.write),
-                "self_intersection_audit_sum": sum(&|t| t.self_intersection_audit),
-                "sequence_files": s.finish_ms,
-                "total": s.total_ms + self.load_ms + self.rig_ms + self.slit_ms,
-            },
-            "frames": s.records,
+        })
+    }
+
+    /// The render's `timings_ms`: loading, the rig (built or loaded from
+    /// the cache, which `rig_cache` tells), the frames' stages summed, the
+    /// single-file outputs and the whole.
+    fn timings_json(&self, s: &Summary) -> Value {
+        let sum = |f: &dyn Fn(&FrameTimings) -> f64| -> f64 {
+            (s.records.iter().map(|r| f(&r.timings_ms)).sum::<f64>() * 1e3).round() / 1e3
+        };
+        json!({
+            "load": self.load_ms,
+            "rig": self.rig_ms,
+            "rig_cache": self.rig_cache.as_ref().map(|c| json!({
+                "file": c.path.display().to_string(),
+                "used": c.used,
+                "write": c.write_ms,
+            })),
+            "slit": self.slit_ms,
+            "frames_wall": s.frames_ms,
+            "deform_sum": sum(&|t| t.deform),
+            "render_sum": sum(&|t| t.render),
+            "write_sum": sum(&|t| t.write),
+            "self_intersection_audit_sum": sum(&|t| t.self_intersection_audit),
+            "sequence_files": s.finish_ms,
+            "total": s.total_ms + self.load_ms + self.rig_ms + self.slit_ms,
         })
     }
 }

@@ -44,7 +44,7 @@ pub enum SkeletonError {
 }
 
 /// One planar cross section: the closed loop where the section plane cuts the mesh.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct CrossSection {
     /// The centerline point the section belongs to.
     pub center: Point3<f64>,
@@ -84,7 +84,7 @@ pub struct SkeletonSettings {
 }
 
 /// Counts and timings of the extraction, for reports.
-#[derive(Clone, Debug, Default, serde::Serialize)]
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct SkeletonStats {
     pub violating_sections_before: usize,
     pub violating_sections_after: usize,
@@ -123,7 +123,7 @@ pub struct SkeletonStats {
 }
 
 /// The skeleton of a tube: a uniformly sampled centerline with one cross section and one RMF per point.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct Skeleton {
     /// The modified centerline, uniformly spaced, `#N`.
     pub centerline: Vec<Point3<f64>>,

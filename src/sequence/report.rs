@@ -1,0 +1,148 @@
+//! `report.json` and the pages made from it, for a full render and for
+//! `merge`: the report's head (the scene, mesh, skeleton and rig, from
+//! `Prepared`, or from the shards) plus what depends on the frames
+//! rendered, then the shape-space panel, `centerlines.json`, `report.html`
+//! and `timings.html`.
+
+use super::{guard, io_err, ms, wrote, Job, SequenceError};
+use crate::output::atomic::write_atomic;
+use crate::scene::Scene;
+use nalgebra::Point3;
+use serde_json::{json, Value};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// The pages written beside `report.json` by a full render.
+pub(super) struct Pages {
+    pub html: PathBuf,
+    pub timings: PathBuf,
+    pub centerlines: PathBuf,
+}
+
+impl Pages {
+    pub fn of(out: &Path) -> Pages {
+        Pages {
+            html: out.join("report.html"),
+            timings: out.join("timings.html"),
+            centerlines: out.join("centerlines.json"),
+        }
+    }
+
+    pub fn all(&self) -> [PathBuf; 3] {
+        [
+            self.html.clone(),
+            self.timings.clone(),
+            self.centerlines.clone(),
+        ]
+    }
+}
+
+/// What the report says that depends on the frames rendered.
+pub(super) struct Tail<'a> {
+    pub range: (usize, usize),
+    pub full: bool,
+    pub refused: &'a [usize],
+    pub flagged: &'a [usize],
+    pub sequence_files: &'a [PathBuf],
+    /// The frame records, in order.
+    pub frames: Value,
+    pub timings: Value,
+    pub contact_sheet: Option<Value>,
+}
+
+/// The report: `head` with the tail's fields.
+pub(super) fn assemble(mut head: Value, t: Tail) -> Value {
+    let names: Vec<String> = t
+        .sequence_files
+        .iter()
+        .filter_map(|p| p.file_name().map(|n| n.to_string_lossy().into_owned()))
+        .collect();
+    let m = head.as_object_mut().expect("the head is an object");
+    m.insert("range".into(), json!([t.range.0, t.range.1]));
+    m.insert("full_render".into(), json!(t.full));
+    m.insert("refused_frames".into(), json!(t.refused));
+    m.insert("flagged_frames".into(), json!(t.flagged));
+    m.insert("sequence_files".into(), json!(names));
+    m.insert("timings_ms".into(), t.timings);
+    m.insert("frames".into(), t.frames);
+    if let Some(layout) = t.contact_sheet {
+        // Where each frame sits on the sheet (report.html maps clicks).
+        m.insert("contact_sheet".into(), layout);
+    }
+    head
+}
+
+/// How to finish a report.
+pub(super) struct Finish<'a> {
+    pub scene: &'a Scene,
+    pub full: bool,
+    /// Every frame's target centerline, for the shape-space panel (full
+    /// renders of scenes that want one, up to the frame limit).
+    pub curves: Option<Vec<Vec<Point3<f64>>>>,
+    pub report_path: &'a Path,
+    pub pages: &'a Pages,
+    /// Whether the frames have PNG previews for the page to show.
+    pub page_pngs: bool,
+}
+
+/// Add the shape-space panel to `report` and write `centerlines.json`,
+/// `report.json`, and for a full render `report.html` and `timings.html`.
+///
+/// # Errors
+/// An output that is an input, an I/O error.
+pub(super) fn write(job: &Job, report: &mut Value, f: &Finish) -> Result<(), SequenceError> {
+    let scene = f.scene;
+    let n = scene.frames;
+    if f.full && scene.wants_shape_space() && n > crate::limits::MAX_SHAPE_SPACE_FRAMES {
+        report["shape_space"] = json!({
+            "skipped": format!("more than {} frames", crate::limits::MAX_SHAPE_SPACE_FRAMES),
+        });
+    }
+    if let Some(curves) = &f.curves {
+        let t = Instant::now();
+        let space = crate::curve::shape_space::ShapeSpace::of(curves);
+        report["shape_space"] = json!({
+            "distance": "SRVF, rotation aligned: the great-circle angle (radians) between the unit-norm square-root velocity functions of the frames' target centerlines (crate::curve::shape_space)",
+            "centerlines": "centerlines.json",
+            "path_length": space.path_length,
+            "from_start": space.from_start,
+            "distances": space.distances,
+            "embedding": space.embedding,
+        });
+        report["timings_ms"]["shape_space"] = json!(ms(t));
+        let frames: Vec<Value> = curves
+            .iter()
+            .enumerate()
+            .map(|(i, c)| {
+                let pts: Vec<[f64; 3]> = c.iter().map(|p| [p.x, p.y, p.z]).collect();
+                json!({"frame": i + 1, "centerline": pts})
+            })
+            .collect();
+        let text = serde_json::to_string(&json!({"scene": scene.name, "frames": frames}))
+            .expect("plain JSON");
+        let path = &f.pages.centerlines;
+        guard(job, path)?;
+        write_atomic(path, text.as_bytes()).map_err(io_err(path))?;
+        wrote(job, path);
+    }
+    let text = serde_json::to_string_pretty(report).expect("a report is plain JSON");
+    guard(job, f.report_path)?;
+    write_atomic(f.report_path, text.as_bytes()).map_err(io_err(f.report_path))?;
+    if f.full {
+        let pages = [
+            (
+                &f.pages.html,
+                crate::output::report_html::report_html(report, f.curves.as_deref(), f.page_pngs),
+            ),
+            (
+                &f.pages.timings,
+                crate::output::report_html::timings_html(report),
+            ),
+        ];
+        for (path, page) in pages {
+            guard(job, path)?;
+            write_atomic(path, page.as_bytes()).map_err(io_err(path))?;
+        }
+    }
+    Ok(())
+}
