@@ -75,11 +75,14 @@ stop_daemons() {
         kill -KILL "$p" 2>/dev/null
         wait "$p" 2>/dev/null
     done
-    if [ $rc != 0 ] && [ $cluster_up = 0 ]; then # the cluster did not come up: why
-        for f in "$tmp"/log/*.log "$tmp"/log/*.stdout; do
+    if [ $rc != 0 ] && [ $cluster_up = 0 ]; then # the cluster did not come up, or broke: why
+        local d f
+        for d in munged slurmctld slurmd; do
+            f=$tmp/log/$d.log
+            [ -s "$f" ] || f=$tmp/log/$d.stdout # died before opening its log
             [ -s "$f" ] || continue
-            echo "--- last lines of $(basename "$f"):" >&2
-            tail -n 15 "$f" >&2
+            echo "--- last lines of $d's log:" >&2
+            grep -v -e 'pmix' -e 'MPI: Cannot create context' "$f" | tail -n 12 >&2
         done
     fi
     if [ "${KEEP:-0}" = 1 ]; then echo "$me: kept $tmp" >&2; else rm -rf "$tmp"; fi
@@ -200,7 +203,11 @@ job_lines() {
 }
 terminal='^(COMPLETED|FAILED|CANCELLED|TIMEOUT|NODE_FAIL|OUT_OF_MEMORY|PREEMPTED|BOOT_FAIL|DEADLINE)$'
 merge_done() {
-    local l st
+    local l st node
+    node=$(sinfo -h -N -n "$host" -o '%T %E' 2>/dev/null | head -1)
+    case $node in
+    drain*|down*|fail*) cluster_up=0; die "node $host went ${node%% *} (${node#* })" ;;
+    esac
     l=$(job_lines "$merge")
     [ -n "$l" ] || die "scontrol no longer knows the merge job $merge"
     read -r _ st _ _ <<<"$l"
