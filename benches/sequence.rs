@@ -56,6 +56,7 @@ fn main() {
         out_dir: out.clone(),
         range: None,
         images: false,
+        shard: None,
     };
     let summary = prepared.render(&options, &mut |_| {}).expect("render");
     let sum = |f: &dyn Fn(&tubemorph::sequence::FrameTimings) -> f64| -> f64 {

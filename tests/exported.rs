@@ -863,6 +863,7 @@ fn render_outputs_carry_the_attributes() {
             out_dir: out.clone(),
             range: None,
             images: false,
+            shard: None,
         };
         let summary = prepared.render(&options, &mut |_| {}).unwrap();
         assert!(summary.refused.is_empty());

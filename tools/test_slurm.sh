@@ -3,8 +3,7 @@
 # tools/slurm_render.sh renders SCENE as 3 shards + merge, a local full
 # render of the same scene goes to another folder, and the two folders must
 # hold the same files with the same bytes (report.json compared without its
-# `timings_ms` objects; timings.html and report.html, which show timings,
-# skipped; OUT/shards/, OUT/slurm/ and OUT/rig.bin written only by the farm).
+# `timings_ms` objects; timings.html, which shows the timings, skipped; OUT/shards/, OUT/slurm/ and OUT/rig.bin written only by the farm).
 #
 #   tools/test_slurm.sh            (as root; builds nothing)
 #
@@ -241,7 +240,7 @@ t3=$(now)
 nfiles=$(python3 - "$local" "$farm" <<'EOF'
 import json, os, sys
 local, farm = sys.argv[1], sys.argv[2]
-SKIP = {"timings.html", "report.html"}        # timings only, shown as pages
+SKIP = {"timings.html"}        # the timings, shown as a page
 FARM_ONLY_DIRS = ("shards", "slurm")
 FARM_ONLY_FILES = {"rig.bin"}
 

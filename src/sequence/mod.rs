@@ -91,7 +91,7 @@
 //! let text = "Scene(mesh: Cuboid(around: 16, rings: 40), frames: 3, target: Line(), twist: Keys([(1, 0), (3, 90)]), outputs: (images: false))";
 //! let prepared = prepare(Scene::parse(text, "bar.ron".as_ref())?)?;
 //! let dir = tempfile::tempdir()?;
-//! let options = RenderOptions { out_dir: dir.path().to_owned(), range: None, images: false };
+//! let options = RenderOptions { out_dir: dir.path().to_owned(), range: None, images: false, shard: None };
 //! let summary = prepared.render(&options, &mut |_| {})?;
 //! assert_eq!(summary.records.len(), 3);
 //! assert!(dir.path().join("mesh/bar.0003.glb").is_file() && dir.path().join("bar.pc2").is_file());
