@@ -4,9 +4,9 @@
 //! the slow part. [`Prepared::render`] then evaluates frames in parallel
 //! (rayon), a batch of a few frames per worker thread at a time, and hands
 //! them in frame order to the writers of the single-file outputs, so memory
-//! stays flat with the frame count (except for the morph-target file, which
-//! holds every frame until it is written, and the contact sheet's
-//! thumbnails). Every per-frame file is written from its own frame's data
+//! stays flat with the frame count (the morph-target file spools its
+//! frames to an unnamed file beside it; the contact sheet keeps at most
+//! [`crate::limits::MAX_CONTACT_THUMBNAILS`] thumbnails). Every per-frame file is written from its own frame's data
 //! only, so the bytes do not depend on the thread count or on which frames
 //! are rendered together.
 //!
@@ -38,11 +38,18 @@
 //! render, shards included, since every frame file needs it. Section
 //! overlays are drawn only at opening 0.
 //!
-//! A sub-range (`--frames A..B`, a shard of a render farm) writes the
-//! per-frame files with the same numbering and bytes as a full render, and
-//! its report as `report.AAAA-BBBB.json`; the single-file outputs
-//! (`<scene>.glb`, `.pc2`, `_rest.glb`, contact sheet, `report.json`,
-//! `report.html`, `centerlines.json`) are written only by full renders.
+//! A sub-range (`--frames A..B`) writes the per-frame files with the same
+//! numbering and bytes as a full render, and its report as
+//! `report.AAAA-BBBB.json`; the single-file outputs (`<scene>.glb`, `.pc2`,
+//! `_rest.glb`, `.usda`, contact sheet, `report.json`, `report.html`,
+//! `timings.html`, `centerlines.json`) are written only by full renders. A
+//! shard of a render farm ([`RenderOptions::shard`], [`shard`]) writes its
+//! frames and a record under `shards/`; [`merge::merge`] then writes the
+//! single-file outputs, byte for byte those of a full render
+//! (`report.json` apart from `timings_ms`). For that, the single-file
+//! outputs are built from the positions rounded to f32, as the frame GLBs
+//! store them ([`singles`]), and `report.html` holds no timings (they are
+//! in `timings.html`).
 //!
 //! The shape-space panel (a `Geodesic`, `Path` or `Morph` target, or
 //! `outputs: (shape_space: true)`; at most
