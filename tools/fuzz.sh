@@ -13,7 +13,7 @@ cd "$(dirname "$0")/.."
 secs=${1:-60}
 shift || true
 all=(mesh_obj mesh_ply mesh_stl mesh_off mesh_gltf mesh_glb scene target polyline
-     check_pc2 check_exr check_png check_glb)
+     check_pc2 check_exr check_png check_glb rig_cache shard_record)
 targets=("${@:-${all[@]}}")
 [ ${#targets[@]} -eq 0 ] && targets=("${all[@]}")
 
@@ -62,6 +62,10 @@ RON
     seed check_exr "$s/trunk.exr" "$s"/tiny/frames/*.exr
     seed check_png "$s/trunk.png" "$s"/tiny/frames/*.png
     seed check_glb "$s"/tiny/mesh/*.glb "$s/trunk.glb"
+    "$bin" rig tests/data/scenes/check_golden.ron --out "$s/rig.bin" --quiet
+    "$bin" render tests/data/scenes/farm.ron --out "$s/farm" --shard 1/3 --no-images --quiet
+    mkdir -p "$corpus/rig_cache" && cp "$s/rig.bin" "$corpus/rig_cache/seed-rig.bin"
+    seed shard_record "$s"/farm/shards/*.json
 fi
 
 summary=fuzz/summary.txt

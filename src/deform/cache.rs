@@ -141,6 +141,14 @@ pub fn save(rig: &Rig, key: &[u8; 32], path: &Path) -> std::io::Result<u64> {
         stats: &rig.stats,
     };
     let payload = postcard::to_stdvec(&stored).map_err(std::io::Error::other)?;
+    let bytes = encode(&payload, key);
+    crate::output::atomic::write_atomic(path, &bytes)?;
+    Ok(bytes.len() as u64)
+}
+
+/// A cache file's bytes: the header for `key` (this format and tubemorph
+/// version) and `payload`.
+pub fn encode(payload: &[u8], key: &[u8; 32]) -> Vec<u8> {
     let version = env!("CARGO_PKG_VERSION").as_bytes();
     let mut bytes = Vec::with_capacity(payload.len() + 128);
     bytes.extend_from_slice(MAGIC);
@@ -149,10 +157,9 @@ pub fn save(rig: &Rig, key: &[u8; 32], path: &Path) -> std::io::Result<u64> {
     bytes.extend_from_slice(version);
     bytes.extend_from_slice(key);
     bytes.extend_from_slice(&(payload.len() as u64).to_le_bytes());
-    bytes.extend_from_slice(blake3::hash(&payload).as_bytes());
-    bytes.extend_from_slice(&payload);
-    crate::output::atomic::write_atomic(path, &bytes)?;
-    Ok(bytes.len() as u64)
+    bytes.extend_from_slice(blake3::hash(payload).as_bytes());
+    bytes.extend_from_slice(payload);
+    bytes
 }
 
 /// Whether `path` starts with the cache magic (a file that does not is never overwritten).
@@ -170,13 +177,20 @@ pub fn looks_like_cache(path: &Path) -> bool {
 /// # Errors
 /// [`CacheError`]: not a cache, stale, damaged, or unreadable.
 pub fn load(path: &Path, mesh: &TriMesh, settings: &RigSettings) -> Result<Rig, CacheError> {
-    let key = rig_key(mesh, settings);
     let meta = std::fs::metadata(path)?;
     if !meta.is_file() {
         return Err(CacheError::NotACache);
     }
-    let bytes = std::fs::read(path)?;
-    let mut r = Reader(&bytes);
+    load_bytes(&std::fs::read(path)?, mesh, settings)
+}
+
+/// [`load`] from the file's bytes.
+///
+/// # Errors
+/// As [`load`].
+pub fn load_bytes(bytes: &[u8], mesh: &TriMesh, settings: &RigSettings) -> Result<Rig, CacheError> {
+    let key = rig_key(mesh, settings);
+    let mut r = Reader(bytes);
     if r.take(16) != Some(&MAGIC[..]) {
         return Err(CacheError::NotACache);
     }
@@ -447,16 +461,7 @@ mod tests {
             stats: &rig.stats,
         };
         let payload = postcard::to_stdvec(&stored).unwrap();
-        let version = env!("CARGO_PKG_VERSION").as_bytes();
-        let mut bytes = MAGIC.to_vec();
-        bytes.extend_from_slice(&FORMAT.to_le_bytes());
-        bytes.extend_from_slice(&(version.len() as u16).to_le_bytes());
-        bytes.extend_from_slice(version);
-        bytes.extend_from_slice(&rig_key(&mesh, &settings));
-        bytes.extend_from_slice(&(payload.len() as u64).to_le_bytes());
-        bytes.extend_from_slice(blake3::hash(&payload).as_bytes());
-        bytes.extend_from_slice(&payload);
-        std::fs::write(&path, &bytes).unwrap();
+        std::fs::write(&path, encode(&payload, &rig_key(&mesh, &settings))).unwrap();
         match load(&path, &mesh, &settings) {
             Err(CacheError::Corrupt(why)) => assert!(why.contains("fixed vertex"), "{why}"),
             other => panic!("expected a damaged cache, got {:?}", other.err()),
