@@ -268,10 +268,15 @@ fn midpoint_with_a_rotated_copy_is_the_same_shape() {
 
 #[test]
 fn source_ends_need_the_source_curve() {
-    assert!(target("Source").canonical(5.0, 50, None).is_none());
+    assert!(
+        target("Source").canonical(5.0, 50, None).err()
+            == Some(tubemorph::curve::target::CurveError::NoSource)
+    );
     let g = geodesic("Source", "Line()", 0.5, "Srvf", true);
     assert!(g.uses_source());
-    assert!(g.canonical(5.0, 50, None).is_none());
+    assert!(
+        g.canonical(5.0, 50, None).err() == Some(tubemorph::curve::target::CurveError::NoSource)
+    );
     assert!(!geodesic("Arc(radius: 1.0)", "Line()", 0.5, "Srvf", true).uses_source());
 }
 

@@ -692,7 +692,7 @@ fn check_passes_identical_renders_and_flags_regressions() {
 
 #[test]
 fn morph_curves_keep_length_and_ends() {
-    use tubemorph::scene::morph_curves;
+    use tubemorph::curve::geodesic::morph_curves;
     let n = 200;
     let h = 0.05;
     let line: Vec<Point3<f64>> = (0..n)
@@ -1186,7 +1186,7 @@ fn issue_6_unfolding_needs_a_straight_tube_where_it_opens() {
 #[test]
 fn issue_6_geodesic_path_targets_in_scenes() {
     use tubemorph::curve::Target;
-    use tubemorph::scene::{FrameTarget, Scene};
+    use tubemorph::scene::Scene;
     let text = r#"Scene(
         mesh: Cuboid(rings: 40),
         frames: 21,
@@ -1194,7 +1194,7 @@ fn issue_6_geodesic_path_targets_in_scenes() {
     )"#;
     let scene = Scene::parse(text, std::path::Path::new("path.ron")).unwrap();
     let geodesic = |k: usize| match scene.frame(k).target {
-        FrameTarget::Plain(Target::Geodesic { from, to, t, .. }, _) => (*from, *to, t),
+        Target::Geodesic { from, to, t, .. } => (*from, *to, t),
         other => panic!("frame {k}: {other:?}"),
     };
     let (from, to, t) = geodesic(1);
@@ -1210,9 +1210,7 @@ fn issue_6_geodesic_path_targets_in_scenes() {
 
     let single = r#"Scene(mesh: Cuboid(rings: 40), frames: 5, target: Geodesic(from: Source, to: Line(), t: Keys([(1, 0.0), (5, 1.0)], Linear)))"#;
     let scene = Scene::parse(single, std::path::Path::new("g.ron")).unwrap();
-    assert!(
-        matches!(scene.frame(3).target, FrameTarget::Plain(Target::Geodesic { t, .. }, _) if (t - 0.5).abs() < 1e-12)
-    );
+    assert!(matches!(scene.frame(3).target, Target::Geodesic { t, .. } if (t - 0.5).abs() < 1e-12));
 
     for (bad, needle) in [
         (

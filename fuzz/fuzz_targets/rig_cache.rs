@@ -31,9 +31,7 @@ fuzz_target!(|data: &[u8]| {
     };
     for bytes in [cache::encode(payload, key), data.to_vec()] {
         if let Ok(rig) = cache::load_bytes(&bytes, m, &settings) {
-            let line = tubemorph::curve::target::ResolvedTarget::Analytic(
-                tubemorph::curve::Target::Line(),
-            );
+            let line = tubemorph::curve::target::ResolvedTarget::Line;
             let _ = rig.deform(&line, &|_| 0.0, 1.0);
         }
     }

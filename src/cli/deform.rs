@@ -22,7 +22,10 @@ pub struct DeformArgs {
     /// The tube mesh (.obj, .ply, .stl, .off, .gltf, .glb).
     pub mesh: PathBuf,
     /// Target curve as RON: 'Line()', 'Arc(radius: 4.0)', 'Helix(radius: 2.0, pitch: 3.0)',
-    /// 'Sine(amplitude: 1.0, wavelength: 6.0)', 'Spline(points: [(0,0,0), ...])', 'Polyline(file: "c.txt")', 'Source'.
+    /// 'Sine(amplitude: 1.0, wavelength: 6.0)', 'Spline(points: [(0,0,0), ...])', 'Polyline(file: "c.txt")', 'Source',
+    /// and the targets made of them, as in a scene: 'Geodesic(from: Source, to: Line(), t: 0.5)',
+    /// 'Morph(from: Source, to: Helix(radius: 3.0, pitch: 4.0), amount: 0.5)',
+    /// 'Path(through: [Source, Line(), Arc(radius: 4.0)], t: 1.5)'.
     #[arg(long)]
     pub target: String,
     /// Output mesh (.obj, .ply, .glb, .stl, .off).

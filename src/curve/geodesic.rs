@@ -576,6 +576,76 @@ fn orthogonal_or_any(t: &Vector3<f64>, n: Vector3<f64>) -> Vector3<f64> {
     }
 }
 
+/// The curve part way from `a` to `b` (same start, same start tangent, same
+/// number of points) in the space of curve shapes: both curves are written
+/// as their rotation minimizing frames' turning from point to point (the
+/// discrete Bishop curvatures, Bishop 1975, "There is more than one way to
+/// frame a curve") and segment lengths; those are blended by `w` and
+/// integrated again from the common start frame (`u0` its normal).
+/// Curvature never exceeds the larger of the two ends', arc length
+/// interpolates linearly, and `w = 0` / `w = 1` give `a` / `b` up to rounding.
+///
+/// This is the `Morph` target's blend. It differs from [`bishop_path`]
+/// (the `Geodesic(method: Bishop)` interpolation of the Bishop curvatures
+/// over arc length): it blends each step's frame turning and segment
+/// direction directly, so it needs no curvature estimate and keeps a
+/// kinked polyline's kinks, and it never aligns the ends.
+///
+/// # Panics
+/// If `a` and `b` differ in length (a caller bug).
+#[track_caller]
+pub fn morph_curves(
+    a: &[Point3<f64>],
+    b: &[Point3<f64>],
+    w: f64,
+    u0: Vector3<f64>,
+) -> Vec<Point3<f64>> {
+    assert_eq!(a.len(), b.len(), "morph ends differ in point count");
+    let n = a.len();
+    if n < 2 {
+        return a.to_vec();
+    }
+    let frames = |p: &[Point3<f64>]| -> Vec<nalgebra::UnitQuaternion<f64>> {
+        super::frames::rotation_minimizing_frames(p, &polyline::tangents(p), u0)
+            .iter()
+            .map(|f| {
+                nalgebra::UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(
+                    f.matrix(),
+                ))
+            })
+            .collect()
+    };
+    let (fa, fb) = (frames(a), frames(b));
+    let mut out = Vec::with_capacity(n);
+    out.push(a[0]);
+    // The start frames agree up to the tangent estimate at the first point; blend them too.
+    let mut f = fa[0].try_slerp(&fb[0], w, 1e-12).unwrap_or(fa[0]);
+    for i in 0..n - 1 {
+        // Turning of the frame and direction of the segment, in the local frame.
+        let turn_a = (fa[i].inverse() * fa[i + 1]).scaled_axis();
+        let turn_b = (fb[i].inverse() * fb[i + 1]).scaled_axis();
+        let (da, db) = (a[i + 1] - a[i], b[i + 1] - b[i]);
+        let (la, lb) = (da.norm(), db.norm());
+        let local_a = fa[i].inverse() * da;
+        let local_b = fb[i].inverse() * db;
+        let local = match (
+            nalgebra::Unit::try_new(local_a, 1e-300),
+            nalgebra::Unit::try_new(local_b, 1e-300),
+        ) {
+            (Some(ua), Some(ub)) => ua.try_slerp(&ub, w, 1e-9).map_or_else(
+                || (local_a / la).lerp(&(local_b / lb), w),
+                |u| u.into_inner(),
+            ),
+            (Some(u), None) | (None, Some(u)) => u.into_inner(),
+            (None, None) => Vector3::x(),
+        };
+        let p = out[i] + f * local * (la + (lb - la) * w);
+        out.push(p);
+        f *= nalgebra::UnitQuaternion::from_scaled_axis(turn_a.lerp(&turn_b, w));
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -3,7 +3,18 @@
 //! A [`Target`] is written as a RON value (`Line()`, `Arc(radius: 4.0)`,
 //! `Helix(radius: 2.0, pitch: 3.0)`, `Sine(amplitude: 1.0, wavelength: 6.0)`,
 //! `Spline(points: [(0,0,0), (1,2,0), …])`, `Polyline(file: "c.txt")`,
-//! `Source`, `Geodesic(from: Source, to: Helix(radius: 3.0, pitch: 4.0), t: 0.5)`).
+//! `Source`, `Geodesic(from: Source, to: Helix(radius: 3.0, pitch: 4.0), t: 0.5)`,
+//! `Morph(from: Source, to: Line(), amount: 0.5)`, `Path(through: [Source,
+//! Line(), Arc(radius: 4.0)], t: 1.5)`).
+//!
+//! One algebra for every stage: [`TargetSpec<P>`] is a target whose
+//! parameters are numbers ([`Target`] = `TargetSpec<f64>`, the command
+//! line's) or a scene's keyframed tracks; [`TargetSpec::at`] evaluates it
+//! at a frame into a [`Target`]; [`Target::resolve_with`] (or
+//! [`Target::load_files_in`]) reads its files once into a
+//! [`ResolvedTarget`], whose [`ResolvedTarget::canonical`] samples it
+//! (`Result<CanonicalCurve, CurveError>`); `Rig::deform` places and maps
+//! it. A scene and the command line take the same targets.
 //! Each curve is defined in a canonical space — it starts at the
 //! origin heading along +x and first bends toward +y (a helix winds about an
 //! axis parallel to +z's image, a sine oscillates in the xy plane) — and is
@@ -30,18 +41,22 @@ use nalgebra::{Matrix3, Point3, UnitQuaternion, Vector3};
 use std::f64::consts::TAU;
 use std::path::{Path, PathBuf};
 
-/// A target curve, as written on the command line or in a scene.
+/// A target curve whose numeric parameters are `P`: numbers ([`Target`],
+/// what the command line takes and a frame's report shows) or keyframed
+/// tracks (a scene's target, `TargetSpec<Track>`, evaluated per frame by
+/// [`TargetSpec::at`]). The same variants everywhere: a scene and the
+/// command line accept the same targets.
 #[derive(Clone, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields)]
-pub enum Target {
+pub enum TargetSpec<P> {
     /// A straight line.
     Line(),
     /// A circular arc of the given radius (wraps past a full circle if the tube is longer).
-    Arc { radius: f64 },
+    Arc { radius: P },
     /// A right-handed helix (left-handed for negative pitch); `pitch` is the rise per turn.
-    Helix { radius: f64, pitch: f64 },
+    Helix { radius: P, pitch: P },
     /// A planar sine y = amplitude · sin(2π x / wavelength).
-    Sine { amplitude: f64, wavelength: f64 },
+    Sine { amplitude: P, wavelength: P },
     /// A centripetal Catmull–Rom spline through the points, scaled to the target length.
     Spline { points: Vec<(f64, f64, f64)> },
     /// A polyline read from a text file (one `x y z` per line, `#` comments), scaled to the target length.
@@ -54,14 +69,178 @@ pub enum Target {
     /// (default true) first turns `to` to best match `from` (SRVF: the best
     /// rotation; Bishop: the best start-normal phase).
     Geodesic {
-        from: Box<Target>,
-        to: Box<Target>,
-        t: f64,
+        from: Box<TargetSpec<P>>,
+        to: Box<TargetSpec<P>>,
+        t: P,
         #[serde(default)]
         method: GeodesicMethod,
         #[serde(default = "default_align")]
         align: bool,
     },
+    /// A length-keeping blend from `from` (amount 0) to `to` (amount 1) of
+    /// the two curves' Bishop turning and segment lengths
+    /// ([`super::geodesic::morph_curves`]); the ends are plain targets.
+    Morph {
+        from: Box<TargetSpec<P>>,
+        to: Box<TargetSpec<P>>,
+        amount: P,
+    },
+    /// Geodesics through several plain targets in turn: `t` runs from 0
+    /// (the first) to n − 1 (the last); at a given `t` it is the
+    /// [`TargetSpec::Geodesic`] between its two neighbours.
+    Path {
+        through: Vec<TargetSpec<P>>,
+        t: P,
+        #[serde(default)]
+        method: GeodesicMethod,
+        #[serde(default = "default_align")]
+        align: bool,
+    },
+}
+
+/// A target with numbers for parameters.
+pub type Target = TargetSpec<f64>;
+
+/// A target parameter: a number, or anything with a value at each frame (a
+/// scene's keyframed track).
+pub trait Param {
+    /// The value at `frame` (1-based, fractional between frames).
+    fn value_at(&self, frame: f64) -> f64;
+}
+
+impl Param for f64 {
+    fn value_at(&self, _frame: f64) -> f64 {
+        *self
+    }
+}
+
+impl<P: Param> TargetSpec<P> {
+    /// The target at `frame`: every parameter evaluated; a `Path` becomes
+    /// the `Geodesic` between the two targets its `t` lies between.
+    pub fn at(&self, frame: f64) -> Target {
+        let v = |p: &P| p.value_at(frame);
+        match self {
+            TargetSpec::Line() => Target::Line(),
+            TargetSpec::Arc { radius } => Target::Arc { radius: v(radius) },
+            TargetSpec::Helix { radius, pitch } => Target::Helix {
+                radius: v(radius),
+                pitch: v(pitch),
+            },
+            TargetSpec::Sine {
+                amplitude,
+                wavelength,
+            } => Target::Sine {
+                amplitude: v(amplitude),
+                wavelength: v(wavelength),
+            },
+            TargetSpec::Spline { points } => Target::Spline {
+                points: points.clone(),
+            },
+            TargetSpec::Polyline { file } => Target::Polyline { file: file.clone() },
+            TargetSpec::Source => Target::Source,
+            TargetSpec::Geodesic {
+                from,
+                to,
+                t,
+                method,
+                align,
+            } => Target::Geodesic {
+                from: Box::new(from.at(frame)),
+                to: Box::new(to.at(frame)),
+                t: v(t),
+                method: *method,
+                align: *align,
+            },
+            TargetSpec::Morph { from, to, amount } => Target::Morph {
+                from: Box::new(from.at(frame)),
+                to: Box::new(to.at(frame)),
+                amount: v(amount),
+            },
+            TargetSpec::Path {
+                through,
+                t,
+                method,
+                align,
+            } => {
+                let n = through.len().saturating_sub(1).max(1);
+                let tv = v(t).clamp(0.0, n as f64);
+                let k = (tv.floor() as usize).min(n - 1);
+                let end = |i: usize| Box::new(through[i.min(through.len() - 1)].at(frame));
+                Target::Geodesic {
+                    from: end(k),
+                    to: end(k + 1),
+                    t: tv - k as f64,
+                    method: *method,
+                    align: *align,
+                }
+            }
+        }
+    }
+
+    /// The plain targets this one is made of (itself, or the ends of a
+    /// `Geodesic`, `Morph` or `Path`), in order.
+    pub fn ends(&self) -> Vec<&TargetSpec<P>> {
+        match self {
+            TargetSpec::Geodesic { from, to, .. } | TargetSpec::Morph { from, to, .. } => {
+                vec![&**from, &**to]
+            }
+            TargetSpec::Path { through, .. } => through.iter().collect(),
+            plain => vec![plain],
+        }
+    }
+
+    /// Every parameter, with its name (`radius`, `t`, `amount`, …), ends included.
+    pub fn params(&self) -> Vec<(&'static str, &P)> {
+        match self {
+            TargetSpec::Arc { radius } => vec![("radius", radius)],
+            TargetSpec::Helix { radius, pitch } => vec![("radius", radius), ("pitch", pitch)],
+            TargetSpec::Sine {
+                amplitude,
+                wavelength,
+            } => vec![("amplitude", amplitude), ("wavelength", wavelength)],
+            TargetSpec::Line()
+            | TargetSpec::Spline { .. }
+            | TargetSpec::Polyline { .. }
+            | TargetSpec::Source => Vec::new(),
+            TargetSpec::Geodesic { from, to, t, .. } => {
+                let mut v = vec![("t", t)];
+                v.extend(from.params());
+                v.extend(to.params());
+                v
+            }
+            TargetSpec::Morph { from, to, amount } => {
+                let mut v = vec![("amount", amount)];
+                v.extend(from.params());
+                v.extend(to.params());
+                v
+            }
+            TargetSpec::Path { through, t, .. } => {
+                let mut v = vec![("t", t)];
+                v.extend(through.iter().flat_map(|e| e.params()));
+                v
+            }
+        }
+    }
+
+    /// Whether it is one curve (not a `Geodesic`, `Morph` or `Path` of curves).
+    pub fn is_plain(&self) -> bool {
+        !matches!(
+            self,
+            TargetSpec::Geodesic { .. } | TargetSpec::Morph { .. } | TargetSpec::Path { .. }
+        )
+    }
+}
+
+/// Why a target cannot be sampled.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[non_exhaustive]
+pub enum CurveError {
+    /// The curve (or its scaling) has no length.
+    #[error("the target curve has zero length")]
+    ZeroLength,
+    /// `Source` sampled without the source centerline (a caller bug).
+    #[error("the target needs the source centerline (internal error: please report it)")]
+    NoSource,
 }
 
 /// How a [`Target::Geodesic`] interpolates its two curves.
@@ -105,7 +284,7 @@ impl Target {
         };
         let target: Target = ron::from_str(normalized).map_err(|e| {
             format!(
-                "error parsing target '{}': {} at column {} (expected e.g. Line(), Arc(radius: 4.0), Helix(radius: 2.0, pitch: 3.0), Sine(amplitude: 1.0, wavelength: 6.0), Spline(points: [(0,0,0), (1,1,0), (2,0,0)]), Polyline(file: \"curve.txt\"), Source, Geodesic(from: Source, to: Line(), t: 0.5))",
+                "error parsing target '{}': {} at column {} (expected e.g. Line(), Arc(radius: 4.0), Helix(radius: 2.0, pitch: 3.0), Sine(amplitude: 1.0, wavelength: 6.0), Spline(points: [(0,0,0), (1,1,0), (2,0,0)]), Polyline(file: \"curve.txt\"), Source, Geodesic(from: Source, to: Line(), t: 0.5), Morph(from: Source, to: Line(), amount: 0.5), Path(through: [Source, Line(), Arc(radius: 4.0)], t: 1.5))",
                 crate::error::excerpt(text, 80),
                 crate::error::excerpt(&e.code.to_string(), 120),
                 e.span.start.col
@@ -145,8 +324,48 @@ impl Target {
                 ))
             }
         };
+        let plain_ends = |what: &str, ends: &[&Target]| -> Result<(), String> {
+            for (i, e) in ends.iter().enumerate() {
+                if !e.is_plain() {
+                    return Err(format!(
+                        "{what} end {} must be a plain target (Line, Arc, Helix, Sine, Spline, Polyline or Source), not a Geodesic, Morph or Path",
+                        i + 1
+                    ));
+                }
+                e.validate()
+                    .map_err(|err| format!("{what} end {}: {err}", i + 1))?;
+            }
+            Ok(())
+        };
         match self {
             Target::Line() | Target::Source | Target::Polyline { .. } => Ok(()),
+            Target::Morph { from, to, amount } => {
+                plain_ends("Morph", &[from, to])?;
+                if (0.0..=1.0).contains(amount) {
+                    Ok(())
+                } else {
+                    Err(format!(
+                        "Morph amount must be a number in [0, 1] (0 is 'from', 1 is 'to'), got {amount}"
+                    ))
+                }
+            }
+            Target::Path { through, t, .. } => {
+                if through.len() < 2 {
+                    return Err(format!(
+                        "Path needs at least 2 targets to go through, got {}",
+                        through.len()
+                    ));
+                }
+                plain_ends("Path", &through.iter().collect::<Vec<_>>())?;
+                let n = (through.len() - 1) as f64;
+                if (0.0..=n).contains(t) {
+                    Ok(())
+                } else {
+                    Err(format!(
+                        "Path t must be a number in [0, {n}] (0 is the first target, {n} the last), got {t}"
+                    ))
+                }
+            }
             Target::Geodesic { from, to, t, .. } => {
                 from.validate()
                     .map_err(|e| format!("Geodesic 'from': {e}"))?;
@@ -210,7 +429,7 @@ impl Target {
         base_dir: &Path,
         sandbox: &crate::sandbox::Sandbox,
     ) -> Result<ResolvedTarget, String> {
-        match self {
+        self.resolve_with(&mut |leaf| match leaf {
             Target::Polyline { file } => {
                 let path = sandbox.resolve(base_dir, file).map_err(|e| e.to_string())?;
                 let points = read_polyline_file_in(&path, sandbox)?;
@@ -226,34 +445,95 @@ impl Target {
                     smooth: false,
                 })
             }
-            Target::Spline { points } => Ok(ResolvedTarget::Points {
-                points: points.iter().map(|p| Point3::new(p.0, p.1, p.2)).collect(),
-                smooth: true,
-            }),
-            Target::Source => Ok(ResolvedTarget::Source),
+            other => Ok(spline_points(other)),
+        })
+    }
+
+    /// The sampler of this target, with `curve_file` giving each
+    /// `Polyline`'s points (a scene reads its files once, then resolves
+    /// every frame's target from what it read). A `Morph` at amount 0 or 1
+    /// is its end; a `Path` is the `Geodesic` at its `t`.
+    ///
+    /// # Errors
+    /// What `curve_file` returns.
+    pub fn resolve_with(
+        &self,
+        curve_file: &mut dyn FnMut(&Target) -> Result<ResolvedTarget, String>,
+    ) -> Result<ResolvedTarget, String> {
+        Ok(match self {
+            Target::Line() => ResolvedTarget::Line,
+            Target::Arc { radius } => ResolvedTarget::Arc { radius: *radius },
+            Target::Helix { radius, pitch } => ResolvedTarget::Helix {
+                radius: *radius,
+                pitch: *pitch,
+            },
+            Target::Sine {
+                amplitude,
+                wavelength,
+            } => ResolvedTarget::Sine {
+                amplitude: *amplitude,
+                wavelength: *wavelength,
+            },
+            Target::Spline { .. } => spline_points(self),
+            Target::Polyline { .. } => curve_file(self)?,
+            Target::Source => ResolvedTarget::Source,
             Target::Geodesic {
                 from,
                 to,
                 t,
                 method,
                 align,
-            } => Ok(ResolvedTarget::Geodesic {
-                from: Box::new(from.load_files_in(base_dir, sandbox)?),
-                to: Box::new(to.load_files_in(base_dir, sandbox)?),
+            } => ResolvedTarget::Geodesic {
+                from: Box::new(from.resolve_with(curve_file)?),
+                to: Box::new(to.resolve_with(curve_file)?),
                 t: *t,
                 method: *method,
                 align: *align,
-            }),
-            other => Ok(ResolvedTarget::Analytic(other.clone())),
-        }
+            },
+            Target::Morph { from, to, amount } => {
+                if *amount <= 0.0 {
+                    from.resolve_with(curve_file)?
+                } else if *amount >= 1.0 {
+                    to.resolve_with(curve_file)?
+                } else {
+                    ResolvedTarget::Morph {
+                        from: Box::new(from.resolve_with(curve_file)?),
+                        to: Box::new(to.resolve_with(curve_file)?),
+                        amount: *amount,
+                    }
+                }
+            }
+            Target::Path { .. } => self.at(0.0).resolve_with(curve_file)?,
+        })
+    }
+}
+
+/// A `Spline`'s points ready to sample (other targets: `Line`, unused).
+fn spline_points(t: &Target) -> ResolvedTarget {
+    match t {
+        Target::Spline { points } => ResolvedTarget::Points {
+            points: points.iter().map(|p| Point3::new(p.0, p.1, p.2)).collect(),
+            smooth: true,
+        },
+        _ => ResolvedTarget::Line,
     }
 }
 
 /// A target with its files read: ready to sample.
 #[derive(Clone, Debug, PartialEq)]
 pub enum ResolvedTarget {
-    /// Line, Arc, Helix or Sine.
-    Analytic(Target),
+    Line,
+    Arc {
+        radius: f64,
+    },
+    Helix {
+        radius: f64,
+        pitch: f64,
+    },
+    Sine {
+        amplitude: f64,
+        wavelength: f64,
+    },
     /// Spline (`smooth`) or Polyline through points in canonical space.
     Points {
         points: Vec<Point3<f64>>,
@@ -269,6 +549,12 @@ pub enum ResolvedTarget {
         method: GeodesicMethod,
         align: bool,
     },
+    /// A morph part way (`0 < amount < 1`) between two resolved targets.
+    Morph {
+        from: Box<ResolvedTarget>,
+        to: Box<ResolvedTarget>,
+        amount: f64,
+    },
 }
 
 impl ResolvedTarget {
@@ -276,7 +562,9 @@ impl ResolvedTarget {
     pub fn uses_source(&self) -> bool {
         match self {
             ResolvedTarget::Source => true,
-            ResolvedTarget::Geodesic { from, to, .. } => from.uses_source() || to.uses_source(),
+            ResolvedTarget::Geodesic { from, to, .. } | ResolvedTarget::Morph { from, to, .. } => {
+                from.uses_source() || to.uses_source()
+            }
             _ => false,
         }
     }
@@ -287,18 +575,22 @@ impl ResolvedTarget {
     /// `source` is the source centerline in canonical space (see
     /// [`canonical_from_world`]); `Source` (alone or as a geodesic end)
     /// returns it scaled to `length` (resampled uniformly only if it does
-    /// not have `n` points), and `None` without it. `None` also for a curve
-    /// of zero length.
+    /// not have `n` points). A `Morph` blends its ends' canonical curves,
+    /// both turned to start along +x bending toward +y.
+    ///
+    /// # Errors
+    /// [`CurveError::NoSource`] for `Source` without `source`,
+    /// [`CurveError::ZeroLength`] for a curve of zero length.
     pub fn canonical(
         &self,
         length: f64,
         n: usize,
         source: Option<&CanonicalCurve>,
-    ) -> Option<CanonicalCurve> {
+    ) -> Result<CanonicalCurve, CurveError> {
         let s_at = |i: usize| length * i as f64 / (n - 1) as f64;
         match self {
             ResolvedTarget::Source => {
-                let src = source?;
+                let src = source.ok_or(CurveError::NoSource)?;
                 let pts = if src.points.len() == n {
                     src.points.clone()
                 } else {
@@ -306,9 +598,9 @@ impl ResolvedTarget {
                 };
                 let len = polyline::length(&pts);
                 if len.is_nan() || len <= 0.0 {
-                    return None;
+                    return Err(CurveError::ZeroLength);
                 }
-                Some(CanonicalCurve {
+                Ok(CanonicalCurve {
                     points: scaled_about_start(&pts, length / len),
                     start_normal: src.start_normal,
                 })
@@ -340,21 +632,29 @@ impl ResolvedTarget {
                 let want = (1.0 - t) * polyline::length(&a) + t * polyline::length(&b);
                 let len = polyline::length(&points);
                 if len.is_nan() || len <= 0.0 {
-                    return None;
+                    return Err(CurveError::ZeroLength);
                 }
-                Some(CanonicalCurve {
+                Ok(CanonicalCurve {
                     points: scaled_about_start(&points, want / len),
                     start_normal: UnitQuaternion::from_rotation_matrix(&to_rotation).powf(*t)
                         * Vector3::y(),
                 })
             }
-            ResolvedTarget::Analytic(Target::Line()) => Some(CanonicalCurve {
+            ResolvedTarget::Morph { from, to, amount } => {
+                let a = standardized(&from.canonical(length, n, source)?);
+                let b = standardized(&to.canonical(length, n, source)?);
+                Ok(CanonicalCurve {
+                    points: geodesic::morph_curves(&a, &b, *amount, Vector3::y()),
+                    start_normal: Vector3::y(),
+                })
+            }
+            ResolvedTarget::Line => Ok(CanonicalCurve {
                 points: (0..n).map(|i| Point3::new(s_at(i), 0.0, 0.0)).collect(),
                 start_normal: Vector3::y(),
             }),
-            ResolvedTarget::Analytic(Target::Arc { radius }) => {
+            ResolvedTarget::Arc { radius } => {
                 let r = *radius;
-                Some(CanonicalCurve {
+                Ok(CanonicalCurve {
                     points: (0..n)
                         .map(|i| {
                             let a = s_at(i) / r;
@@ -364,7 +664,7 @@ impl ResolvedTarget {
                     start_normal: Vector3::y(),
                 })
             }
-            ResolvedTarget::Analytic(Target::Helix { radius, pitch }) => {
+            ResolvedTarget::Helix { radius, pitch } => {
                 // Raw helix (R cos a, R sin a, c a) has start tangent (0, R, c)/w and
                 // start normal (−1, 0, 0); rotate it so those become +x and +y.
                 let (r, c) = (*radius, *pitch / TAU);
@@ -374,7 +674,7 @@ impl ResolvedTarget {
                 let b0 = t0.cross(&n0);
                 let canonical_from_raw =
                     Matrix3::from_rows(&[t0.transpose(), n0.transpose(), b0.transpose()]);
-                Some(CanonicalCurve {
+                Ok(CanonicalCurve {
                     points: (0..n)
                         .map(|i| {
                             let a = s_at(i) / w;
@@ -385,10 +685,10 @@ impl ResolvedTarget {
                     start_normal: Vector3::y(),
                 })
             }
-            ResolvedTarget::Analytic(Target::Sine {
+            ResolvedTarget::Sine {
                 amplitude,
                 wavelength,
-            }) => {
+            } => {
                 let (a, l) = (*amplitude, *wavelength);
                 // Dense sampling in x, then uniform in arc length. Arc length ≥ x,
                 // so x up to `length` always covers it.
@@ -407,7 +707,7 @@ impl ResolvedTarget {
                     .collect();
                 let slope = a * TAU / l;
                 let t0 = Vector3::new(1.0, slope, 0.0).normalize();
-                Some(CanonicalCurve {
+                Ok(CanonicalCurve {
                     points,
                     start_normal: Vector3::z().cross(&t0),
                 })
@@ -419,8 +719,8 @@ impl ResolvedTarget {
                     points.clone()
                 };
                 let raw_len = polyline::length(&dense);
-                if raw_len <= 0.0 {
-                    return None;
+                if raw_len.is_nan() || raw_len <= 0.0 {
+                    return Err(CurveError::ZeroLength);
                 }
                 let scale = length / raw_len;
                 let origin = dense[0];
@@ -439,17 +739,11 @@ impl ResolvedTarget {
                 } else {
                     super::frames::any_perpendicular(&t[0])
                 };
-                Some(CanonicalCurve {
+                Ok(CanonicalCurve {
                     points: pts,
                     start_normal,
                 })
             }
-            ResolvedTarget::Analytic(
-                Target::Spline { .. }
-                | Target::Polyline { .. }
-                | Target::Source
-                | Target::Geodesic { .. },
-            ) => None,
         }
     }
 }
@@ -729,7 +1023,10 @@ mod tests {
             .canonical(2.0 * len, world.len(), Some(&c))
             .unwrap();
         assert!((polyline::length(&s.points) - 2.0 * len).abs() < 1e-12 * len);
-        assert!(ResolvedTarget::Source.canonical(len, 10, None).is_none());
+        assert_eq!(
+            ResolvedTarget::Source.canonical(len, 10, None).err(),
+            Some(CurveError::NoSource)
+        );
     }
 
     #[test]
@@ -746,7 +1043,7 @@ mod tests {
             r,
             ResolvedTarget::Geodesic { ref from, ref to, t: 0.5, .. }
                 if **from == ResolvedTarget::Source
-                    && matches!(**to, ResolvedTarget::Analytic(Target::Helix { .. }))
+                    && matches!(**to, ResolvedTarget::Helix { .. })
         ));
         let e = Target::parse("Geodesic(from: Source, to: Line(), t: 2.0)").unwrap_err();
         assert!(e.contains("[0, 1]") && e.contains('2'), "{e}");

@@ -52,6 +52,9 @@ pub enum DeformError {
     /// The target curve is unusable; the message names the parameter.
     #[error("{0}")]
     Target(String),
+    /// The target curve cannot be sampled.
+    #[error(transparent)]
+    Curve(#[from] crate::curve::target::CurveError),
     /// A bug in tubemorph; please report it with the input mesh.
     #[error("internal error (please report): {0}")]
     Internal(String),
@@ -457,11 +460,7 @@ impl Rig {
                         self.reference_normal,
                     )
                 });
-                let canonical = other
-                    .canonical(sk.length() * stretch, n, source.as_ref())
-                    .ok_or_else(|| {
-                        DeformError::Target("the target curve has zero length".into())
-                    })?;
+                let canonical = other.canonical(sk.length() * stretch, n, source.as_ref())?;
                 place(&canonical, p0, sk.tangents[0], self.reference_normal)
             }
         };

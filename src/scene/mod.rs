@@ -95,9 +95,8 @@ pub mod builtin;
 pub mod raw;
 pub mod track;
 
-use crate::curve::frames::{rotation_minimizing_frames, Frame};
-use crate::curve::polyline;
-use crate::curve::target::{read_polyline_file_in, ResolvedTarget};
+use crate::curve::frames::Frame;
+use crate::curve::target::{read_polyline_file_in, ResolvedTarget, TargetSpec};
 use crate::curve::Target;
 use crate::deform::unfold::SlitChoice;
 use crate::deform::{DeformError, Deformed, Rig, RigSettings};
@@ -105,7 +104,7 @@ use crate::mesh::{LoadedMesh, MeshError};
 use crate::render::{self, Camera, ColorMode, LightRig, RenderSettings};
 use crate::sandbox::Sandbox;
 use builtin::Builtin;
-use nalgebra::{Point3, Rotation3, Unit, UnitQuaternion, Vector3};
+use nalgebra::{Point3, Rotation3, Unit, Vector3};
 use raw::{RawCamera, RawColor, RawImage, RawLights, RawOutputs, RawOverlay, RawScene, RawTarget};
 use std::path::{Path, PathBuf};
 use track::Track;
@@ -143,71 +142,9 @@ pub enum MeshSource {
     Builtin(Builtin),
 }
 
-/// One end of a target: a curve whose numeric parameters are tracks.
-#[derive(Clone, Debug, PartialEq)]
-pub enum TargetTrack {
-    Line,
-    Arc {
-        radius: Track,
-    },
-    Helix {
-        radius: Track,
-        pitch: Track,
-    },
-    Sine {
-        amplitude: Track,
-        wavelength: Track,
-    },
-    /// A target without tracks (Spline, Polyline with its file read, Source).
-    Fixed {
-        target: Target,
-        resolved: ResolvedTarget,
-    },
-}
-
-impl TargetTrack {
-    /// The target at `frame`, as written and ready to sample.
-    pub fn at(&self, frame: f64) -> (Target, ResolvedTarget) {
-        let target = match self {
-            TargetTrack::Line => Target::Line(),
-            TargetTrack::Arc { radius } => Target::Arc {
-                radius: radius.value_at(frame),
-            },
-            TargetTrack::Helix { radius, pitch } => Target::Helix {
-                radius: radius.value_at(frame),
-                pitch: pitch.value_at(frame),
-            },
-            TargetTrack::Sine {
-                amplitude,
-                wavelength,
-            } => Target::Sine {
-                amplitude: amplitude.value_at(frame),
-                wavelength: wavelength.value_at(frame),
-            },
-            TargetTrack::Fixed { target, resolved } => return (target.clone(), resolved.clone()),
-        };
-        (target.clone(), ResolvedTarget::Analytic(target))
-    }
-}
-
-/// The scene's target curve.
-#[derive(Clone, Debug, PartialEq)]
-pub enum SceneTarget {
-    Plain(TargetTrack),
-    /// Shape-space geodesics through `through` in turn; `t` from 0 to n − 1.
-    Path {
-        through: Vec<TargetTrack>,
-        t: Track,
-        method: crate::curve::target::GeodesicMethod,
-        align: bool,
-    },
-    /// A length-preserving path from `from` (amount 0) to `to` (amount 1).
-    Morph {
-        from: TargetTrack,
-        to: TargetTrack,
-        amount: Track,
-    },
-}
+/// A scene's target: the target algebra of [`crate::curve::target`] with
+/// keyframed tracks for parameters; [`Scene::frame`] evaluates it.
+pub type SceneTarget = TargetSpec<Track>;
 
 /// Colon unfolding of a scene (see the module docs, *Unfolding*).
 #[derive(Clone, Debug, PartialEq)]
@@ -230,6 +167,8 @@ pub struct Scene {
     pub frames: usize,
     pub fps: f64,
     pub target: SceneTarget,
+    /// Each `Polyline` file the target names (as written), read once.
+    pub curve_files: Vec<(PathBuf, ResolvedTarget)>,
     /// Total twist in degrees, first to last cross section, linear in arc length.
     pub twist: Track,
     pub stretch: Track,
@@ -275,23 +214,16 @@ impl Scene {
     }
 }
 
-/// The evaluated target of one frame.
-#[derive(Clone, Debug, PartialEq)]
-pub enum FrameTarget {
-    Plain(Target, ResolvedTarget),
-    Morph {
-        from: (Target, ResolvedTarget),
-        to: (Target, ResolvedTarget),
-        amount: f64,
-    },
-}
-
 /// Every track of a scene evaluated at one frame.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FrameParams {
     /// Frame number, from 1.
     pub frame: usize,
-    pub target: FrameTarget,
+    /// The target with this frame's numbers (what the report shows; a
+    /// `Path` as the `Geodesic` its `t` lies on).
+    pub target: Target,
+    /// Its sampler.
+    pub resolved: ResolvedTarget,
     pub twist_degrees: f64,
     pub stretch: f64,
     /// The unfolding opening in [0, 1] (`None` when the scene does not unfold).
@@ -301,13 +233,7 @@ pub struct FrameParams {
 impl FrameParams {
     /// The target parameters as JSON, e.g. `{"Helix": {"radius": 2.0, "pitch": 3.0}}`.
     pub fn target_json(&self) -> serde_json::Value {
-        let one = |t: &Target| serde_json::to_value(t).unwrap_or(serde_json::Value::Null);
-        match &self.target {
-            FrameTarget::Plain(t, _) => one(t),
-            FrameTarget::Morph { from, to, amount } => serde_json::json!({
-                "Morph": { "from": one(&from.0), "to": one(&to.0), "amount": amount }
-            }),
-        }
+        serde_json::to_value(&self.target).unwrap_or(serde_json::Value::Null)
     }
 }
 
@@ -477,20 +403,21 @@ impl Scene {
             ..RigSettings::default()
         };
 
-        let plain = |t: &RawTarget| -> Result<TargetTrack, SceneError> {
+        let mut curve_files: Vec<(PathBuf, ResolvedTarget)> = Vec::new();
+        let mut plain = |t: &RawTarget| -> Result<SceneTarget, SceneError> {
             Ok(match t {
-                RawTarget::Line() => TargetTrack::Line,
-                RawTarget::Arc { radius } => TargetTrack::Arc {
+                RawTarget::Line() => SceneTarget::Line(),
+                RawTarget::Arc { radius } => SceneTarget::Arc {
                     radius: radius.clone(),
                 },
-                RawTarget::Helix { radius, pitch } => TargetTrack::Helix {
+                RawTarget::Helix { radius, pitch } => SceneTarget::Helix {
                     radius: radius.clone(),
                     pitch: pitch.clone(),
                 },
                 RawTarget::Sine {
                     amplitude,
                     wavelength,
-                } => TargetTrack::Sine {
+                } => SceneTarget::Sine {
                     amplitude: amplitude.clone(),
                     wavelength: wavelength.clone(),
                 },
@@ -498,24 +425,28 @@ impl Scene {
                     let target = Target::Spline {
                         points: points.clone(),
                     };
-                    let resolved = target
+                    target
                         .load_files_in(&base, sandbox)
                         .map_err(|e| at(literal("Spline", "Spline"), e))?;
-                    TargetTrack::Fixed { target, resolved }
+                    SceneTarget::Spline {
+                        points: points.clone(),
+                    }
                 }
                 RawTarget::Polyline { file } => {
-                    let target = Target::Polyline {
-                        file: PathBuf::from(file),
-                    };
-                    let resolved = target.load_files_in(&base, sandbox).map_err(|e| {
-                        at(literal(file, "Polyline"), format!("target polyline: {e}"))
-                    })?;
-                    TargetTrack::Fixed { target, resolved }
+                    let file = PathBuf::from(file);
+                    let target = Target::Polyline { file: file.clone() };
+                    if !curve_files.iter().any(|(f, _)| *f == file) {
+                        let resolved = target.load_files_in(&base, sandbox).map_err(|e| {
+                            at(
+                                literal(&file.to_string_lossy(), "Polyline"),
+                                format!("target polyline: {e}"),
+                            )
+                        })?;
+                        curve_files.push((file.clone(), resolved));
+                    }
+                    SceneTarget::Polyline { file }
                 }
-                RawTarget::Source => TargetTrack::Fixed {
-                    target: Target::Source,
-                    resolved: ResolvedTarget::Source,
-                },
+                RawTarget::Source => SceneTarget::Source,
                 RawTarget::Morph { .. } | RawTarget::Geodesic { .. } | RawTarget::Path { .. } => {
                     unreachable!("nested Morph, Geodesic or Path is rejected while parsing")
                 }
@@ -523,8 +454,8 @@ impl Scene {
         };
         let target = match &raw.target {
             RawTarget::Morph { from, to, amount } => SceneTarget::Morph {
-                from: plain(from)?,
-                to: plain(to)?,
+                from: Box::new(plain(from)?),
+                to: Box::new(plain(to)?),
                 amount: amount.clone(),
             },
             RawTarget::Geodesic {
@@ -533,8 +464,9 @@ impl Scene {
                 t,
                 method,
                 align,
-            } => SceneTarget::Path {
-                through: vec![plain(from)?, plain(to)?],
+            } => SceneTarget::Geodesic {
+                from: Box::new(plain(from)?),
+                to: Box::new(plain(to)?),
                 t: t.clone(),
                 method: *method,
                 align: *align,
@@ -556,13 +488,13 @@ impl Scene {
                     ));
                 }
                 SceneTarget::Path {
-                    through: through.iter().map(&plain).collect::<Result<_, _>>()?,
+                    through: through.iter().map(&mut plain).collect::<Result<_, _>>()?,
                     t: t.clone(),
                     method: *method,
                     align: *align,
                 }
             }
-            other => SceneTarget::Plain(plain(other)?),
+            other => plain(other)?,
         };
         let unfold = match &raw.unfold {
             Some(u) => {
@@ -620,6 +552,7 @@ impl Scene {
             frames: raw.frames,
             fps: raw.fps,
             target,
+            curve_files,
             twist: raw.twist,
             stretch: raw.stretch,
             allow_folding: raw.allow_folding,
@@ -677,18 +610,12 @@ impl Scene {
                     ),
                 ));
             }
-            let ends: Vec<&TargetTrack> = match &self.target {
-                SceneTarget::Plain(t) => vec![t],
-                SceneTarget::Morph { from, to, .. } => vec![from, to],
-                SceneTarget::Path { through, .. } => through.iter().collect(),
-            };
-            for t in ends {
-                // A fixed target (spline, polyline, source) is the same every frame.
-                if matches!(t, TargetTrack::Fixed { .. }) && k > 1 {
+            for t in self.target.ends() {
+                // A target without tracks (spline, polyline, source) is the same every frame.
+                if t.params().is_empty() && k > 1 {
                     continue;
                 }
                 t.at(f)
-                    .0
                     .validate()
                     .map_err(|e| (loc(self.locations.target), format!("frame {k}: {e}")))?;
             }
@@ -721,46 +648,22 @@ impl Scene {
     /// Every track evaluated at `frame` (1-based).
     pub fn frame(&self, frame: usize) -> FrameParams {
         let f = frame as f64;
-        let target = match &self.target {
-            SceneTarget::Plain(t) => {
-                let (a, b) = t.at(f);
-                FrameTarget::Plain(a, b)
-            }
-            SceneTarget::Morph { from, to, amount } => FrameTarget::Morph {
-                from: from.at(f),
-                to: to.at(f),
-                amount: amount.value_at(f),
-            },
-            SceneTarget::Path {
-                through,
-                t,
-                method,
-                align,
-            } => {
-                let n = through.len() - 1;
-                let tv = t.value_at(f).clamp(0.0, n as f64);
-                let k = (tv.floor() as usize).min(n - 1);
-                let (from, to) = (through[k].at(f), through[k + 1].at(f));
-                let target = Target::Geodesic {
-                    from: Box::new(from.0),
-                    to: Box::new(to.0),
-                    t: tv - k as f64,
-                    method: *method,
-                    align: *align,
-                };
-                let resolved = ResolvedTarget::Geodesic {
-                    from: Box::new(from.1),
-                    to: Box::new(to.1),
-                    t: tv - k as f64,
-                    method: *method,
-                    align: *align,
-                };
-                FrameTarget::Plain(target, resolved)
-            }
-        };
+        let target = self.target.at(f);
+        let resolved = target
+            .resolve_with(&mut |leaf| match leaf {
+                Target::Polyline { file } => self
+                    .curve_files
+                    .iter()
+                    .find(|(f, _)| f == file)
+                    .map(|(_, r)| r.clone())
+                    .ok_or_else(|| format!("{} was not read with the scene", file.display())),
+                _ => unreachable!("only a Polyline is a file"),
+            })
+            .expect("every Polyline file is read when the scene is loaded");
         FrameParams {
             frame,
             target,
+            resolved,
             twist_degrees: self.twist.value_at(f),
             stretch: self.stretch.value_at(f),
             opening: self.unfold.as_ref().map(|u| u.opening.value_at(f)),
@@ -777,53 +680,17 @@ impl Scene {
         params: &FrameParams,
     ) -> Result<(Vec<Point3<f64>>, Vec<Frame>), DeformError> {
         let twist_rad = params.twist_degrees.to_radians();
-        let twist = move |a: f64| twist_rad * a;
-        let stretch = params.stretch;
-        match &params.target {
-            FrameTarget::Plain(_, resolved) => rig.target_skeleton(resolved, &twist, stretch),
-            FrameTarget::Morph { from, to, amount } => {
-                if *amount <= 0.0 {
-                    return rig.target_skeleton(&from.1, &twist, stretch);
-                }
-                if *amount >= 1.0 {
-                    return rig.target_skeleton(&to.1, &twist, stretch);
-                }
-                let none = |_: f64| 0.0;
-                let (a, _) = rig.target_skeleton(&from.1, &none, stretch)?;
-                let (b, _) = rig.target_skeleton(&to.1, &none, stretch)?;
-                let points = morph_curves(&a, &b, *amount, rig.skeleton.frames[0].u);
-                let tangents = polyline::tangents(&points);
-                let n = points.len();
-                let frames =
-                    rotation_minimizing_frames(&points, &tangents, rig.skeleton.frames[0].u)
-                        .into_iter()
-                        .enumerate()
-                        .map(|(i, f)| {
-                            let angle = twist(i as f64 / (n - 1).max(1) as f64);
-                            if angle == 0.0 {
-                                f
-                            } else {
-                                f.twisted(angle)
-                            }
-                        })
-                        .collect();
-                Ok((points, frames))
-            }
-        }
+        rig.target_skeleton(&params.resolved, &|a| twist_rad * a, params.stretch)
     }
 
     /// Deform the rig's mesh for one frame: new positions, the target
-    /// skeleton and the fold check.
+    /// skeleton and the fold check ([`Rig::deform`], the one deformation path).
     ///
     /// # Errors
     /// [`DeformError::Target`] for a target that cannot be sampled.
     pub fn deform(&self, rig: &Rig, params: &FrameParams) -> Result<Deformed, DeformError> {
-        if let FrameTarget::Plain(_, resolved) = &params.target {
-            let twist_rad = params.twist_degrees.to_radians();
-            return rig.deform(resolved, &|a| twist_rad * a, params.stretch);
-        }
-        let (centerline, frames) = self.target_skeleton(rig, params)?;
-        Ok(rig.deform_onto(centerline, frames, false))
+        let twist_rad = params.twist_degrees.to_radians();
+        rig.deform(&params.resolved, &|a| twist_rad * a, params.stretch)
     }
 
     /// Render settings of the scene (lights, colour, image size, overlay
@@ -991,12 +858,7 @@ impl Scene {
     /// Whether a full render writes the shape-space panel: a `Geodesic`,
     /// `Path` or `Morph` target, or `outputs: (shape_space: true)`.
     pub fn wants_shape_space(&self) -> bool {
-        self.outputs.shape_space
-            || match &self.target {
-                // A `Geodesic` is a `Path` through its two ends.
-                SceneTarget::Path { .. } | SceneTarget::Morph { .. } => true,
-                SceneTarget::Plain(_) => false,
-            }
+        self.outputs.shape_space || !self.target.is_plain()
     }
 
     /// The `Path` (or `Geodesic`) target's `t` at `frame` (0 at the first
@@ -1007,6 +869,8 @@ impl Scene {
                 t.value_at(frame as f64)
                     .clamp(0.0, (through.len() - 1) as f64),
             ),
+            // A `Geodesic` is a `Path` through its two ends.
+            SceneTarget::Geodesic { t, .. } => Some(t.value_at(frame as f64).clamp(0.0, 1.0)),
             _ => None,
         }
     }
@@ -1016,29 +880,7 @@ impl Scene {
     /// opening, camera) has a key: the keyframes the report labels.
     pub fn keyframes(&self) -> Vec<usize> {
         let mut tracks: Vec<&Track> = vec![&self.twist, &self.stretch];
-        fn of(t: &TargetTrack) -> Vec<&Track> {
-            match t {
-                TargetTrack::Arc { radius } => vec![radius],
-                TargetTrack::Helix { radius, pitch } => vec![radius, pitch],
-                TargetTrack::Sine {
-                    amplitude,
-                    wavelength,
-                } => vec![amplitude, wavelength],
-                TargetTrack::Line | TargetTrack::Fixed { .. } => Vec::new(),
-            }
-        }
-        match &self.target {
-            SceneTarget::Plain(t) => tracks.extend(of(t)),
-            SceneTarget::Path { through, t, .. } => {
-                tracks.push(t);
-                tracks.extend(through.iter().flat_map(of));
-            }
-            SceneTarget::Morph { from, to, amount } => {
-                tracks.push(amount);
-                tracks.extend(of(from));
-                tracks.extend(of(to));
-            }
-        }
+        tracks.extend(self.target.params().into_iter().map(|(_, t)| t));
         if let Some(u) = &self.unfold {
             tracks.push(&u.opening);
         }
@@ -1077,15 +919,10 @@ fn check_straight_when_open(
                 "frame {k}: unfold opens the tube there (opening {o}), so it must be straight: {what}"
             )
         };
+        let line = SceneTarget::Line();
         match target {
-            SceneTarget::Plain(TargetTrack::Line) => {}
-            SceneTarget::Plain(_) => {
-                return Err((
-                    "target",
-                    why("the target must be Line(), or a Morph(…, to: Line(), amount: …) that reaches 1 where opening > 0".into()),
-                ))
-            }
-            SceneTarget::Path { .. } => {
+            SceneTarget::Line() => {}
+            SceneTarget::Geodesic { .. } | SceneTarget::Path { .. } => {
                 return Err((
                     "target",
                     why("a Geodesic or Path target is not straight; use Line() or a Morph(…, to: Line(), …) where the tube opens".into()),
@@ -1093,18 +930,24 @@ fn check_straight_when_open(
             }
             SceneTarget::Morph { from, to, amount } => {
                 let a = amount.value_at(f);
-                let to_line = *to == TargetTrack::Line && a >= 1.0 - TOL;
-                let from_line = *from == TargetTrack::Line && a <= TOL;
+                let to_line = **to == line && a >= 1.0 - TOL;
+                let from_line = **from == line && a <= TOL;
                 if !(to_line || from_line) {
-                    let what = if *to == TargetTrack::Line {
+                    let what = if **to == line {
                         format!("the Morph amount is {a}, not 1")
-                    } else if *from == TargetTrack::Line {
+                    } else if **from == line {
                         format!("the Morph amount is {a}, not 0 (its from is Line())")
                     } else {
                         "neither end of the Morph is Line()".into()
                     };
                     return Err(("target", why(what)));
                 }
+            }
+            _ => {
+                return Err((
+                    "target",
+                    why("the target must be Line(), or a Morph(…, to: Line(), amount: …) that reaches 1 where opening > 0".into()),
+                ))
             }
         }
         let twist = raw.twist.value_at(f);
@@ -1192,68 +1035,6 @@ fn orbit(dir: Vector3<f64>, up: Vector3<f64>, orbit_deg: f64, elevation_deg: f64
         Some(right) => Rotation3::from_axis_angle(&right, -elevation_deg.to_radians()) * d,
         None => d,
     }
-}
-
-/// The curve part way from `a` to `b` (same start, same start tangent, same
-/// number of points) in the space of curve shapes: both curves are written
-/// as their rotation minimizing frames' turning from point to point (the
-/// discrete Bishop curvatures, Bishop 1975, "There is more than one way to
-/// frame a curve") and segment lengths; those are blended by `w` and
-/// integrated again from the common start frame (`u0` its normal).
-/// Curvature never exceeds the larger of the two ends', arc length
-/// interpolates linearly, and `w = 0` / `w = 1` give `a` / `b` up to rounding.
-///
-/// # Panics
-/// If `a` and `b` differ in length (a caller bug).
-#[track_caller]
-pub fn morph_curves(
-    a: &[Point3<f64>],
-    b: &[Point3<f64>],
-    w: f64,
-    u0: Vector3<f64>,
-) -> Vec<Point3<f64>> {
-    assert_eq!(a.len(), b.len(), "morph ends differ in point count");
-    let n = a.len();
-    if n < 2 {
-        return a.to_vec();
-    }
-    let frames = |p: &[Point3<f64>]| -> Vec<UnitQuaternion<f64>> {
-        rotation_minimizing_frames(p, &polyline::tangents(p), u0)
-            .iter()
-            .map(|f| {
-                UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(f.matrix()))
-            })
-            .collect()
-    };
-    let (fa, fb) = (frames(a), frames(b));
-    let mut out = Vec::with_capacity(n);
-    out.push(a[0]);
-    // The start frames agree up to the tangent estimate at the first point; blend them too.
-    let mut f = fa[0].try_slerp(&fb[0], w, 1e-12).unwrap_or(fa[0]);
-    for i in 0..n - 1 {
-        // Turning of the frame and direction of the segment, in the local frame.
-        let turn_a = (fa[i].inverse() * fa[i + 1]).scaled_axis();
-        let turn_b = (fb[i].inverse() * fb[i + 1]).scaled_axis();
-        let (da, db) = (a[i + 1] - a[i], b[i + 1] - b[i]);
-        let (la, lb) = (da.norm(), db.norm());
-        let local_a = fa[i].inverse() * da;
-        let local_b = fb[i].inverse() * db;
-        let local = match (
-            Unit::try_new(local_a, 1e-300),
-            Unit::try_new(local_b, 1e-300),
-        ) {
-            (Some(ua), Some(ub)) => ua.try_slerp(&ub, w, 1e-9).map_or_else(
-                || (local_a / la).lerp(&(local_b / lb), w),
-                |u| u.into_inner(),
-            ),
-            (Some(u), None) | (None, Some(u)) => u.into_inner(),
-            (None, None) => Vector3::x(),
-        };
-        let p = out[i] + f * local * (la + (lb - la) * w);
-        out.push(p);
-        f *= UnitQuaternion::from_scaled_axis(turn_a.lerp(&turn_b, w));
-    }
-    out
 }
 
 /// Where `tubemorph render` puts a scene's outputs by default: `out/<name>`.

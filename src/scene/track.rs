@@ -53,6 +53,12 @@ pub struct Track {
     slopes: Vec<f64>,
 }
 
+impl crate::curve::target::Param for Track {
+    fn value_at(&self, frame: f64) -> f64 {
+        Track::value_at(self, frame)
+    }
+}
+
 impl Track {
     /// A track that is `value` at every frame.
     pub fn constant(value: f64) -> Track {

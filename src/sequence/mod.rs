@@ -114,7 +114,6 @@ pub use shard::{Shard, ShardError, SHARD_DIR};
 use singles::{Singles, Sink};
 
 use crate::curve::target::ResolvedTarget;
-use crate::curve::Target;
 use crate::deform::unfold::{unfold_positions, Slit, SlitChoice, UnfoldError};
 use crate::deform::{DeformError, Deformed, Rig};
 use crate::mesh::{intersect, MeshError, Surface, TriMesh};
@@ -397,7 +396,7 @@ pub fn prepare_with_cache(scene: Scene, cache: Option<&Path>) -> Result<Prepared
 
 /// Straighten the rig onto `Line()` (no twist, stretch 1) and slit it.
 fn cut_slit(rig: &Rig, choice: SlitChoice, mesh: &str) -> Result<Slit, SequenceError> {
-    let line = ResolvedTarget::Analytic(Target::Line());
+    let line = ResolvedTarget::Line;
     let straight = rig
         .deform(&line, &|_| 0.0, 1.0)
         .map_err(|error| SequenceError::Rig {
