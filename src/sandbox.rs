@@ -134,7 +134,7 @@ impl Sandbox {
         if !canonical.is_dir() {
             return Err(ReadError::refused(
                 dir,
-                "--allow-path takes a folder, this is a file",
+                "an allowed path must be a folder, this is a file",
             ));
         }
         self.allowed.push(canonical);

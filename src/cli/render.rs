@@ -90,13 +90,22 @@ pub fn run(args: &RenderArgs, sandbox: &Sandbox) -> anyhow::Result<ExitCode> {
             None
         }
         Some("env") => Some(
-            Shard::from_env(&|k| std::env::var(k).ok(), args.shards).map_err(anyhow::Error::msg)?,
+            Shard::from_env(&|k| std::env::var(k).ok(), args.shards).map_err(|e| {
+                let hint = if args.shards.is_none()
+                    && std::env::var_os("JOB_COMPLETION_INDEX").is_some()
+                {
+                    " (give it as --shards N)"
+                } else {
+                    ""
+                };
+                anyhow::anyhow!("--shard env: {e}{hint}")
+            })?,
         ),
         Some(s) => {
             if args.shards.is_some() {
                 anyhow::bail!("--shards N goes with --shard env, not --shard {s}");
             }
-            Some(Shard::parse(s).map_err(|e| anyhow::anyhow!("--shard {e}"))?)
+            Some(Shard::parse(s).map_err(|e| anyhow::anyhow!("--shard: {e}"))?)
         }
     };
     let mut scene = Scene::load_in(&args.scene, sandbox)?;

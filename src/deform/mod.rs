@@ -434,7 +434,7 @@ impl Rig {
     ) -> Result<(Vec<Point3<f64>>, Vec<Frame>), DeformError> {
         if !(stretch.is_finite() && stretch > 0.0) {
             return Err(DeformError::Target(format!(
-                "--stretch must be a positive number, got {stretch}"
+                "stretch must be a positive number, got {stretch}"
             )));
         }
         let sk = &self.skeleton;

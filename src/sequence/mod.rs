@@ -174,7 +174,7 @@ pub enum SequenceError {
         error: crate::deform::cache::CacheError,
     },
     /// A shard that cannot be rendered (`--shard`).
-    #[error("--shard {shard}: {error}")]
+    #[error("shard {shard}: {error}")]
     Shard { shard: Shard, error: ShardError },
     /// Shards that cannot be merged; the message names them and their frames.
     #[error("{0}")]

@@ -75,45 +75,46 @@ impl Shard {
         shards: Option<usize>,
     ) -> Result<Shard, ShardError> {
         let env = ShardError::Environment;
-        let number =
-            |name: &str| -> Result<Option<usize>, ShardError> {
-                match var(name) {
-                    None => Ok(None),
-                    Some(v) => v.trim().parse().map(Some).map_err(|_| {
-                        env(format!("--shard env: {name}={v:?} is not a whole number"))
-                    }),
-                }
-            };
+        let number = |name: &str| -> Result<Option<usize>, ShardError> {
+            match var(name) {
+                None => Ok(None),
+                Some(v) => v
+                    .trim()
+                    .parse()
+                    .map(Some)
+                    .map_err(|_| env(format!("{name}={v:?} is not a whole number"))),
+            }
+        };
         if let Some(id) = number("SLURM_ARRAY_TASK_ID")? {
             let count = number("SLURM_ARRAY_TASK_COUNT")?.ok_or_else(|| {
-                env("--shard env: SLURM_ARRAY_TASK_ID is set but not SLURM_ARRAY_TASK_COUNT (submit an array job, --array=1-N)".into())
+                env("SLURM_ARRAY_TASK_ID is set but not SLURM_ARRAY_TASK_COUNT (submit an array job, sbatch --array=1-N)".into())
             })?;
             if number("SLURM_ARRAY_TASK_STEP")?.is_some_and(|s| s != 1) {
                 return Err(env(
-                    "--shard env: the array's step is not 1 (use --array=1-N)".into(),
+                    "the Slurm array's step is not 1 (submit it with sbatch --array=1-N)".into(),
                 ));
             }
             let min = number("SLURM_ARRAY_TASK_MIN")?.unwrap_or(1);
             let index = (id + 1).checked_sub(min).ok_or_else(|| {
                 env(format!(
-                    "--shard env: SLURM_ARRAY_TASK_ID {id} is below SLURM_ARRAY_TASK_MIN {min}"
+                    "SLURM_ARRAY_TASK_ID {id} is below SLURM_ARRAY_TASK_MIN {min}"
                 ))
             })?;
             if let Some(n) = shards.filter(|&n| n != count) {
                 return Err(env(format!(
-                    "--shard env: --shards {n} but the Slurm array has {count} tasks"
+                    "{n} shards were asked for, but the Slurm array has {count} tasks"
                 )));
             }
             return Shard::new(index, count);
         }
         if let Some(i) = number("JOB_COMPLETION_INDEX")? {
             let count = shards.ok_or_else(|| {
-                env("--shard env: JOB_COMPLETION_INDEX is set; give the job's completions as --shards N".into())
+                env("JOB_COMPLETION_INDEX is set, but not the shard count (the Indexed Job's completions)".into())
             })?;
             return Shard::new(i + 1, count);
         }
         Err(env(
-            "--shard env: neither SLURM_ARRAY_TASK_ID/SLURM_ARRAY_TASK_COUNT (a Slurm array job) nor JOB_COMPLETION_INDEX (a Kubernetes Indexed Job, with --shards N) is set".into(),
+            "neither SLURM_ARRAY_TASK_ID/SLURM_ARRAY_TASK_COUNT (a Slurm array job) nor JOB_COMPLETION_INDEX (a Kubernetes Indexed Job) is set".into(),
         ))
     }
 

@@ -172,7 +172,7 @@ pub fn extract_skeleton_of_welded(
     if let Some(n) = settings.sections {
         if n < 3 {
             return Err(SkeletonError::Input(format!(
-                "--sections must be at least 3, got {n}"
+                "the section count must be at least 3, got {n}"
             )));
         }
         crate::limits::check_sections(n).map_err(|e| SkeletonError::Input(e.to_string()))?;
@@ -544,7 +544,7 @@ fn snap_end(
 ) -> Result<centerline::TubeEnd, SkeletonError> {
     if !(p.x.is_finite() && p.y.is_finite() && p.z.is_finite()) {
         return Err(SkeletonError::Input(
-            "--ends has a non-finite coordinate".into(),
+            "a tube end has a non-finite coordinate".into(),
         ));
     }
     for l in loops {
