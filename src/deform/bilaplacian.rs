@@ -12,10 +12,10 @@
 
 use crate::deform::DeformError;
 use crate::mesh::operators::TriangleTerms;
-use faer::linalg::solvers::Solve;
-use faer::sparse::linalg::solvers::{Llt, SymbolicLlt};
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::sparse::linalg::cholesky::{factorize_symbolic_cholesky, LltRef, SymbolicCholesky};
 use faer::sparse::{SparseColMat, Triplet};
-use faer::{Mat, Side};
+use faer::{Conj, Mat, Par, Side};
 use nalgebra::{DMatrix, Point3};
 use std::collections::HashMap;
 
@@ -24,7 +24,13 @@ const DENSE_LIMIT: usize = 48;
 
 enum Factor {
     Dense(nalgebra::Cholesky<f64, nalgebra::Dyn>),
-    Sparse(Llt<usize, f64>),
+    /// faer's sparse LLᵀ, run sequentially (`Par::Seq` passed to every
+    /// call: regions are factorized and solved in parallel with rayon, and
+    /// the library sets no global faer parallelism).
+    Sparse {
+        symbolic: SymbolicCholesky<usize>,
+        values: Vec<f64>,
+    },
 }
 
 /// The assembled system of one region: `Q_UU` and `Q_UF` over its unknown
@@ -246,14 +252,34 @@ impl RegionSystem {
             trip.sort_by_key(|t| (t.col, t.row));
             let a = SparseColMat::<usize, f64>::try_new_from_triplets(nu, nu, &trip)
                 .map_err(|e| DeformError::Internal(format!("assembling a region matrix: {e:?}")))?;
-            let sym = SymbolicLlt::try_new(a.symbolic(), Side::Lower)
-                .map_err(|e| DeformError::Internal(format!("symbolic Cholesky: {e:?}")))?;
-            let llt = Llt::try_new_with_symbolic(sym, a.as_ref(), Side::Lower).map_err(|e| {
-                DeformError::Internal(format!(
-                    "numeric Cholesky on a region of {nu} vertices: {e:?}"
-                ))
-            })?;
-            Factor::Sparse(llt)
+            let symbolic = factorize_symbolic_cholesky(
+                a.symbolic(),
+                Side::Lower,
+                Default::default(),
+                Default::default(),
+            )
+            .map_err(|e| DeformError::Internal(format!("symbolic Cholesky: {e:?}")))?;
+            let mut values = vec![0.0; symbolic.len_val()];
+            let mut buffer = MemBuffer::try_new(
+                symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
+            )
+            .map_err(|e| DeformError::Internal(format!("Cholesky workspace: {e:?}")))?;
+            symbolic
+                .factorize_numeric_llt::<f64>(
+                    &mut values,
+                    a.as_ref(),
+                    Side::Lower,
+                    Default::default(),
+                    Par::Seq,
+                    MemStack::new(&mut buffer),
+                    Default::default(),
+                )
+                .map_err(|e| {
+                    DeformError::Internal(format!(
+                        "numeric Cholesky on a region of {nu} vertices: {e:?}"
+                    ))
+                })?;
+            Factor::Sparse { symbolic, values }
         };
         Ok(RegionSystem { parts, factor })
     }
@@ -277,8 +303,14 @@ impl RegionSystem {
             rhs[(u, 2)] = acc.z;
         }
         match &self.factor {
-            Factor::Sparse(llt) => {
-                llt.solve_in_place(rhs.as_mut());
+            Factor::Sparse { symbolic, values } => {
+                let mut buffer = MemBuffer::new(symbolic.solve_in_place_scratch::<f64>(3, Par::Seq));
+                LltRef::<'_, usize, f64>::new(symbolic, values).solve_in_place_with_conj(
+                    Conj::No,
+                    rhs.as_mut(),
+                    Par::Seq,
+                    MemStack::new(&mut buffer),
+                );
                 (0..nu)
                     .map(|u| nalgebra::Vector3::new(rhs[(u, 0)], rhs[(u, 1)], rhs[(u, 2)]))
                     .collect()

@@ -168,7 +168,6 @@ impl Rig {
         settings: &RigSettings,
         t_all: Instant,
     ) -> Result<Rig, DeformError> {
-        faer::set_global_parallelism(faer::Par::Seq);
         let skeleton = extract_skeleton_of_welded(&weld.mesh, &settings.skeleton)?;
         Self::on_weld(weld, skeleton, settings, t_all)
     }
