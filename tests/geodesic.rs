@@ -152,26 +152,44 @@ fn geodesic_ends_reproduce_the_two_curves() {
     }
 }
 
+/// What the SRVF path's spacing (respaced, then scaled to the exact
+/// length) is held to, without and with `align`.
+enum Spacing {
+    /// Every edge within this fraction of the interpolated spacing.
+    Within([f64; 2]),
+    /// A near-cusp: see `length_and_spacing_are_kept_along_the_path`.
+    NearCusp,
+}
+
 #[test]
 fn length_and_spacing_are_kept_along_the_path() {
     let (length, n) = (10.0, 201);
     let h = length / (n - 1) as f64;
-    // (from, to, bound on the SRVF spacing error without and with `align`).
     // At t = ½ the SRVF path has zero speed wherever the two tangents are
     // opposite, and the chords across such a near-cusp fall short of h: an
-    // arc of 286° against a sine has them whatever the rotation, so no bound
-    // is promised there (measured: 59 % without align, 89 % with).
-    for (from, to, srvf_tol) in [
-        ("Line()", "Helix(radius: 3.0, pitch: 4.0)", [2e-2, 2e-4]),
+    // arc of 286° against a sine has them whatever the rotation (measured at
+    // t = ½: one chord 59 % short without align, 89 % with). What the path
+    // must still satisfy there: the near-cusp is local (at most 2 edges per t
+    // off by more than 1 %), no chord collapses (the rig refuses chords under
+    // 1 % of the spacing), and no edge is longer than the spacing by more
+    // than the final rescale to the exact length gives back for the short
+    // ones (the respaced samples lie on the path at the interpolated arc
+    // lengths, so only chords across bends differ, and only by falling short).
+    for (from, to, srvf) in [
+        (
+            "Line()",
+            "Helix(radius: 3.0, pitch: 4.0)",
+            Spacing::Within([2e-2, 2e-4]),
+        ),
         (
             "Arc(radius: 2.0)",
             "Sine(amplitude: 1.0, wavelength: 6.0)",
-            [f64::INFINITY; 2],
+            Spacing::NearCusp,
         ),
         (
             "Helix(radius: 2.0, pitch: 3.0)",
             "Helix(radius: 2.0, pitch: -3.0)",
-            [5e-4, 5e-4],
+            Spacing::Within([5e-4, 5e-4]),
         ),
     ] {
         let ends = |c: &str| {
@@ -185,6 +203,7 @@ fn length_and_spacing_are_kept_along_the_path() {
         let ((la, ea), (lb, eb)) = (ends(from), ends(to));
         for method in METHODS {
             for align in [false, true] {
+                let what = format!("{from} → {to} {method} align={align}");
                 let mut worst: f64 = 0.0;
                 for t in [0.1, 0.25, 0.5, 0.75, 0.9] {
                     let c = geodesic(from, to, t, method, align)
@@ -194,18 +213,43 @@ fn length_and_spacing_are_kept_along_the_path() {
                     let want = (1.0 - t) * la + t * lb;
                     assert!((l - want).abs() < 1e-12 * length, "{method}: {l} vs {want}");
                     // Edge j against the ends' edges interpolated (within 1.2e-4 of h).
+                    let (mut off, mut longest, mut lost) = (0, f64::NEG_INFINITY, 0.0);
                     for (j, w) in c.points.windows(2).enumerate() {
                         let hj = (1.0 - t) * ea[j] + t * eb[j];
                         assert!((hj - h).abs() < 2e-4 * h);
-                        worst = worst.max(((w[1] - w[0]).norm() - hj).abs() / hj);
+                        let e = ((w[1] - w[0]).norm() - hj) / hj;
+                        worst = worst.max(e.abs());
+                        longest = longest.max(e);
+                        lost += (-e).max(0.0) * hj;
+                        off += usize::from(e.abs() > 1e-2);
+                        assert!(e > -0.99, "{what} t={t}: edge {j} collapses ({e:.3})");
+                    }
+                    if let Spacing::NearCusp = srvf {
+                        if method == "Srvf" {
+                            eprintln!(
+                                "{what} t={t}: {off} edges off by > 1 %, longest +{longest:.1e}, \
+                                 chords short by {:.1e} of the length",
+                                lost / want
+                            );
+                        }
+                        assert!(off <= 2, "{what} t={t}: {off} edges off by more than 1 %");
+                        // The chords' shortfall, given back by the rescale (+ the ends' own
+                        // chord error, 1e-4 relative at most).
+                        let give_back = lost / (want - lost) + 1e-4;
+                        assert!(
+                            longest <= give_back,
+                            "{what} t={t}: an edge is {longest:.2e} too long (rescale {give_back:.2e})"
+                        );
                     }
                 }
-                eprintln!("{from} → {to} {method} align={align}: spacing within {worst:.1e}");
-                let tol = match method {
-                    "Bishop" => 1e-9,
-                    _ => srvf_tol[usize::from(align)],
+                eprintln!("{what}: spacing within {worst:.1e}");
+                let tol = match (method, &srvf) {
+                    ("Bishop", _) => 1e-9,
+                    (_, Spacing::Within(tol)) => tol[usize::from(align)],
+                    // Bounded above by the collapse check: the near-cusp edge.
+                    (_, Spacing::NearCusp) => 0.99,
                 };
-                assert!(worst < tol, "{from} → {to} {method} {align}: {worst}");
+                assert!(worst < tol, "{what}: {worst}");
             }
         }
     }
