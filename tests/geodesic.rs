@@ -461,3 +461,47 @@ fn rig_geodesic_with_stretch_and_to_another_curve() {
         assert!(max_dist(&p, &q) < 1e-9 * length);
     }
 }
+
+/// Largest discrete curvature away from the two samples at either end.
+fn peak_curvature(points: &[Point3<f64>]) -> f64 {
+    let (k, _) = polyline::curvature(points);
+    k[2..k.len() - 2].iter().copied().fold(0.0, f64::max)
+}
+
+/// The README's figures (Geodesic targets): line → helix (radius 3, pitch 4)
+/// at t = ½, 201 samples over length 10: peak curvature 5.4 by SRVF without
+/// `align`, 0.27 with it, the ends 0 and 0.32; Bishop never tighter than the
+/// tighter end. (Both ends start in the same frame here; the module docs'
+/// 17.2, with the helix starting at right angles to the line, is
+/// `curve::geodesic::tests::peak_curvatures_of_the_docs_table`.)
+#[test]
+fn srvf_without_align_bends_far_tighter_than_either_end() {
+    let (length, n) = (10.0, 201);
+    let (line, helix) = ("Line()", "Helix(radius: 3.0, pitch: 4.0)");
+    let peak = |t: &ResolvedTarget| peak_curvature(&t.canonical(length, n, None).unwrap().points);
+    let (k_line, k_helix) = (peak(&target(line)), peak(&target(helix)));
+    // κ of a helix: r / (r² + c²), c = pitch / 2π.
+    let c = 4.0 / std::f64::consts::TAU;
+    let exact = 3.0 / (9.0 + c * c);
+    assert!(k_line < 1e-9, "{k_line}");
+    assert!(
+        (k_helix - exact).abs() < 1e-3 * exact,
+        "{k_helix} vs {exact}"
+    );
+    assert!(
+        (k_helix - 0.32).abs() < 0.005,
+        "README: 0.32, got {k_helix}"
+    );
+    let srvf = peak(&geodesic(line, helix, 0.5, "Srvf", false));
+    let aligned = peak(&geodesic(line, helix, 0.5, "Srvf", true));
+    let bishop = peak(&geodesic(line, helix, 0.5, "Bishop", true));
+    eprintln!("peak κ at t = ½: SRVF {srvf:.2}, aligned {aligned:.3}, Bishop {bishop:.3}; ends {k_line:.2} {k_helix:.3}");
+    assert!(srvf >= 4.0, "README: 5.4 without align, got {srvf}");
+    assert!(srvf <= 7.0, "README: 5.4 without align, got {srvf}");
+    assert!(aligned <= 0.3, "README: 0.27 with align, got {aligned}");
+    assert!(aligned >= 0.2, "README: 0.27 with align, got {aligned}");
+    assert!(
+        bishop <= k_helix * (1.0 + 1e-3),
+        "Bishop {bishop} vs the helix {k_helix}"
+    );
+}

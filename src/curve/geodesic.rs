@@ -891,6 +891,66 @@ mod tests {
         assert!(max_dist(&e, &back) < 1e-9 * L);
     }
 
+    /// The module docs' table of peak curvatures at t = ½ (largest discrete
+    /// curvature away from the ends, of the respaced path), each within 5 %
+    /// of the figure quoted (for a range, both ends of it). The README quotes
+    /// the same path through `Geodesic` targets, where both curves start in
+    /// the same frame: `tests/geodesic.rs`,
+    /// `srvf_without_align_bends_far_tighter_than_either_end`.
+    #[test]
+    fn peak_curvatures_of_the_docs_table() {
+        // (case, ends, SRVF without align, SRVF with align, Bishop with align); one
+        // figure is the peak, two are the (lowest, highest) curvature along the path.
+        #[allow(clippy::type_complexity)]
+        let table: [(&str, Vec<Point3<f64>>, Vec<Point3<f64>>, [&[f64]; 5]); 3] = [
+            (
+                "line-helix",
+                line(),
+                helix(3.0, 4.0),
+                [&[0.0], &[0.32], &[17.2], &[0.27], &[0.16]],
+            ),
+            (
+                "wiggle-helix",
+                wiggle(),
+                helix(2.0, 3.0),
+                [&[1.26], &[0.47], &[39.9], &[5.03], &[0.74]],
+            ),
+            (
+                "helix+-",
+                helix(2.0, 3.0),
+                helix(2.0, -3.0),
+                [&[0.47], &[0.47], &[0.49], &[0.45, 0.55], &[0.40, 0.47]],
+            ),
+        ];
+        let kappa = |c: &[Point3<f64>]| {
+            let k = polyline::curvature(c).0;
+            let k = &k[2..k.len() - 2];
+            let lo = k.iter().copied().fold(f64::MAX, f64::min);
+            (lo, k.iter().copied().fold(0.0, f64::max))
+        };
+        let t = 0.5;
+        let mut failures = Vec::new();
+        for (name, a, b, figures) in &table {
+            let srvf = |align| kappa(&respace_between(&srvf_geodesic(a, b, t, align), a, b, t));
+            let measured = [
+                kappa(a),
+                kappa(b),
+                srvf(false),
+                srvf(true),
+                kappa(&bishop_geodesic(a, b, t, true)),
+            ];
+            for (column, (&(lo, hi), want)) in measured.iter().zip(figures).enumerate() {
+                let got: &[f64] = if want.len() == 2 { &[lo, hi] } else { &[hi] };
+                let near = |g: f64, w: f64| (g - w).abs() <= 0.05 * w + 1e-9;
+                eprintln!("{name} column {column}: {got:.3?} (docs {want:?})");
+                if !got.iter().zip(want.iter()).all(|(&g, &w)| near(g, w)) {
+                    failures.push(format!("{name} column {column}: {got:.3?}, docs {want:?}"));
+                }
+            }
+        }
+        assert!(failures.is_empty(), "{failures:#?}");
+    }
+
     /// The figures quoted in the module docs:
     /// `cargo test --release --lib geodesic -- --ignored --nocapture`.
     #[test]
