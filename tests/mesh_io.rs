@@ -1,7 +1,8 @@
 //! Mesh loading, writing and validation: every format on a tube built in
 //! code, round trips through `write_mesh`, the bad-input fixtures in
-//! `tests/data/bad/`, and the real meshes in `tests/data/meshes/` (plus the
-//! shared mesh folder when it exists).
+//! `tests/data/bad/`, and the real meshes in `tests/data/meshes/` (and, when
+//! the project's shared mesh folder `../shared/meshes` exists, that they are
+//! its files unchanged).
 
 use nalgebra::Point3;
 use std::path::{Path, PathBuf};
@@ -618,11 +619,14 @@ struct SourceRow {
     faces: usize,
     components: usize,
     boundary_loops: usize,
+    /// From "genus g" in the "watertight / ends" column (none for the non-manifold mesh).
+    genus: Option<usize>,
 }
 
 /// The mesh table of a SOURCES.md: V (after welding), F, components, and the
 /// number of boundary loops from the "watertight / ends" column ("closed" is
-/// 0; "(2 loops)", "(1 loop, …)", "in 6 small loops" give the number).
+/// 0; "(2 loops)", "(1 loop, …)", "in 6 small loops" give the number) and
+/// the genus it names.
 fn sources_table(path: &Path) -> Vec<SourceRow> {
     let text = std::fs::read_to_string(path).unwrap();
     let first_int = |s: &str| -> usize {
@@ -647,6 +651,10 @@ fn sources_table(path: &Path) -> Vec<SourceRow> {
             .find_map(|w| w.parse().ok())
             .unwrap_or(0)
     };
+    let genus = |s: &str| -> Option<usize> {
+        let at = s.find("genus ")?;
+        Some(first_int(&s[at + "genus ".len()..]))
+    };
     text.lines()
         .filter(|l| l.starts_with("| ") && !l.starts_with("| file"))
         .map(|l| {
@@ -657,9 +665,25 @@ fn sources_table(path: &Path) -> Vec<SourceRow> {
                 faces: first_int(cells[5]),
                 components: first_int(cells[6]),
                 boundary_loops: loops(cells[7]),
+                genus: genus(cells[7]),
             }
         })
         .collect()
+}
+
+/// The project's shared mesh folder, beside the repository, when it exists.
+const SHARED_MESHES: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/meshes");
+
+/// Undirected edges of a mesh.
+fn edge_count(mesh: &TriMesh) -> usize {
+    let mut edges: Vec<(u32, u32)> = mesh
+        .triangles
+        .iter()
+        .flat_map(|t| (0..3).map(move |k| (t[k].min(t[(k + 1) % 3]), t[k].max(t[(k + 1) % 3]))))
+        .collect();
+    edges.sort_unstable();
+    edges.dedup();
+    edges.len()
 }
 
 #[test]
@@ -667,7 +691,19 @@ fn bundled_meshes_match_sources() {
     let table = sources_table(&Path::new(DATA).join("meshes/SOURCES.md"));
     // Every mesh of the shared folder is bundled (all thirteen).
     assert_eq!(table.len(), 13);
-    for row in table {
+    let mut files: Vec<String> = std::fs::read_dir(Path::new(DATA).join("meshes"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|f| f != "SOURCES.md")
+        .collect();
+    files.sort();
+    let mut named: Vec<String> = table.iter().map(|r| r.file.clone()).collect();
+    named.sort();
+    assert_eq!(
+        files, named,
+        "tests/data/meshes holds exactly the meshes SOURCES.md lists"
+    );
+    for row in &table {
         let name = &row.file;
         let path = Path::new(DATA).join("meshes").join(name);
         let l = load(&path);
@@ -680,10 +716,53 @@ fn bundled_meshes_match_sources() {
         let non_manifold = if name.contains("nonmanifold") { 195 } else { 0 };
         assert_eq!(r.non_manifold_edges, non_manifold, "{name}");
         assert_eq!(r.unreferenced_vertices, 0, "{name}");
+        assert_eq!(r.degenerate_faces + r.duplicate_faces, 0, "{name}");
         if name.ends_with(".stl") {
             assert_eq!(l.welded_from.as_ref().unwrap().len(), 3 * row.faces);
         }
+        // Closed meshes are watertight: every edge borders exactly two faces.
+        let edges = edge_count(&l.mesh);
+        if row.boundary_loops == 0 && non_manifold == 0 {
+            assert_eq!(2 * edges, 3 * row.faces, "{name}: not watertight");
+        }
+        // Euler: V − E + F = 2·components − 2·genus − boundary loops.
+        if let Some(g) = row.genus {
+            let chi = row.vertices as i64 - edges as i64 + row.faces as i64;
+            let want = 2 * row.components as i64 - 2 * g as i64 - row.boundary_loops as i64;
+            assert_eq!(chi, want, "{name}: χ for genus {g}");
+        } else {
+            assert!(
+                name.contains("nonmanifold"),
+                "{name}: no genus in SOURCES.md"
+            );
+        }
+        let (lo, hi) = l.mesh.bounding_box().unwrap();
+        assert!(lo.iter().chain(hi.iter()).all(|x| x.is_finite()), "{name}");
+        assert!((hi - lo).min() > 0.0, "{name}: flat bounds {lo} {hi}");
     }
+    // SOURCES.md: 195 non-manifold edges, 58 boundary edges in 6 small loops.
+    let hubmap = load(&Path::new(DATA).join("meshes/colon_hubmap_nonmanifold.obj"));
+    assert_eq!(topology::boundary_edges(&hubmap.mesh).len(), 58);
+    // The two sizes SOURCES.md gives: the trunk 195 long with a base of
+    // Ø ≈ 26; the bellows 5.0 long, Ø 4.5.
+    let extents = |name: &str| {
+        let (lo, hi) = load(&Path::new(DATA).join("meshes").join(name))
+            .mesh
+            .bounding_box()
+            .unwrap();
+        let mut e: Vec<f64> = (hi - lo).iter().copied().collect();
+        e.sort_by(f64::total_cmp);
+        e
+    };
+    let trunk = extents("trunk_tapered.stl");
+    assert!((trunk[2] - 195.0).abs() < 2.0, "trunk {trunk:?}");
+    assert!((trunk[1] - 26.0).abs() < 2.0, "trunk {trunk:?}");
+    let bellows = extents("bellows_accordion.stl");
+    assert!(
+        (bellows[0] - 4.5).abs() < 0.1 && (bellows[1] - 4.5).abs() < 0.1,
+        "bellows {bellows:?}"
+    );
+    assert!((bellows[2] - 5.0).abs() < 0.1, "bellows {bellows:?}");
     // The snake keeps its `v` order despite `vt` and quads.
     let snake = load(&Path::new(DATA).join("meshes/snake_coiled.obj"));
     let text = std::fs::read_to_string(Path::new(DATA).join("meshes/snake_coiled.obj")).unwrap();
@@ -697,6 +776,32 @@ fn bundled_meshes_match_sources() {
         &load(&Path::new(DATA).join("meshes/colon_transverse_open.obj")).mesh,
     );
     assert_eq!(loops.len(), 2);
+
+    // Extra, where the shared mesh folder exists: the bundled files are its
+    // files, byte for byte, and its table gives the same counts.
+    let shared = Path::new(SHARED_MESHES);
+    if !shared.is_dir() {
+        eprintln!("{SHARED_MESHES} does not exist: the bundled meshes alone were checked");
+        return;
+    }
+    for row in &table {
+        let (a, b) = (
+            std::fs::read(Path::new(DATA).join("meshes").join(&row.file)).unwrap(),
+            std::fs::read(shared.join(&row.file)).unwrap(),
+        );
+        assert!(a == b, "{} differs from the shared copy", row.file);
+    }
+    let theirs = sources_table(&shared.join("SOURCES.md"));
+    assert_eq!(theirs.len(), table.len());
+    for a in &table {
+        let b = theirs.iter().find(|b| b.file == a.file).expect(&a.file);
+        assert_eq!(
+            (a.vertices, a.faces, a.components, a.boundary_loops, a.genus),
+            (b.vertices, b.faces, b.components, b.boundary_loops, b.genus),
+            "{}",
+            a.file
+        );
+    }
 }
 
 #[test]
