@@ -405,9 +405,21 @@ fn colon_descending_opens_cleanly() {
     let slit = &o.slit;
     let n = o.mesh.positions.len();
     // Few duplicates: one strip along the colon (≈ 200 sections' worth).
+    // The README's table: 256 duplicated vertices, the slit at 200° (one of
+    // 72 candidates, 5° apart).
     let dups = slit.duplicated_vertices();
+    let angle = slit.slit_angle_degrees();
+    eprintln!("colon_descending_capped: {dups} duplicated, slit at {angle:.1}°");
     assert!(dups > 100 && dups < n / 20, "{dups} duplicates");
-    assert!((0.0..360.0).contains(&slit.slit_angle_degrees()));
+    assert!((0.0..360.0).contains(&angle));
+    assert!(
+        (246..=266).contains(&dups),
+        "README: 256 duplicated, got {dups}"
+    );
+    assert!(
+        angle_between(angle, 200.0).abs() < 2.5,
+        "README: slit at 200°, got {angle}°"
+    );
     let r = slit.mean_radius();
     assert!(r > 5.0 && r < 15.0, "mean radius {r} mm");
     let p = unfold_positions(slit, 1.0);
@@ -415,7 +427,7 @@ fn colon_descending_opens_cleanly() {
     assert!((radius - 2.0 * r).abs() < 1e-12 * r);
     let t = slit.axis_direction();
     let rel = slit.relief();
-    let mut wall = 0;
+    let (mut wall, mut beyond) = (0, 0.0f64);
     for (k, q) in p.iter().enumerate() {
         let v = slit.source_vertices()[k] as usize;
         if slit.radial_push()[v] < 1.0 {
@@ -424,8 +436,17 @@ fn colon_descending_opens_cleanly() {
         wall += 1;
         let x = q - axis;
         let dev = ((x - t * x.dot(&t)).norm() - radius).abs();
-        assert!(dev <= rel[v].abs() + 1e-9 * r);
+        beyond = beyond.max(dev - rel[v].abs());
     }
+    // README: the deviation from the half-cylinder beyond the relief is 1e-13.
+    eprintln!(
+        "deviation beyond the relief {:.1e} of the radius",
+        beyond / r
+    );
+    assert!(
+        beyond <= 1e-12 * r,
+        "deviation beyond the relief {beyond:.2e}"
+    );
     assert!(wall > 9 * n / 10);
 }
 
