@@ -734,6 +734,7 @@ fn morph_curves_keep_length_and_ends() {
 
 #[test]
 fn morph_scene_starts_at_the_source_and_ends_at_the_target() {
+    use tubemorph::scene::FrameTarget;
     let text = r#"Scene(
         mesh: Hose(length: 8.0, ribs: 0, around: 24, rings: 120, bend: 45.0),
         skeleton: (sections: 80),
@@ -744,20 +745,58 @@ fn morph_scene_starts_at_the_source_and_ends_at_the_target() {
     let p = tubemorph::sequence::prepare(scene).unwrap();
     let rest = &p.mesh.positions;
     let diag = p.mesh.diagonal();
+    // Frame 3's parameters with another amount. Amounts strictly inside
+    // (0, 1) take the shape-space path (`morph_curves`); 0 and 1 are
+    // short-cut to the ends' own targets.
+    let at = |amount: f64| -> Vec<Point3<f64>> {
+        let mut params = p.scene.frame(3);
+        match &mut params.target {
+            FrameTarget::Morph { amount: a, .. } => *a = amount,
+            other => panic!("{other:?}"),
+        }
+        p.scene.deform(&p.rig, &params).unwrap().positions
+    };
+    let max_dev = |a: &[Point3<f64>], b: &[Point3<f64>]| {
+        a.iter()
+            .zip(b)
+            .map(|(p, q)| (p - q).norm())
+            .fold(0.0, f64::max)
+    };
     let f1 = p.scene.deform(&p.rig, &p.scene.frame(1)).unwrap();
-    let worst = f1
-        .positions
-        .iter()
-        .zip(rest)
-        .map(|(a, b)| (a - b).norm())
-        .fold(0.0, f64::max);
+    let worst = max_dev(&f1.positions, rest);
     assert!(worst < 1e-6 * diag, "amount 0 moves the mesh by {worst}");
-    let f3 = p.scene.deform(&p.rig, &p.scene.frame(3)).unwrap();
     let line = tubemorph::curve::Target::Line()
         .load_files(Path::new("."))
         .unwrap();
     let direct = p.rig.deform(&line, &|_| 0.0, 1.0).unwrap();
+    let f3 = p.scene.deform(&p.rig, &p.scene.frame(3)).unwrap();
     assert_eq!(f3.positions, direct.positions);
+    // The shape-space path itself reaches both ends: as the amount goes to 0
+    // and 1 its frames converge (linearly) onto the rest mesh and onto the
+    // target deformed directly by `Rig::deform`.
+    let mut previous = [f64::INFINITY; 2];
+    for eps in [1e-2, 1e-4, 1e-6] {
+        let ends = [
+            max_dev(&at(eps), rest) / diag,
+            max_dev(&at(1.0 - eps), &direct.positions) / diag,
+        ];
+        eprintln!(
+            "amount {eps:e} from the ends: {:.1e} / {:.1e} of the diagonal",
+            ends[0], ends[1]
+        );
+        for (end, (d, prev)) in ["source", "target"].iter().zip(ends.iter().zip(previous)) {
+            assert!(*d > 0.0, "{end}: amount {eps} took a short cut");
+            assert!(
+                *d < 2.0 * eps,
+                "{end}: {eps} from it, off by {d:.2e} of the diagonal"
+            );
+            assert!(
+                *d < 0.02 * prev,
+                "{end}: not converging ({d:.2e} after {prev:.2e})"
+            );
+        }
+        previous = ends;
+    }
     let f2 = p.scene.deform(&p.rig, &p.scene.frame(2)).unwrap();
     let length = tubemorph::curve::polyline::length(&f2.centerline);
     assert!(
@@ -765,6 +804,9 @@ fn morph_scene_starts_at_the_source_and_ends_at_the_target() {
         "{length}"
     );
     assert!(!f2.safety.refused());
+    // Halfway is far from both ends.
+    assert!(max_dev(&f2.positions, rest) > 0.05 * diag);
+    assert!(max_dev(&f2.positions, &direct.positions) > 0.05 * diag);
 }
 
 // ---- the demo and the example scenes ----
@@ -854,6 +896,38 @@ fn every_example_scene_parses_and_renders() {
                 .is_file());
         }
     }
+}
+
+/// README, example scenes: `scenes/snake_geodesic.ron` (the snake along
+/// Bishop geodesics: its coil → a line → a sine) passes the fold check on
+/// every frame, worst κ·r·cos θ 0.49 (at frame 48, the sine; `report.json`
+/// of a render says the same). Every frame is deformed and audited as a
+/// render does, without writing anything.
+#[test]
+fn snake_geodesic_scene_never_folds() {
+    let mut sandbox = tubemorph::sandbox::Sandbox::new();
+    sandbox.allow(&root().join("tests/data")).unwrap();
+    let scene = Scene::load_in(&root().join("scenes/snake_geodesic.ron"), &sandbox)
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(scene.frames, 48);
+    let p = tubemorph::sequence::prepare(scene).unwrap();
+    let (mut worst, mut at) = (0.0f64, 0);
+    for k in 1..=48 {
+        let (_, mut d) = p.deform_frame(k).unwrap();
+        p.rig.audit(&mut d);
+        let s = &d.safety;
+        assert!(!s.refused(), "frame {k}: {}", s.describe());
+        assert_eq!(s.new_crossing_faces, Some(0), "frame {k}");
+        if s.worst_rcc > worst {
+            (worst, at) = (s.worst_rcc, k);
+        }
+    }
+    eprintln!("snake_geodesic: worst κ·r·cos θ {worst:.3} (frame {at})");
+    assert!(
+        worst <= 0.55,
+        "README: worst 0.49, got {worst} (frame {at})"
+    );
+    assert!(worst >= 0.4, "README: worst 0.49, got {worst} (frame {at})");
 }
 
 // ---- unfolding in scenes (issue 6, part 1) ----
