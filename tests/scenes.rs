@@ -772,9 +772,9 @@ fn morph_scene_starts_at_the_source_and_ends_at_the_target() {
     let f3 = p.scene.deform(&p.rig, &p.scene.frame(3)).unwrap();
     assert_eq!(f3.positions, direct.positions);
     // The shape-space path itself reaches both ends: as the amount goes to 0
-    // and 1 its frames converge (linearly) onto the rest mesh and onto the
-    // target deformed directly by `Rig::deform`.
-    let mut previous = [f64::INFINITY; 2];
+    // and 1 its frames converge linearly (measured: 0.37 × the distance in
+    // amount, of the diagonal) onto the rest mesh and onto the target
+    // deformed directly by `Rig::deform`.
     for eps in [1e-2, 1e-4, 1e-6] {
         let ends = [
             max_dev(&at(eps), rest) / diag,
@@ -784,18 +784,12 @@ fn morph_scene_starts_at_the_source_and_ends_at_the_target() {
             "amount {eps:e} from the ends: {:.1e} / {:.1e} of the diagonal",
             ends[0], ends[1]
         );
-        for (end, (d, prev)) in ["source", "target"].iter().zip(ends.iter().zip(previous)) {
-            assert!(*d > 0.0, "{end}: amount {eps} took a short cut");
+        for (end, d) in ["source", "target"].iter().zip(ends) {
             assert!(
-                *d < 2.0 * eps,
-                "{end}: {eps} from it, off by {d:.2e} of the diagonal"
-            );
-            assert!(
-                *d < 0.02 * prev,
-                "{end}: not converging ({d:.2e} after {prev:.2e})"
+                0.1 * eps < d && d < eps,
+                "{end}: {eps} from it in amount, off by {d:.2e} of the diagonal"
             );
         }
-        previous = ends;
     }
     let f2 = p.scene.deform(&p.rig, &p.scene.frame(2)).unwrap();
     let length = tubemorph::curve::polyline::length(&f2.centerline);
