@@ -734,7 +734,7 @@ fn morph_curves_keep_length_and_ends() {
 
 #[test]
 fn morph_scene_starts_at_the_source_and_ends_at_the_target() {
-    use tubemorph::scene::FrameTarget;
+    use tubemorph::curve::Target;
     let text = r#"Scene(
         mesh: Hose(length: 8.0, ribs: 0, around: 24, rings: 120, bend: 45.0),
         skeleton: (sections: 80),
@@ -751,9 +751,10 @@ fn morph_scene_starts_at_the_source_and_ends_at_the_target() {
     let at = |amount: f64| -> Vec<Point3<f64>> {
         let mut params = p.scene.frame(3);
         match &mut params.target {
-            FrameTarget::Morph { amount: a, .. } => *a = amount,
+            Target::Morph { amount: a, .. } => *a = amount,
             other => panic!("{other:?}"),
         }
+        params.resolved = params.target.load_files(Path::new(".")).unwrap();
         p.scene.deform(&p.rig, &params).unwrap().positions
     };
     let max_dev = |a: &[Point3<f64>], b: &[Point3<f64>]| {
@@ -765,9 +766,7 @@ fn morph_scene_starts_at_the_source_and_ends_at_the_target() {
     let f1 = p.scene.deform(&p.rig, &p.scene.frame(1)).unwrap();
     let worst = max_dev(&f1.positions, rest);
     assert!(worst < 1e-6 * diag, "amount 0 moves the mesh by {worst}");
-    let line = tubemorph::curve::Target::Line()
-        .load_files(Path::new("."))
-        .unwrap();
+    let line = Target::Line().load_files(Path::new(".")).unwrap();
     let direct = p.rig.deform(&line, &|_| 0.0, 1.0).unwrap();
     let f3 = p.scene.deform(&p.rig, &p.scene.frame(3)).unwrap();
     assert_eq!(f3.positions, direct.positions);

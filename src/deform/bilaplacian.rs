@@ -304,7 +304,8 @@ impl RegionSystem {
         }
         match &self.factor {
             Factor::Sparse { symbolic, values } => {
-                let mut buffer = MemBuffer::new(symbolic.solve_in_place_scratch::<f64>(3, Par::Seq));
+                let mut buffer =
+                    MemBuffer::new(symbolic.solve_in_place_scratch::<f64>(3, Par::Seq));
                 LltRef::<'_, usize, f64>::new(symbolic, values).solve_in_place_with_conj(
                     Conj::No,
                     rhs.as_mut(),
