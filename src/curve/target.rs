@@ -232,7 +232,7 @@ impl<P: Param> TargetSpec<P> {
 }
 
 /// Why a target cannot be sampled.
-#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum CurveError {
     /// The curve (or its scaling) has no length.
@@ -241,6 +241,26 @@ pub enum CurveError {
     /// `Source` sampled without the source centerline (a caller bug).
     #[error("the target needs the source centerline (internal error: please report it)")]
     NoSource,
+    /// Sample `sample` of `of` is not a finite point.
+    #[error("the target curve is not finite (sample {sample} of {of})")]
+    NotFinite { sample: usize, of: usize },
+    /// The curve's points or frames are not finite at a frame's parameters.
+    #[error("the target curve is not finite there (is a parameter too large?)")]
+    NotFiniteThere,
+    /// The length asked for is out of reach of the tube's radius.
+    #[error("the target length {length:.3e} is out of reach for a tube of radius {radius:.3e}")]
+    LengthOutOfReach { length: f64, radius: f64 },
+    /// Consecutive samples collapse at arc length `at` (a bend far tighter than the tube).
+    #[error("the target curve degenerates at s = {at:.4}: its samples collapse (a bend radius far below the tube radius?)")]
+    Collapses { at: f64 },
+    /// `samples` points give a polyline of length `got` where `want` was asked for.
+    #[error("the target curve cannot be sampled at {samples} points: their polyline is {got:.4e} long where {want:.4e} was asked for (it bends far more tightly than the spacing {spacing:.3e})")]
+    Undersampled {
+        samples: usize,
+        got: f64,
+        want: f64,
+        spacing: f64,
+    },
 }
 
 /// How a [`Target::Geodesic`] interpolates its two curves.

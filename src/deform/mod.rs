@@ -25,7 +25,7 @@ pub mod unfold;
 
 use crate::curve::frames::{rotation_minimizing_frames, Frame};
 use crate::curve::polyline;
-use crate::curve::target::{place, ResolvedTarget};
+use crate::curve::target::{place, CurveError, ResolvedTarget};
 use crate::mesh::spatial::PointIndex;
 use crate::mesh::weld::Weld;
 use crate::mesh::{intersect, operators, topology, TriMesh};
@@ -49,12 +49,15 @@ pub enum DeformError {
     /// The skeleton could not be extracted.
     #[error(transparent)]
     Skeleton(#[from] SkeletonError),
-    /// The target curve is unusable; the message names the parameter.
-    #[error("{0}")]
-    Target(String),
     /// The target curve cannot be sampled.
     #[error(transparent)]
     Curve(#[from] crate::curve::target::CurveError),
+    /// A stretch that is not a positive number.
+    #[error("stretch must be a positive number, got {0}")]
+    Stretch(f64),
+    /// A vertex whose deformed position is not finite.
+    #[error("vertex {0} gets a non-finite position (is a target parameter too large?)")]
+    NonFiniteVertex(usize),
     /// A bug in tubemorph; please report it with the input mesh.
     #[error("internal error (please report): {0}")]
     Internal(String),
@@ -432,9 +435,7 @@ impl Rig {
         stretch: f64,
     ) -> Result<(Vec<Point3<f64>>, Vec<Frame>), DeformError> {
         if !(stretch.is_finite() && stretch > 0.0) {
-            return Err(DeformError::Target(format!(
-                "stretch must be a positive number, got {stretch}"
-            )));
+            return Err(DeformError::Stretch(stretch));
         }
         let sk = &self.skeleton;
         let n = sk.centerline.len();
@@ -663,34 +664,34 @@ fn check_target_samples(
         .iter()
         .position(|p| !p.coords.iter().all(|c| c.is_finite()))
     {
-        return Err(DeformError::Target(format!(
-            "the target curve is not finite (sample {i} of {})",
-            points.len()
-        )));
+        return Err(CurveError::NotFinite {
+            sample: i,
+            of: points.len(),
+        }
+        .into());
     }
     let n = points.len().max(2);
     let h = length / (n - 1) as f64;
     let scale = radius.max(1e-300);
     if !(length.is_finite() && length > 1e-6 * scale && length < 1e9 * scale) {
-        return Err(DeformError::Target(format!(
-            "the target length {length:.3e} is out of reach for a tube of radius {radius:.3e}"
-        )));
+        return Err(CurveError::LengthOutOfReach { length, radius }.into());
     }
     // Consecutive samples must be about one spacing apart: a curve that
     // bends with a radius far below the tube's (or overflows) collapses.
     if let Some(i) = points.windows(2).position(|w| {
         (w[1] - w[0]).norm().partial_cmp(&(0.01 * h)) != Some(std::cmp::Ordering::Greater)
     }) {
-        return Err(DeformError::Target(format!(
-            "the target curve degenerates at s = {:.4}: its samples collapse (a bend radius far below the tube radius?)",
-            i as f64 * h
-        )));
+        return Err(CurveError::Collapses { at: i as f64 * h }.into());
     }
     let got = polyline::length(points);
     if (got - length).abs() > 0.05 * length {
-        return Err(DeformError::Target(format!(
-            "the target curve cannot be sampled at {n} points: their polyline is {got:.4e} long where {length:.4e} was asked for (it bends far more tightly than the spacing {h:.3e})"
-        )));
+        return Err(CurveError::Undersampled {
+            samples: n,
+            got,
+            want: length,
+            spacing: h,
+        }
+        .into());
     }
     Ok(())
 }

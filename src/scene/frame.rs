@@ -50,7 +50,7 @@ impl Scene {
     /// The deformed centerline and frames of one frame (no vertex mapping: cheap).
     ///
     /// # Errors
-    /// [`DeformError::Target`] for a target that cannot be sampled.
+    /// [`DeformError::Curve`] for a target that cannot be sampled.
     pub fn target_skeleton(
         &self,
         rig: &Rig,
@@ -64,7 +64,7 @@ impl Scene {
     /// skeleton and the fold check ([`Rig::deform`], the one deformation path).
     ///
     /// # Errors
-    /// [`DeformError::Target`] for a target that cannot be sampled.
+    /// [`DeformError::Curve`] for a target that cannot be sampled.
     pub fn deform(&self, rig: &Rig, params: &FrameParams) -> Result<Deformed, DeformError> {
         let twist_rad = params.twist_degrees.to_radians();
         rig.deform(&params.resolved, &|a| twist_rad * a, params.stretch)

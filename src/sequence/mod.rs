@@ -725,9 +725,7 @@ impl Prepared {
         {
             return Err(SequenceError::Deform {
                 frame: k,
-                error: DeformError::Target(format!(
-                    "vertex {v} gets a non-finite position (is a target parameter too large?)"
-                )),
+                error: DeformError::NonFiniteVertex(v),
             });
         }
         if let Some(slit) = &self.slit {
@@ -1080,9 +1078,7 @@ impl Prepared {
             } else {
                 Err(SequenceError::Deform {
                     frame: k,
-                    error: DeformError::Target(
-                        "the target curve is not finite there (is a parameter too large?)".into(),
-                    ),
+                    error: crate::curve::target::CurveError::NotFiniteThere.into(),
                 })
             }
         })
