@@ -118,14 +118,19 @@ fn parses_the_examples() {
 #[test]
 fn rejects_bad_geodesics_with_a_clear_message() {
     for bad in ["1.5", "-0.1", "1.0000001"] {
-        let e =
-            Target::parse(&format!("Geodesic(from: Source, to: Line(), t: {bad})")).unwrap_err();
+        let e = Target::parse(&format!("Geodesic(from: Source, to: Line(), t: {bad})"))
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("t must be a number in [0, 1]"), "{e}");
         assert!(e.contains(bad), "{e}");
     }
-    let e = Target::parse("Geodesic(from: Source, to: Arc(radius: -2.0), t: 0.5)").unwrap_err();
+    let e = Target::parse("Geodesic(from: Source, to: Arc(radius: -2.0), t: 0.5)")
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("Geodesic 'to'") && e.contains("radius"), "{e}");
-    let e = Target::parse("Geodesic(from: Helx(radius: 1.0), to: Line(), t: 0.5)").unwrap_err();
+    let e = Target::parse("Geodesic(from: Helx(radius: 1.0), to: Line(), t: 0.5)")
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("Helx"), "{e}");
     assert!(Target::parse("Geodesic(from: Source, to: Line(), t: 0.5, bogus: 1)").is_err());
     assert!(Target::parse("Geodesic(from: Source, to: Line(), t: 0.5, method: Linear)").is_err());

@@ -17,6 +17,6 @@ fuzz_target!(|data: &[u8]| {
             }
             f.check_reads(&sandbox);
         }
-        Err(e) => tubemorph_fuzz::check_message(&e),
+        Err(e) => tubemorph_fuzz::check_message(&e.to_string()),
     }
 });

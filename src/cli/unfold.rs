@@ -17,7 +17,6 @@ use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
-use tubemorph::curve::Target;
 use tubemorph::deform::unfold::{unfold_positions, Slit, SlitChoice};
 use tubemorph::deform::{Rig, RigSettings};
 use tubemorph::mesh::{intersect, write_surface, Surface};
@@ -123,9 +122,7 @@ pub fn run(args: &UnfoldArgs, sandbox: &Sandbox) -> anyhow::Result<ExitCode> {
         .with_context(|| format!("building the rig of {}", args.mesh.display()))?;
     warn_sections(&args.mesh, &rig.skeleton);
     stages.push(("rig".into(), ms(t)));
-    let line = Target::parse("Line()")
-        .and_then(|l| l.load_files(Path::new(".")))
-        .map_err(anyhow::Error::msg)?;
+    let line = tubemorph::curve::target::ResolvedTarget::Line;
     let t = Instant::now();
     let mut straight = rig.deform(&line, &|_| 0.0, 1.0)?;
     stages.push(("straighten".into(), ms(t)));

@@ -290,113 +290,145 @@ pub struct CanonicalCurve {
     pub start_normal: Vector3<f64>,
 }
 
+/// A target that cannot be used, with the parameter, index or end it is about.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum TargetError {
+    /// The RON text does not parse (`input` and `message` are short, escaped excerpts).
+    #[error("error parsing target '{input}': {message} at column {column} (expected e.g. Line(), Arc(radius: 4.0), Helix(radius: 2.0, pitch: 3.0), Sine(amplitude: 1.0, wavelength: 6.0), Spline(points: [(0,0,0), (1,1,0), (2,0,0)]), Polyline(file: \"curve.txt\"), Source, Geodesic(from: Source, to: Line(), t: 0.5), Morph(from: Source, to: Line(), amount: 0.5), Path(through: [Source, Line(), Arc(radius: 4.0)], t: 1.5))")]
+    Parse {
+        input: String,
+        message: String,
+        column: usize,
+    },
+    /// A parameter that is not finite or beyond ±1e12.
+    #[error("target parameter {name} must be a finite number within ±1e12, got {}", crate::limits::num(*value))]
+    NotFinite { name: &'static str, value: f64 },
+    /// A size below 1e-12.
+    #[error("target parameter {name} must be at least 1e-12, got {}", crate::limits::num(*value))]
+    TooSmall { name: &'static str, value: f64 },
+    /// A `Geodesic` t or `Morph` amount outside [0, 1].
+    #[error("{of} {} must be a number in [0, 1] (0 is 'from', 1 is 'to'), got {value}", if *of == "Geodesic" { "parameter t" } else { "amount" })]
+    Fraction { of: &'static str, value: f64 },
+    /// A `Path` t outside [0, n − 1].
+    #[error("Path t must be a number in [0, {last}] (0 is the first target, {last} the last), got {value}")]
+    PathT { value: f64, last: f64 },
+    /// A `Path` through fewer than two targets.
+    #[error("Path needs at least 2 targets to go through, got {0}")]
+    PathTargets(usize),
+    /// A `Spline` of fewer than two points.
+    #[error("Spline needs at least 2 points, got {0}")]
+    SplinePoints(usize),
+    /// A `Spline` point that is not finite or beyond ±1e12.
+    #[error("Spline point {0} must be finite, within ±1e12")]
+    SplinePoint(usize),
+    /// A `Morph` or `Path` end that is itself a `Geodesic`, `Morph` or `Path` (`end` from 1).
+    #[error("{of} end {end} must be a plain target (Line, Arc, Helix, Sine, Spline, Polyline or Source), not a Geodesic, Morph or Path")]
+    NotPlainEnd { of: &'static str, end: usize },
+    /// What is wrong with one end (`end` from 1; a `Geodesic`'s 1 = 'from', 2 = 'to').
+    #[error("{}: {error}", end_name(of, *end))]
+    End {
+        of: &'static str,
+        end: usize,
+        error: Box<TargetError>,
+    },
+}
+
+fn end_name(of: &str, end: usize) -> String {
+    match (of, end) {
+        ("Geodesic", 1) => "Geodesic 'from'".into(),
+        ("Geodesic", _) => "Geodesic 'to'".into(),
+        _ => format!("{of} end {end}"),
+    }
+}
+
 impl Target {
     /// Parse a RON value such as `Helix(radius: 2.0, pitch: 3.0)`; the bare names `Line` and `Source()` are accepted too.
     ///
     /// # Errors
-    /// A message repeating the input and what RON found wrong.
-    pub fn parse(text: &str) -> Result<Target, String> {
+    /// [`TargetError::Parse`] repeating the input and what RON found wrong,
+    /// or what [`Target::validate`] finds.
+    pub fn parse(text: &str) -> Result<Target, TargetError> {
         let trimmed = text.trim();
         let normalized = match trimmed {
             "Line" => "Line()",
             "Source()" => "Source",
             other => other,
         };
-        let target: Target = ron::from_str(normalized).map_err(|e| {
-            format!(
-                "error parsing target '{}': {} at column {} (expected e.g. Line(), Arc(radius: 4.0), Helix(radius: 2.0, pitch: 3.0), Sine(amplitude: 1.0, wavelength: 6.0), Spline(points: [(0,0,0), (1,1,0), (2,0,0)]), Polyline(file: \"curve.txt\"), Source, Geodesic(from: Source, to: Line(), t: 0.5), Morph(from: Source, to: Line(), amount: 0.5), Path(through: [Source, Line(), Arc(radius: 4.0)], t: 1.5))",
-                crate::error::excerpt(text, 80),
-                crate::error::excerpt(&e.code.to_string(), 120),
-                e.span.start.col
-            )
+        let target: Target = ron::from_str(normalized).map_err(|e| TargetError::Parse {
+            input: crate::error::excerpt(text, 80),
+            message: crate::error::excerpt(&e.code.to_string(), 120),
+            column: e.span.start.col,
         })?;
         target.validate()?;
         Ok(target)
     }
 
-    /// Check the parameters: finite, radii and wavelengths positive, enough spline points.
+    /// Check the parameters: finite, radii and wavelengths positive, enough
+    /// spline points, fractions in range, `Morph` and `Path` ends plain.
     ///
     /// # Errors
-    /// A message naming the parameter.
-    pub fn validate(&self) -> Result<(), String> {
+    /// The [`TargetError`] naming the parameter (and end).
+    pub fn validate(&self) -> Result<(), TargetError> {
         // Beyond ±1e12 (or below 1e-12 for a size) the sampled curves lose
         // all precision (a sine of amplitude 1e300 overflows).
         const MAX: f64 = 1e12;
-        let num = crate::limits::num;
-        let finite = |name: &str, v: f64| {
-            if v.is_finite() && v.abs() <= MAX {
+        let finite = |name: &'static str, value: f64| {
+            if value.is_finite() && value.abs() <= MAX {
                 Ok(())
             } else {
-                Err(format!(
-                    "target parameter {name} must be a finite number within ±1e12, got {}",
-                    num(v)
-                ))
+                Err(TargetError::NotFinite { name, value })
             }
         };
-        let positive = |name: &str, v: f64| {
-            finite(name, v)?;
-            if v >= 1e-12 {
+        let positive = |name: &'static str, value: f64| {
+            finite(name, value)?;
+            if value >= 1e-12 {
                 Ok(())
             } else {
-                Err(format!(
-                    "target parameter {name} must be at least 1e-12, got {}",
-                    num(v)
-                ))
+                Err(TargetError::TooSmall { name, value })
             }
         };
-        let plain_ends = |what: &str, ends: &[&Target]| -> Result<(), String> {
+        let ends = |of: &'static str, ends: &[&Target], plain: bool| -> Result<(), TargetError> {
             for (i, e) in ends.iter().enumerate() {
-                if !e.is_plain() {
-                    return Err(format!(
-                        "{what} end {} must be a plain target (Line, Arc, Helix, Sine, Spline, Polyline or Source), not a Geodesic, Morph or Path",
-                        i + 1
-                    ));
+                if plain && !e.is_plain() {
+                    return Err(TargetError::NotPlainEnd { of, end: i + 1 });
                 }
-                e.validate()
-                    .map_err(|err| format!("{what} end {}: {err}", i + 1))?;
+                e.validate().map_err(|error| TargetError::End {
+                    of,
+                    end: i + 1,
+                    error: Box::new(error),
+                })?;
             }
             Ok(())
+        };
+        let fraction = |of: &'static str, value: f64| {
+            if (0.0..=1.0).contains(&value) {
+                Ok(())
+            } else {
+                Err(TargetError::Fraction { of, value })
+            }
         };
         match self {
             Target::Line() | Target::Source | Target::Polyline { .. } => Ok(()),
             Target::Morph { from, to, amount } => {
-                plain_ends("Morph", &[from, to])?;
-                if (0.0..=1.0).contains(amount) {
-                    Ok(())
-                } else {
-                    Err(format!(
-                        "Morph amount must be a number in [0, 1] (0 is 'from', 1 is 'to'), got {amount}"
-                    ))
-                }
+                ends("Morph", &[from, to], true)?;
+                fraction("Morph", *amount)
             }
             Target::Path { through, t, .. } => {
                 if through.len() < 2 {
-                    return Err(format!(
-                        "Path needs at least 2 targets to go through, got {}",
-                        through.len()
-                    ));
+                    return Err(TargetError::PathTargets(through.len()));
                 }
-                plain_ends("Path", &through.iter().collect::<Vec<_>>())?;
-                let n = (through.len() - 1) as f64;
-                if (0.0..=n).contains(t) {
+                ends("Path", &through.iter().collect::<Vec<_>>(), true)?;
+                let last = (through.len() - 1) as f64;
+                if (0.0..=last).contains(t) {
                     Ok(())
                 } else {
-                    Err(format!(
-                        "Path t must be a number in [0, {n}] (0 is the first target, {n} the last), got {t}"
-                    ))
+                    Err(TargetError::PathT { value: *t, last })
                 }
             }
             Target::Geodesic { from, to, t, .. } => {
-                from.validate()
-                    .map_err(|e| format!("Geodesic 'from': {e}"))?;
-                to.validate().map_err(|e| format!("Geodesic 'to': {e}"))?;
-                if (0.0..=1.0).contains(t) {
-                    Ok(())
-                } else {
-                    Err(format!(
-                        "Geodesic parameter t must be a number in [0, 1] (0 is 'from', 1 is 'to'), got {t}"
-                    ))
-                }
+                ends("Geodesic", &[from, to], false)?;
+                fraction("Geodesic", *t)
             }
             Target::Arc { radius } => positive("radius", *radius),
             Target::Helix { radius, pitch } => {
@@ -412,20 +444,16 @@ impl Target {
             }
             Target::Spline { points } => {
                 if points.len() < 2 {
-                    return Err(format!(
-                        "Spline needs at least 2 points, got {}",
-                        points.len()
-                    ));
+                    return Err(TargetError::SplinePoints(points.len()));
                 }
-                for (i, p) in points.iter().enumerate() {
-                    if ![p.0, p.1, p.2]
+                match points.iter().position(|p| {
+                    ![p.0, p.1, p.2]
                         .iter()
                         .all(|c| c.is_finite() && c.abs() <= MAX)
-                    {
-                        return Err(format!("Spline point {i} must be finite, within ±1e12"));
-                    }
+                }) {
+                    Some(i) => Err(TargetError::SplinePoint(i)),
+                    None => Ok(()),
                 }
-                Ok(())
             }
         }
     }
@@ -955,11 +983,31 @@ mod tests {
 
     #[test]
     fn rejects_bad_targets_with_the_input_in_the_message() {
-        let e = Target::parse("Helx(radius: 2.0)").unwrap_err();
+        let e = Target::parse("Helx(radius: 2.0)").unwrap_err().to_string();
         assert!(e.contains("Helx"), "{e}");
-        assert!(Target::parse("Arc(radius: -1.0)")
-            .unwrap_err()
-            .contains("radius"));
+        // The error carries the parameter and its value.
+        let e = Target::parse("Arc(radius: -1.0)").unwrap_err();
+        assert_eq!(
+            e,
+            TargetError::TooSmall {
+                name: "radius",
+                value: -1.0
+            }
+        );
+        assert!(e.to_string().contains("radius"));
+        let e =
+            Target::parse("Morph(from: Line(), to: Arc(radius: 0.0), amount: 0.5)").unwrap_err();
+        assert!(
+            matches!(
+                &e,
+                TargetError::End { of: "Morph", end: 2, error } if matches!(**error, TargetError::TooSmall { name: "radius", .. })
+            ),
+            "{e:?}"
+        );
+        assert_eq!(
+            e.to_string(),
+            "Morph end 2: target parameter radius must be at least 1e-12, got 0"
+        );
         assert!(Target::parse("Arc(radius: 1.0, bogus: 2)").is_err());
     }
 
@@ -1065,12 +1113,15 @@ mod tests {
                 if **from == ResolvedTarget::Source
                     && matches!(**to, ResolvedTarget::Helix { .. })
         ));
-        let e = Target::parse("Geodesic(from: Source, to: Line(), t: 2.0)").unwrap_err();
+        let e = Target::parse("Geodesic(from: Source, to: Line(), t: 2.0)")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("[0, 1]") && e.contains('2'), "{e}");
         let e = Target::parse(
             "Geodesic(from: Sine(amplitude: 1.0, wavelength: 0.0), to: Line(), t: 0.5)",
         )
-        .unwrap_err();
+        .unwrap_err()
+        .to_string();
         assert!(e.contains("'from'") && e.contains("wavelength"), "{e}");
         // A Polyline end is read relative to the base directory like any other.
         let dir = tempfile::tempdir().unwrap();

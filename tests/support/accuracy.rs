@@ -324,8 +324,8 @@ pub fn measure(case: &Case, sections: Option<usize>) -> Result<Measure, String> 
     let rig = Rig::build(&tube.mesh, &settings).map_err(|e| e.to_string())?;
     let rig_ms = t0.elapsed().as_secs_f64() * 1e3;
     let target = Target::parse(case.target)
-        .and_then(|t| t.load_files(std::path::Path::new(".")))
-        .map_err(|e| e.to_string())?;
+        .map_err(|e| e.to_string())?
+        .load_files(std::path::Path::new("."))?;
     let twist = case.twist_deg.to_radians();
     let mut out = rig
         .deform(&target, &|a| twist * a, 1.0)
