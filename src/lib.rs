@@ -21,7 +21,9 @@
 //! reads RON scenes with keyframed parameters; `output` writes glTF, PC2, EXR
 //! and PNG; `render` is a CPU rasterizer that knows nothing about skeletons.
 //! `sandbox` reads the files inputs name (only inside their own folders,
-//! only regular files, size-capped) and `limits` holds every size limit.
+//! only regular files, size-capped), `limits` holds every size limit, and
+//! `util` the few helpers every layer shares (message text, timings,
+//! SplitMix64).
 
 pub mod curve;
 pub mod deform;
@@ -34,5 +36,6 @@ pub mod sandbox;
 pub mod scene;
 pub mod sequence;
 pub mod skeleton;
+pub mod util;
 
 pub use error::Error;

@@ -80,10 +80,10 @@ impl FileId {
 pub enum ReadError {
     /// The file exists (or is named) but tubemorph will not read it: outside
     /// the allowed folders, not a regular file, too large, a bad URI.
-    #[error("{}: {reason}", crate::error::printable(&path.display().to_string()))]
+    #[error("{}: {reason}", crate::util::text::printable(&path.display().to_string()))]
     Refused { path: PathBuf, reason: String },
     /// The operating system's error (not found, permission denied, …).
-    #[error("{}: {error}", crate::error::printable(&path.display().to_string()))]
+    #[error("{}: {error}", crate::util::text::printable(&path.display().to_string()))]
     Io {
         path: PathBuf,
         error: std::io::Error,
@@ -191,7 +191,7 @@ impl Sandbox {
             format!(
                 "refused: {how} to a file outside {} (files may only name files in their own \
                  folder and below; pass --allow-path DIR to allow another folder)",
-                crate::error::printable(&base.display().to_string())
+                crate::util::text::printable(&base.display().to_string())
             ),
         ))
     }
@@ -290,7 +290,7 @@ impl Sandbox {
         uri: &str,
         max: u64,
     ) -> Result<Vec<u8>, ReadError> {
-        let shown = crate::error::excerpt(uri, 48);
+        let shown = crate::util::text::excerpt(uri, 48);
         let refuse = |reason: String| ReadError::refused(gltf_file, reason);
         if let Some(rest) = uri.strip_prefix("data:") {
             let Some((header, payload)) = rest.split_once(',') else {
@@ -319,7 +319,7 @@ impl Sandbox {
             } else {
                 format!(
                     "URI scheme `{}` is not supported (only relative paths and data: URIs)",
-                    crate::error::excerpt(scheme, 16)
+                    crate::util::text::excerpt(scheme, 16)
                 )
             };
             return Err(refuse(format!("URI `{shown}`: {why}")));
@@ -333,7 +333,7 @@ impl Sandbox {
             ReadError::Refused { reason, .. } => refuse(format!("URI `{shown}`: {reason}")),
             ReadError::Io { path, error } => refuse(format!(
                 "URI `{shown}`: {}: {error}",
-                crate::error::printable(&path.display().to_string())
+                crate::util::text::printable(&path.display().to_string())
             )),
         })?;
         self.read(&path, max)

@@ -338,14 +338,14 @@ fn write_page(
         // Never a frame file of either folder.
         eprintln!(
             "tubemorph: warning: check: --html {}: the page's name must end in .html; not written",
-            tubemorph::error::printable(&path.display().to_string())
+            tubemorph::util::text::printable(&path.display().to_string())
         );
         return;
     }
     if let Err(e) = tubemorph::output::atomic::write_atomic(&path, page.as_bytes()) {
         eprintln!(
             "tubemorph: warning: check: {}: {e}",
-            tubemorph::error::printable(&path.display().to_string())
+            tubemorph::util::text::printable(&path.display().to_string())
         );
     }
 }
@@ -485,10 +485,10 @@ pub fn run(args: &CheckArgs, sandbox: &Sandbox) -> anyhow::Result<ExitCode> {
     let _ = writeln!(
         text,
         "checking {} against {} ({} frames; geometry from {}; tol {:e} × bbox diagonal, PSNR ≥ {} dB, ≤ {} % pixels off by > {})",
-        tubemorph::error::printable(&args.dir.display().to_string()),
-        tubemorph::error::printable(&args.against.display().to_string()),
+        tubemorph::util::text::printable(&args.dir.display().to_string()),
+        tubemorph::util::text::printable(&args.against.display().to_string()),
         frames.len(),
-        tubemorph::error::printable(
+        tubemorph::util::text::printable(
             &golden
                 .as_ref()
                 .map_or_else(|| "nothing".into(), Source::describe)
@@ -512,7 +512,7 @@ pub fn run(args: &CheckArgs, sandbox: &Sandbox) -> anyhow::Result<ExitCode> {
             bad.push(r.frame);
             format!(
                 "REGRESSED: {}",
-                tubemorph::error::printable(&r.problems.join("; "))
+                tubemorph::util::text::printable(&r.problems.join("; "))
             )
         };
         let _ = writeln!(

@@ -16,6 +16,7 @@ use tubemorph::curve::Target;
 use tubemorph::deform::{Rig, RigSettings};
 use tubemorph::mesh::{write_surface, Surface};
 use tubemorph::sandbox::Sandbox;
+use tubemorph::util::timing::ms;
 
 #[derive(clap::Args, Debug)]
 pub struct DeformArgs {
@@ -66,7 +67,7 @@ pub fn run(args: &DeformArgs, sandbox: &Sandbox) -> anyhow::Result<ExitCode> {
     let t = Instant::now();
     let (mut loaded, mesh_report, weld) =
         load_with_warnings(&args.mesh, args.skeleton.weld_tolerance, sandbox)?;
-    let load_ms = t.elapsed().as_secs_f64() * 1e3;
+    let load_ms = ms(t);
     check_outputs(
         sandbox,
         &[
@@ -78,15 +79,15 @@ pub fn run(args: &DeformArgs, sandbox: &Sandbox) -> anyhow::Result<ExitCode> {
     let rig = Rig::from_weld(weld, &settings, t)
         .with_context(|| format!("building the rig of {}", args.mesh.display()))?;
     warn_sections(&args.mesh, &rig.skeleton);
-    let rig_ms = t.elapsed().as_secs_f64() * 1e3;
+    let rig_ms = ms(t);
     let twist_rad = args.twist.to_radians();
     let twist = move |a: f64| twist_rad * a;
     let t = Instant::now();
     let mut frame = rig.deform(&target, &twist, args.stretch)?;
-    let frame_ms = t.elapsed().as_secs_f64() * 1e3;
+    let frame_ms = ms(t);
     let t = Instant::now();
     rig.audit(&mut frame);
-    let audit_ms = t.elapsed().as_secs_f64() * 1e3;
+    let audit_ms = ms(t);
     let new_intersections = frame.safety.new_crossing_faces.unwrap_or(0);
     let refused = frame.safety.refused();
     if frame.safety.non_finite_vertices > 0 {
@@ -102,7 +103,7 @@ pub fn run(args: &DeformArgs, sandbox: &Sandbox) -> anyhow::Result<ExitCode> {
         let t = Instant::now();
         let surface = Surface::welded(rig.weld(), std::mem::take(&mut loaded.attributes));
         write_surface(&args.out, &surface, &frame.positions)?;
-        write_ms = t.elapsed().as_secs_f64() * 1e3;
+        write_ms = ms(t);
     }
     if let Some(path) = &args.report {
         let mut report = skeleton_report(&mesh_report, &rig.skeleton);
@@ -157,7 +158,7 @@ pub fn run(args: &DeformArgs, sandbox: &Sandbox) -> anyhow::Result<ExitCode> {
         stages.push(("frame".into(), frame_ms));
         stages.push(("self_intersection_audit".into(), audit_ms));
         stages.push(("write".into(), write_ms));
-        stages.push(("total".into(), t_all.elapsed().as_secs_f64() * 1e3));
+        stages.push(("total".into(), ms(t_all)));
         report.insert("timings_ms".into(), timings(&stages));
         write_report(path, &Value::Object(report))?;
     }

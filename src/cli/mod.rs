@@ -14,8 +14,8 @@ pub mod unfold;
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use std::path::PathBuf;
 use std::process::ExitCode;
-use tubemorph::error::printable;
 use tubemorph::sandbox::Sandbox;
+use tubemorph::util::text::printable;
 
 #[derive(Parser, Debug)]
 #[command(
@@ -121,7 +121,7 @@ pub fn main() -> ExitCode {
             .map_or_else(String::new, |l| format!(" at {}:{}", l.file(), l.line()));
         say(&format!(
             "internal error{at}: {} (a bug in tubemorph: please report it with the input)",
-            tubemorph::error::excerpt(&msg, 200)
+            tubemorph::util::text::excerpt(&msg, 200)
         ));
     }));
     if let Err(e) = tubemorph::output::atomic::install_signal_cleanup() {

@@ -88,7 +88,7 @@ pub fn load_with_warnings(
     let loaded = load_mesh_in(path, sandbox)?;
     let weld = Weld::new(&loaded.mesh, weld_tolerance);
     let report = analyze_welded(&weld);
-    let name = tubemorph::error::printable(&path.display().to_string());
+    let name = tubemorph::util::text::printable(&path.display().to_string());
     for note in &loaded.notes {
         super::note(&format!("{name}: {note}"));
     }

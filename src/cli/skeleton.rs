@@ -15,6 +15,7 @@ use std::time::Instant;
 use tubemorph::output::gltf::{skeleton_glb_bytes, DebugPolyline};
 use tubemorph::sandbox::Sandbox;
 use tubemorph::skeleton::{extract_skeleton_of_welded, Skeleton};
+use tubemorph::util::timing::ms;
 
 #[derive(clap::Args, Debug)]
 pub struct SkeletonArgs {
@@ -68,7 +69,7 @@ pub fn run(args: &SkeletonArgs, sandbox: &Sandbox) -> anyhow::Result<ExitCode> {
     let settings = args.skeleton.settings(sandbox)?;
     let (loaded, mesh_report, weld) =
         load_with_warnings(&args.mesh, args.skeleton.weld_tolerance, sandbox)?;
-    let load_ms = t.elapsed().as_secs_f64() * 1e3;
+    let load_ms = ms(t);
     check_outputs(
         sandbox,
         &[
@@ -88,7 +89,7 @@ pub fn run(args: &SkeletonArgs, sandbox: &Sandbox) -> anyhow::Result<ExitCode> {
     );
     tubemorph::output::atomic::write_atomic(&args.out, &bytes)
         .with_context(|| format!("writing {}", args.out.display()))?;
-    let write_ms = t.elapsed().as_secs_f64() * 1e3;
+    let write_ms = ms(t);
     if let Some(path) = &args.report {
         let mut report = skeleton_report(&mesh_report, &skeleton);
         let mut stages = vec![("load".to_string(), load_ms)];
@@ -110,7 +111,7 @@ pub fn run(args: &SkeletonArgs, sandbox: &Sandbox) -> anyhow::Result<ExitCode> {
                 .map_or(0.0, |x| x.1),
         ));
         stages.push(("write".into(), write_ms));
-        stages.push(("total".into(), t_all.elapsed().as_secs_f64() * 1e3));
+        stages.push(("total".into(), ms(t_all)));
         report.insert("timings_ms".into(), timings(&stages));
         write_report(path, &Value::Object(report))?;
     }

@@ -23,6 +23,7 @@ use tubemorph::deform::{Rig, RigSettings};
 use tubemorph::mesh::{intersect, write_surface, Surface};
 use tubemorph::render::{self, Camera, ColorMode, RenderSettings};
 use tubemorph::sandbox::Sandbox;
+use tubemorph::util::timing::ms;
 
 /// How to choose the slit line when no angle is given.
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
@@ -64,10 +65,6 @@ pub struct UnfoldArgs {
     pub allow_folding: bool,
     #[command(flatten)]
     pub skeleton: SkeletonOpts,
-}
-
-fn ms(t: Instant) -> f64 {
-    t.elapsed().as_secs_f64() * 1e3
 }
 
 pub fn run(args: &UnfoldArgs, sandbox: &Sandbox) -> anyhow::Result<ExitCode> {

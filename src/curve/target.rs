@@ -106,8 +106,8 @@ impl Target {
         let target: Target = ron::from_str(normalized).map_err(|e| {
             format!(
                 "error parsing target '{}': {} at column {} (expected e.g. Line(), Arc(radius: 4.0), Helix(radius: 2.0, pitch: 3.0), Sine(amplitude: 1.0, wavelength: 6.0), Spline(points: [(0,0,0), (1,1,0), (2,0,0)]), Polyline(file: \"curve.txt\"), Source, Geodesic(from: Source, to: Line(), t: 0.5))",
-                crate::error::excerpt(text, 80),
-                crate::error::excerpt(&e.code.to_string(), 120),
+                crate::util::text::excerpt(text, 80),
+                crate::util::text::excerpt(&e.code.to_string(), 120),
                 e.span.start.col
             )
         })?;
@@ -217,7 +217,7 @@ impl Target {
                 if points.len() < 2 {
                     return Err(format!(
                         "{}: a polyline needs at least 2 points, found {}",
-                        crate::error::printable(&path.display().to_string()),
+                        crate::util::text::printable(&path.display().to_string()),
                         points.len()
                     ));
                 }
@@ -576,7 +576,7 @@ pub fn read_polyline_file_in(
 /// A message naming the file and line.
 pub fn parse_polyline(text: &str, path: &Path) -> Result<Vec<Point3<f64>>, String> {
     use crate::limits::MAX_POLYLINE_POINTS;
-    let shown = crate::error::printable(&path.display().to_string());
+    let shown = crate::util::text::printable(&path.display().to_string());
     let mut points = Vec::new();
     for (lineno, line) in text.lines().enumerate() {
         let line = line.split('#').next().unwrap_or("").trim();

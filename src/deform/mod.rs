@@ -32,6 +32,7 @@ use crate::mesh::{intersect, operators, topology, TriMesh};
 use crate::skeleton::{
     extract_skeleton_of_welded, weld_settings, Skeleton, SkeletonError, SkeletonSettings,
 };
+use crate::util::timing::ms;
 use bilaplacian::RegionSystem;
 use fixed::FixedVertex;
 use kabsch::{fit_rigid, Rigid};
@@ -138,10 +139,6 @@ pub struct Deformed {
     pub frames: Vec<Frame>,
     /// RCC on the deformed skeleton.
     pub safety: Safety,
-}
-
-fn ms(t: Instant) -> f64 {
-    t.elapsed().as_secs_f64() * 1e3
 }
 
 impl Rig {

@@ -34,9 +34,9 @@ use super::attributes::Attributes;
 use super::io_attributes::{GltfAttributes, ObjAttributes, PlyLayout};
 use super::surface::Surface;
 use super::{MeshError, TriMesh};
-use crate::error::excerpt;
 use crate::limits::{self, MAX_TRIANGLES, MAX_VERTICES};
 use crate::sandbox::Sandbox;
+use crate::util::text::excerpt;
 use nalgebra::{Matrix4, Point3};
 use std::path::{Path, PathBuf};
 
@@ -1462,7 +1462,7 @@ impl crate::sandbox::ReadError {
             crate::sandbox::ReadError::Refused { reason, .. } => reason,
             crate::sandbox::ReadError::Io { path: p, error } => format!(
                 "{}: {error}",
-                crate::error::printable(&p.display().to_string())
+                crate::util::text::printable(&p.display().to_string())
             ),
         };
         MeshError::Refused {
@@ -1531,7 +1531,7 @@ fn gltf_materials(
             crate::sandbox::ReadError::Refused { reason, .. } => reason,
             crate::sandbox::ReadError::Io { path, error } => format!(
                 "{}: {error}",
-                crate::error::printable(&path.display().to_string())
+                crate::util::text::printable(&path.display().to_string())
             ),
         })?;
         spend(bytes.len())?;

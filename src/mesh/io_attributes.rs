@@ -52,7 +52,7 @@ impl ObjAttributes {
             match tokens.next() {
                 Some(t) => {
                     *c = t.parse().map_err(|_| {
-                        format!("`{}` is not a number", crate::error::excerpt(t, 24))
+                        format!("`{}` is not a number", crate::util::text::excerpt(t, 24))
                     })?
                 }
                 None if k == 1 => {} // `vt u`: v defaults to 0
@@ -74,7 +74,7 @@ impl ObjAttributes {
         let index: i64 = vt.parse().map_err(|_| {
             format!(
                 "`{}` has a bad texture coordinate reference",
-                crate::error::excerpt(token, 24)
+                crate::util::text::excerpt(token, 24)
             )
         })?;
         let defined = self.vt.len() as i64;
@@ -90,7 +90,7 @@ impl ObjAttributes {
         if resolved >= u32::MAX as i64 {
             return Err(format!(
                 "`{}`: texture coordinate index too large",
-                crate::error::excerpt(token, 24)
+                crate::util::text::excerpt(token, 24)
             ));
         }
         if self.bad.is_none() && resolved >= defined {

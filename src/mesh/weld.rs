@@ -63,6 +63,7 @@
 //! ```
 
 use super::TriMesh;
+use crate::util::splitmix;
 use nalgebra::{Point3, Vector3};
 use std::collections::HashMap;
 
@@ -511,16 +512,13 @@ pub(crate) struct BitsHasher(u64);
 impl std::hash::BuildHasher for BitsHasher {
     type Hasher = BitsHasher;
     fn build_hasher(&self) -> BitsHasher {
-        BitsHasher(0x9e37_79b9_7f4a_7c15)
+        BitsHasher(splitmix::GAMMA)
     }
 }
 
 impl std::hash::Hasher for BitsHasher {
     fn finish(&self) -> u64 {
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
+        splitmix::mix(self.0)
     }
     fn write(&mut self, bytes: &[u8]) {
         let mut chunks = bytes.chunks_exact(4);
@@ -532,7 +530,7 @@ impl std::hash::Hasher for BitsHasher {
         }
     }
     fn write_u32(&mut self, x: u32) {
-        self.0 = (self.0.rotate_left(23) ^ x as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15);
+        self.0 = (self.0.rotate_left(23) ^ x as u64).wrapping_mul(splitmix::GAMMA);
     }
     fn write_u64(&mut self, x: u64) {
         self.write_u32(x as u32);

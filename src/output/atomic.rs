@@ -356,7 +356,7 @@ pub fn check_outputs(
     inputs: &[(FileId, PathBuf)],
     outputs: &[(&str, &Path)],
 ) -> Result<(), String> {
-    let shown = |p: &Path| crate::error::printable(&p.display().to_string());
+    let shown = |p: &Path| crate::util::text::printable(&p.display().to_string());
     let mut seen: Vec<(&str, &Path, Option<FileId>, PathBuf)> = Vec::new();
     for &(label, path) in outputs {
         check_destination(path).map_err(|e| format!("{label} {}: {e}", shown(path)))?;

@@ -403,7 +403,7 @@ pub fn decode_rgba8(path: &Path, bytes: &[u8], exr: bool) -> Result<(u32, u32, V
             format!(
                 "{}: {}",
                 path.display(),
-                crate::error::excerpt(&e.to_string(), 160)
+                crate::util::text::excerpt(&e.to_string(), 160)
             )
         };
         let meta = exr::meta::MetaData::read_from_buffered(std::io::Cursor::new(bytes), false)
@@ -456,7 +456,7 @@ pub fn decode_rgba8(path: &Path, bytes: &[u8], exr: bool) -> Result<(u32, u32, V
         format!(
             "{}: {}",
             path.display(),
-            crate::error::excerpt(&e.to_string(), 160)
+            crate::util::text::excerpt(&e.to_string(), 160)
         )
     };
     let mut limits = image::Limits::default();

@@ -33,12 +33,7 @@ pub fn mean_curvature(positions: &[Point3<f64>], triangles: &[[u32; 3]]) -> Vec<
     // manifold fan, the targets of a vertex's outgoing half-edges and the
     // sources of its incoming ones are the same set. Compare hashed sums.
     let mut ring = vec![0u64; n];
-    let hash = |v: u32| -> u64 {
-        let mut x = u64::from(v).wrapping_add(0x9E37_79B9_7F4A_7C15);
-        x = (x ^ (x >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        x = (x ^ (x >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        x ^ (x >> 31)
-    };
+    let hash = |v: u32| crate::util::splitmix::hash(u64::from(v));
     for t in triangles {
         let p = t.map(|i| positions[i as usize]);
         let face = (p[1] - p[0]).cross(&(p[2] - p[0]));

@@ -386,7 +386,7 @@ impl Scene {
             path: path.to_path_buf(),
             line: e.span.start.line,
             column: e.span.start.col,
-            message: crate::error::excerpt(&e.code.to_string(), 200),
+            message: crate::util::text::excerpt(&e.code.to_string(), 200),
         })?;
         if let Some((offset, name)) = raw::check_call_names(text) {
             return Err(at(
@@ -404,17 +404,17 @@ impl Scene {
                     {
                         format!(
                             "{what} '{}' not found (looked for {}; paths are relative to the scene file)",
-                            crate::error::excerpt(p, 80),
-                            crate::error::printable(&looked.display().to_string())
+                            crate::util::text::excerpt(p, 80),
+                            crate::util::text::printable(&looked.display().to_string())
                         )
                     }
                     crate::sandbox::ReadError::Io { error, .. } => format!(
                         "{what} '{}': {error}",
-                        crate::error::excerpt(p, 80)
+                        crate::util::text::excerpt(p, 80)
                     ),
                     crate::sandbox::ReadError::Refused { reason, .. } => format!(
                         "{what} '{}': {reason}",
-                        crate::error::excerpt(p, 80)
+                        crate::util::text::excerpt(p, 80)
                     ),
                 };
                 at(literal(p, fallback), message)

@@ -661,7 +661,7 @@ pub(crate) fn check_scene_name(n: &str) -> Result<(), String> {
     } else {
         Err(format!(
             "scene name '{}' must be 1–128 letters, digits, '_', '-' or '.', not starting with '.'",
-            crate::error::excerpt(n, 40)
+            crate::util::text::excerpt(n, 40)
         ))
     }
 }

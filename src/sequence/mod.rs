@@ -125,6 +125,7 @@ use crate::output::lock::{remove_stale_temporaries, FolderLock};
 use crate::render::{self, overlay::Polyline, RenderError};
 use crate::sandbox::FileId;
 use crate::scene::{FrameParams, Scene, SceneError};
+use crate::util::timing::ms_rounded as ms;
 use image::RgbaImage;
 use nalgebra::{Point3, Vector3};
 use rayon::prelude::*;
@@ -187,10 +188,6 @@ fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> SequenceError + '_ {
         path: path.to_path_buf(),
         error,
     }
-}
-
-fn ms(t: Instant) -> f64 {
-    (t.elapsed().as_secs_f64() * 1e6).round() / 1e3
 }
 
 /// A scene with its mesh loaded and its rig built: ready to render any frames.

@@ -28,6 +28,7 @@ pub use welded::{extract_skeleton, weld_settings};
 use crate::curve::frames::{any_perpendicular, rotation_minimizing_frames, Frame};
 use crate::curve::polyline;
 use crate::mesh::{topology, TriMesh};
+use crate::util::timing::ms;
 use nalgebra::{Point3, Vector3};
 use std::time::Instant;
 
@@ -151,10 +152,6 @@ impl Skeleton {
     pub fn length(&self) -> f64 {
         self.spacing * (self.centerline.len() - 1) as f64
     }
-}
-
-fn ms(t: Instant) -> f64 {
-    t.elapsed().as_secs_f64() * 1e3
 }
 
 /// The skeleton of the tube in `mesh` used as it is, without welding:

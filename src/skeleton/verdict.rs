@@ -227,7 +227,7 @@ pub fn check(mesh: &TriMesh, skeleton: &mut Skeleton) -> Result<(), SkeletonErro
     let t = std::time::Instant::now();
     skeleton.stats.recovered_sections = recover(mesh, skeleton);
     let mut a = assess(mesh, skeleton);
-    let ms = t.elapsed().as_secs_f64() * 1e3;
+    let ms = crate::util::timing::ms(t);
     let timings = &mut skeleton.stats.timings_ms;
     if let Some(total) = timings.iter_mut().find(|(k, _)| k == "total") {
         total.1 += ms;
