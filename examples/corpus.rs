@@ -83,7 +83,7 @@ fn main() {
                     "helix"
                 };
                 let _ = std::fs::create_dir_all("out/corpus");
-                tubemorph::mesh::write_mesh(
+                tubemorph::output::write_mesh(
                     Path::new(&format!("out/corpus/{stem}_{kind}.obj")),
                     &loaded.mesh,
                     &out.positions,

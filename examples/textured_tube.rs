@@ -5,7 +5,8 @@
 //!
 //! `cargo run --release --example textured_tube -- out/ci/textured_tube.glb`
 use tubemorph::mesh::exported::exported_tube;
-use tubemorph::mesh::{procedural, write_surface, Surface};
+use tubemorph::mesh::{procedural, Surface};
+use tubemorph::output::write_surface;
 
 fn main() {
     let path = std::env::args()

@@ -2,7 +2,8 @@
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
-use tubemorph::mesh::{load_mesh, procedural, write_mesh};
+use tubemorph::mesh::{load_mesh, procedural};
+use tubemorph::output::write_mesh;
 
 fn tubemorph(args: &[&str], dir: &Path) -> Output {
     Command::new(env!("CARGO_BIN_EXE_tubemorph"))

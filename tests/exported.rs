@@ -16,7 +16,8 @@ use tubemorph::deform::unfold::{unfold_positions, Slit, SlitChoice};
 use tubemorph::deform::{Rig, RigSettings};
 use tubemorph::mesh::attributes::{Attributes, ImageSource};
 use tubemorph::mesh::exported::{exported_tube, ExportedTube};
-use tubemorph::mesh::{intersect, load_mesh, procedural, write_surface, Surface, TriMesh};
+use tubemorph::mesh::{intersect, load_mesh, procedural, Surface, TriMesh};
+use tubemorph::output::write_surface;
 use tubemorph::skeleton::{extract_skeleton, SkeletonSettings};
 
 fn check_dir() -> PathBuf {
@@ -749,7 +750,7 @@ fn cli_dirty_obj_skeleton_and_weld_tolerance() {
     let dir = tempfile::tempdir().unwrap();
     let tube = procedural::arc_tube(1.0, 2.5, std::f64::consts::PI, 32, 160, false);
     let (d, _) = dirty(&tube.mesh);
-    tubemorph::mesh::write_mesh(&dir.path().join("dirty.obj"), &d, &d.positions).unwrap();
+    tubemorph::output::write_mesh(&dir.path().join("dirty.obj"), &d, &d.positions).unwrap();
     let o = tubemorph(
         &[
             "skeleton",
@@ -784,7 +785,8 @@ fn cli_dirty_obj_skeleton_and_weld_tolerance() {
     for k in 0..80 {
         e.mesh.positions[k * (around + 1) + around].x += 1e-7 * diag;
     }
-    tubemorph::mesh::write_mesh(&dir.path().join("torn.obj"), &e.mesh, &e.mesh.positions).unwrap();
+    tubemorph::output::write_mesh(&dir.path().join("torn.obj"), &e.mesh, &e.mesh.positions)
+        .unwrap();
     let o = tubemorph(&["skeleton", "torn.obj", "--out", "t.glb"], dir.path());
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     let err = stderr(&o);

@@ -5,7 +5,8 @@
 
 use nalgebra::Point3;
 use std::path::{Path, PathBuf};
-use tubemorph::mesh::{analyze, load_mesh, topology, write_mesh, LoadedMesh, MeshError, TriMesh};
+use tubemorph::mesh::{analyze, load_mesh, topology, LoadedMesh, MeshError, TriMesh};
+use tubemorph::output::write_mesh;
 
 const DATA: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data");
 

@@ -9,7 +9,8 @@ use std::sync::OnceLock;
 use tubemorph::curve::Target;
 use tubemorph::deform::unfold::{unfold_positions, Slit, SlitChoice};
 use tubemorph::deform::{Deformed, Rig, RigSettings};
-use tubemorph::mesh::{intersect, load_mesh, procedural, topology, write_mesh, TriMesh};
+use tubemorph::mesh::{intersect, load_mesh, procedural, topology, TriMesh};
+use tubemorph::output::write_mesh;
 
 /// A tube straightened onto `Line()`, with its slit.
 struct Opened {

@@ -14,7 +14,8 @@ use std::process::ExitCode;
 use std::time::Instant;
 use tubemorph::curve::Target;
 use tubemorph::deform::{Rig, RigSettings};
-use tubemorph::mesh::{write_surface, Surface};
+use tubemorph::mesh::Surface;
+use tubemorph::output::write_surface;
 use tubemorph::sandbox::Sandbox;
 use tubemorph::util::timing::ms;
 

@@ -6,8 +6,8 @@
 //! by the loaders in [`super::io`] (glTF `TEXCOORD_n`, `COLOR_0` and
 //! materials; OBJ `vt` and `v x y z r g b`; PLY `u v` / `s t` /
 //! `texture_u texture_v` and `red green blue [alpha]`) and written by
-//! [`super::io::write_surface`] and the glTF writers in
-//! [`crate::output::gltf`]. Nothing here depends on positions, so a
+//! `output::write_surface` and the glTF writers in `output::gltf`
+//! (the output layer, above this one). Nothing here depends on positions, so a
 //! deformation leaves it untouched; normals and tangents are not kept (they
 //! change with the shape: outputs recompute normals, viewers tangents).
 //!

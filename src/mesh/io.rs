@@ -6,9 +6,8 @@
 //! [attributes](super::attributes) (texture coordinates, vertex colours,
 //! glTF materials and images), plus notes on what the loader had to do.
 //! The loaders do not weld (except STL, which has no shared vertices):
-//! [`super::weld`] does, for every format alike. [`write_surface`] writes
-//! positions with a surface's faces and attributes as OBJ, PLY, STL, OFF or
-//! GLB, atomically; [`write_mesh`] the positions and faces alone.
+//! [`super::weld`] does, for every format alike. Writing meshes is
+//! `output`'s (`output::mesh_files`).
 //!
 //! Bad input is an error naming the file and the problem (with a line
 //! number for the text formats), never a panic. Face numbers in errors count
@@ -32,15 +31,12 @@
 
 use super::attributes::Attributes;
 use super::io_attributes::{GltfAttributes, ObjAttributes, PlyLayout};
-use super::surface::Surface;
 use super::{MeshError, TriMesh};
 use crate::limits::{self, MAX_TRIANGLES, MAX_VERTICES};
 use crate::sandbox::Sandbox;
 use crate::util::text::excerpt;
 use nalgebra::{Matrix4, Point3};
 use std::path::{Path, PathBuf};
-
-pub use super::write::write_surface;
 
 /// A mesh as read from a file, with what the loader had to do to it.
 #[derive(Clone, Debug)]
@@ -63,7 +59,7 @@ pub struct LoadedMesh {
 
 /// The mesh file formats, chosen by extension (case-insensitive).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub(super) enum Format {
+pub(crate) enum Format {
     Obj,
     Ply,
     Stl,
@@ -72,7 +68,8 @@ pub(super) enum Format {
     Glb,
 }
 
-pub(super) fn format_of(path: &Path) -> Option<Format> {
+/// The format named by `path`'s extension, if tubemorph reads or writes it.
+pub(crate) fn format_of(path: &Path) -> Option<Format> {
     let ext = path.extension()?.to_str()?.to_ascii_lowercase();
     Some(match ext.as_str() {
         "obj" => Format::Obj,
@@ -1701,41 +1698,6 @@ fn strided(
         .collect())
 }
 
-// ---------------------------------------------------------------- writing
-
-/// Write `positions` with `mesh`'s triangles and nothing else; the format
-/// follows the extension (.obj, .ply, .glb, .stl, .off). Written to a
-/// temporary file and renamed. [`write_surface`] also writes the input's
-/// attributes.
-///
-/// `positions`: `#V`, one per vertex of `mesh` (e.g. a deformed frame);
-/// `mesh.triangles`: `#F`. OBJ, OFF (shortest round-trip decimal) and PLY
-/// (binary little endian, `double` coordinates) reproduce the f64 positions
-/// bit for bit on reload; STL and GLB store f32. STL, which has no shared
-/// vertices, writes each triangle's corners and a unit face normal.
-///
-/// # Errors
-/// [`MeshError::UnsupportedWriteFormat`] for another extension,
-/// [`MeshError::Io`] if the file cannot be written.
-///
-/// # Panics
-/// If `positions.len() != mesh.positions.len()`.
-#[track_caller]
-pub fn write_mesh(
-    path: &Path,
-    mesh: &TriMesh,
-    positions: &[nalgebra::Point3<f64>],
-) -> Result<(), MeshError> {
-    assert_eq!(
-        positions.len(),
-        mesh.positions.len(),
-        "write_mesh: {} positions for a mesh of {} vertices",
-        positions.len(),
-        mesh.positions.len()
-    );
-    write_surface(path, &Surface::plain(mesh), positions)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -1853,8 +1815,5 @@ mod tests {
     fn unknown_extension() {
         let e = load_mesh(Path::new("mesh.xyz")).unwrap_err();
         assert!(matches!(e, MeshError::UnsupportedFormat { .. }));
-        let m = TriMesh::default();
-        let e = write_mesh(Path::new("mesh.gltf"), &m, &[]).unwrap_err();
-        assert!(e.to_string().contains("mesh.gltf"));
     }
 }

@@ -17,12 +17,11 @@ pub mod spatial;
 pub mod surface;
 pub mod topology;
 pub mod weld;
-mod write;
 
 use nalgebra::{Point3, Vector3};
 use std::path::PathBuf;
 
-pub use io::{load_mesh, load_mesh_in, write_mesh, write_surface, LoadedMesh};
+pub use io::{load_mesh, load_mesh_in, LoadedMesh};
 pub use surface::Surface;
 pub use topology::{analyze, analyze_welded, MeshReport};
 pub use weld::Weld;

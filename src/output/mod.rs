@@ -1,4 +1,5 @@
-//! Stage 5a: files written from positions — glTF (skeleton debug, frames,
+//! Stage 5a: files written from positions — mesh files ([`write_surface`],
+//! [`write_mesh`]: OBJ, PLY, STL, OFF, GLB, USD), glTF (skeleton debug, frames,
 //! morph-target sequences), PC2 point caches, EXR/PNG images, atomic file
 //! writes that replace only regular files, the render folder lock, and the
 //! render report and a check as pages (`report.html`, `check.html`).
@@ -8,6 +9,9 @@ pub mod check_html;
 pub mod gltf;
 pub mod image;
 pub mod lock;
+pub mod mesh_files;
 pub mod pc2;
 pub mod report_html;
 pub mod usd;
+
+pub use mesh_files::{write_mesh, write_surface};

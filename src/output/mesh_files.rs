@@ -1,10 +1,12 @@
-//! Stage 1 (out): a [`Surface`] with new positions as OBJ, PLY, STL, OFF,
-//! GLB or USD (`.usda`), with every attribute the format can hold.
+//! Mesh files out: a [`Surface`] (or a bare [`TriMesh`]) with new
+//! positions as OBJ, PLY, STL, OFF, GLB or USD (`.usda`), with every
+//! attribute the format can hold. The formats are the ones `mesh::io`
+//! reads (chosen by extension the same way), and the errors are
+//! [`MeshError`]s, as for reading.
 
-use super::attributes::Component;
-use super::io::{format_of, Format};
-use super::surface::Surface;
-use super::MeshError;
+use crate::mesh::attributes::Component;
+use crate::mesh::io::{format_of, Format};
+use crate::mesh::{MeshError, Surface, TriMesh};
 use nalgebra::{Point3, Vector3};
 use std::io::Write;
 use std::path::Path;
@@ -29,7 +31,7 @@ use std::path::Path;
 ///   beside the file as `<file stem>_image<k>_<name>` and referenced by that
 ///   name; embedded ones go into the binary chunk.
 /// - STL, OFF: positions and faces only.
-/// - USDA: a static stage, see [`crate::output::usd`].
+/// - USDA: a static stage, see [`super::usd`].
 ///
 /// # Errors
 /// [`MeshError::UnsupportedWriteFormat`] for another extension,
@@ -64,10 +66,10 @@ pub fn write_surface(
         let stem = path
             .file_stem()
             .map_or_else(|| "mesh".to_owned(), |s| s.to_string_lossy().into_owned());
-        return crate::output::usd::write_usda(path, surface, positions, &stem).map_err(io);
+        return super::usd::write_usda(path, surface, positions, &stem).map_err(io);
     }
     let format = format_of(path).ok_or_else(unsupported)?;
-    use crate::output::atomic::write_atomic_with as atomic;
+    use super::atomic::write_atomic_with as atomic;
     let triangles = &surface.triangles;
     match format {
         Format::Obj => atomic(path, |w| write_obj(w, surface, positions)),
@@ -105,17 +107,46 @@ pub fn write_surface(
                 _ => Path::new("."),
             };
             if let Some(m) = &surface.attributes.materials {
-                crate::output::gltf::write_external_images(m, dir, &stem)
+                super::gltf::write_external_images(m, dir, &stem)
                     .map_err(|(file, error)| MeshError::Io { path: file, error })?;
             }
-            crate::output::atomic::write_atomic(
+            super::atomic::write_atomic(
                 path,
-                &crate::output::gltf::surface_glb_bytes(surface, positions, &stem),
+                &super::gltf::surface_glb_bytes(surface, positions, &stem),
             )
         }
         Format::Gltf => return Err(unsupported()),
     }
     .map_err(io)
+}
+
+/// Write `positions` with `mesh`'s triangles and nothing else; the format
+/// follows the extension (.obj, .ply, .glb, .stl, .off). Written to a
+/// temporary file and renamed. [`write_surface`] also writes the input's
+/// attributes.
+///
+/// `positions`: `#V`, one per vertex of `mesh` (e.g. a deformed frame);
+/// `mesh.triangles`: `#F`. OBJ, OFF (shortest round-trip decimal) and PLY
+/// (binary little endian, `double` coordinates) reproduce the f64 positions
+/// bit for bit on reload; STL and GLB store f32. STL, which has no shared
+/// vertices, writes each triangle's corners and a unit face normal.
+///
+/// # Errors
+/// [`MeshError::UnsupportedWriteFormat`] for another extension,
+/// [`MeshError::Io`] if the file cannot be written.
+///
+/// # Panics
+/// If `positions.len() != mesh.positions.len()`.
+#[track_caller]
+pub fn write_mesh(path: &Path, mesh: &TriMesh, positions: &[Point3<f64>]) -> Result<(), MeshError> {
+    assert_eq!(
+        positions.len(),
+        mesh.positions.len(),
+        "write_mesh: {} positions for a mesh of {} vertices",
+        positions.len(),
+        mesh.positions.len()
+    );
+    write_surface(path, &Surface::plain(mesh), positions)
 }
 
 fn write_obj(
@@ -232,4 +263,16 @@ fn write_ply(
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn unknown_extension() {
+        let m = TriMesh::default();
+        let e = write_mesh(Path::new("mesh.gltf"), &m, &[]).unwrap_err();
+        assert!(e.to_string().contains("mesh.gltf"));
+    }
 }
