@@ -2,6 +2,7 @@
 
 pub use crate::deform::DeformError;
 pub use crate::mesh::MeshError;
+pub use crate::output::OutputError;
 pub use crate::render::RenderError;
 pub use crate::scene::SceneError;
 pub use crate::skeleton::SkeletonError;
@@ -20,6 +21,8 @@ pub enum Error {
     Scene(#[from] SceneError),
     #[error(transparent)]
     Render(#[from] RenderError),
+    #[error(transparent)]
+    Output(#[from] OutputError),
     #[error(transparent)]
     Unfold(#[from] crate::deform::unfold::UnfoldError),
     #[error("{path}: {error}")]

@@ -16,9 +16,10 @@
 //! it, then renamed). Frames of a sequence are named
 //! [`frame_file_name`]`("scene", 1, "exr")` = `scene.0001.exr`.
 
+use super::OutputError;
 use crate::output::atomic::{write_atomic, write_atomic_with};
 use crate::render::colormap::linear_to_srgb;
-use crate::render::{Image, RenderError};
+use crate::render::Image;
 use image::{ImageEncoder, RgbaImage};
 use std::path::{Path, PathBuf};
 
@@ -27,8 +28,8 @@ pub fn frame_file_name(scene: &str, frame: usize, ext: &str) -> String {
     format!("{scene}.{frame:04}.{ext}")
 }
 
-fn output_error(path: &Path, detail: impl std::fmt::Display) -> RenderError {
-    RenderError::Output {
+fn output_error(path: &Path, detail: impl std::fmt::Display) -> OutputError {
+    OutputError::File {
         path: path.to_path_buf(),
         detail: detail.to_string(),
     }
@@ -37,8 +38,8 @@ fn output_error(path: &Path, detail: impl std::fmt::Display) -> RenderError {
 /// Encode `image` as an EXR file in memory (see the module docs for channels).
 ///
 /// # Errors
-/// [`RenderError::Output`] if the exr crate refuses the image (names `path`).
-pub fn encode_exr(image: &Image, path: &Path) -> Result<Vec<u8>, RenderError> {
+/// [`OutputError::File`] if the exr crate refuses the image (names `path`).
+pub fn encode_exr(image: &Image, path: &Path) -> Result<Vec<u8>, OutputError> {
     use exr::prelude::*;
     let size = (image.width as usize, image.height as usize);
     let half = |k: usize| -> FlatSamples {
@@ -93,8 +94,8 @@ pub fn encode_exr(image: &Image, path: &Path) -> Result<Vec<u8>, RenderError> {
 /// Write `image` to `path` as EXR.
 ///
 /// # Errors
-/// [`RenderError::Output`] naming `path` on any encoding or I/O failure.
-pub fn write_exr(path: &Path, image: &Image) -> Result<(), RenderError> {
+/// [`OutputError::File`] naming `path` on any encoding or I/O failure.
+pub fn write_exr(path: &Path, image: &Image) -> Result<(), OutputError> {
     let bytes = encode_exr(image, path)?;
     write_atomic(path, &bytes).map_err(|e| output_error(path, e))
 }
@@ -104,13 +105,13 @@ pub fn write_exr(path: &Path, image: &Image) -> Result<(), RenderError> {
 /// returns both paths (EXR first).
 ///
 /// # Errors
-/// [`RenderError::Output`] naming the file that could not be written.
+/// [`OutputError::File`] naming the file that could not be written.
 pub fn write_frame_files(
     dir: &Path,
     scene: &str,
     frame: usize,
     image: &Image,
-) -> Result<(PathBuf, PathBuf), RenderError> {
+) -> Result<(PathBuf, PathBuf), OutputError> {
     let exr = dir.join(frame_file_name(scene, frame, "exr"));
     let png = dir.join(frame_file_name(scene, frame, "png"));
     write_exr(&exr, image)?;
@@ -149,8 +150,8 @@ pub fn to_rgba8(image: &Image) -> RgbaImage {
 /// Write an 8-bit sRGB RGBA image as PNG, atomically.
 ///
 /// # Errors
-/// [`RenderError::Output`] naming the file.
-pub fn write_rgba8_png(path: &Path, img: &RgbaImage) -> Result<(), RenderError> {
+/// [`OutputError::File`] naming the file.
+pub fn write_rgba8_png(path: &Path, img: &RgbaImage) -> Result<(), OutputError> {
     write_atomic_with(path, |w| {
         image::codecs::png::PngEncoder::new(w)
             .write_image(
@@ -167,8 +168,8 @@ pub fn write_rgba8_png(path: &Path, img: &RgbaImage) -> Result<(), RenderError> 
 /// Write the preview of `image` to `path` as PNG.
 ///
 /// # Errors
-/// [`RenderError::Output`] naming `path`.
-pub fn write_png(path: &Path, image: &Image) -> Result<(), RenderError> {
+/// [`OutputError::File`] naming `path`.
+pub fn write_png(path: &Path, image: &Image) -> Result<(), OutputError> {
     write_rgba8_png(path, &to_rgba8(image))
 }
 
@@ -176,8 +177,8 @@ pub fn write_png(path: &Path, image: &Image) -> Result<(), RenderError> {
 /// `path` (`.png` or `.exr`, any case).
 ///
 /// # Errors
-/// [`RenderError::Output`] for another extension or a failed write.
-pub fn write_image(path: &Path, image: &Image) -> Result<(), RenderError> {
+/// [`OutputError::File`] for another extension or a failed write.
+pub fn write_image(path: &Path, image: &Image) -> Result<(), OutputError> {
     match path
         .extension()
         .and_then(|e| e.to_str())
@@ -268,7 +269,7 @@ pub fn contact_sheet(frames: &[RgbaImage], columns: u32, thumb_width: u32) -> Rg
     sheet
 }
 
-fn read_png(path: &Path) -> Result<RgbaImage, RenderError> {
+fn read_png(path: &Path) -> Result<RgbaImage, OutputError> {
     let bytes = crate::sandbox::Sandbox::new()
         .read(path, crate::limits::MAX_IMAGE_FILE_BYTES)
         .map_err(|e| output_error(path, format!("reading frame: {e}")))?;
@@ -281,13 +282,13 @@ fn read_png(path: &Path) -> Result<RgbaImage, RenderError> {
 /// columns and 320-pixel thumbnails.
 ///
 /// # Errors
-/// [`RenderError::Output`] naming the frame that cannot be read or the sheet
+/// [`OutputError::File`] naming the frame that cannot be read or the sheet
 /// that cannot be written; also for an empty list.
 pub fn write_contact_sheet(
     path: &Path,
     frames: &[PathBuf],
     columns: u32,
-) -> Result<(), RenderError> {
+) -> Result<(), OutputError> {
     if frames.is_empty() {
         return Err(output_error(path, "contact sheet of no frames"));
     }
@@ -302,12 +303,12 @@ pub fn write_contact_sheet(
 /// 320-pixel thumbnails.
 ///
 /// # Errors
-/// [`RenderError::Output`] naming `path`; also for an empty list.
+/// [`OutputError::File`] naming `path`; also for an empty list.
 pub fn write_contact_sheet_images(
     path: &Path,
     frames: &[Image],
     columns: u32,
-) -> Result<(), RenderError> {
+) -> Result<(), OutputError> {
     if frames.is_empty() {
         return Err(output_error(path, "contact sheet of no frames"));
     }
@@ -321,13 +322,13 @@ pub fn write_contact_sheet_images(
 /// background.
 ///
 /// # Errors
-/// [`RenderError::Output`] naming the unreadable frame or `path`.
+/// [`OutputError::File`] naming the unreadable frame or `path`.
 pub fn write_gif(
     path: &Path,
     frames: &[PathBuf],
     fps: f64,
     max_width: u32,
-) -> Result<(), RenderError> {
+) -> Result<(), OutputError> {
     let imgs = frames
         .iter()
         .map(|p| read_png(p))
@@ -338,13 +339,13 @@ pub fn write_gif(
 /// [`write_gif`] for frames already in memory (preview pixels, see [`to_rgba8`]).
 ///
 /// # Errors
-/// [`RenderError::Output`] naming `path`.
+/// [`OutputError::File`] naming `path`.
 pub fn write_gif_rgba8(
     path: &Path,
     frames: &[RgbaImage],
     fps: f64,
     max_width: u32,
-) -> Result<(), RenderError> {
+) -> Result<(), OutputError> {
     if frames.is_empty() {
         return Err(output_error(path, "animation of no frames"));
     }

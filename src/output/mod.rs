@@ -15,3 +15,16 @@ pub mod report_html;
 pub mod usd;
 
 pub use mesh_files::{write_mesh, write_surface};
+
+use std::path::PathBuf;
+
+/// Errors while writing or reading an image file (EXR, PNG, GIF, contact
+/// sheet). Each names the file. Mesh files report [`crate::mesh::MeshError`]
+/// as their loaders do; the other writers report [`std::io::Error`].
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum OutputError {
+    /// Writing or reading an image file failed; `detail` says how.
+    #[error("{path}: {detail}")]
+    File { path: PathBuf, detail: String },
+}

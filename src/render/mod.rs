@@ -42,7 +42,6 @@ pub use overlay::{OverlayStyle, Polyline};
 pub use shade::{HemisphereAmbient, Light, LightRig, LightSpace, Material};
 
 use nalgebra::Point3;
-use std::path::PathBuf;
 
 /// Errors from rendering and image output.
 ///
@@ -58,9 +57,6 @@ use std::path::PathBuf;
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum RenderError {
-    /// Writing or reading an image file failed.
-    #[error("{path}: {detail}")]
-    Output { path: PathBuf, detail: String },
     /// A setting is out of range; the message repeats the value.
     #[error("invalid render settings: {0}")]
     Settings(String),

@@ -122,6 +122,7 @@ use crate::output::atomic::write_atomic;
 use crate::output::gltf::{surface_glb_bytes, write_external_images};
 use crate::output::image::{frame_file_name, to_rgba8, write_exr, write_png};
 use crate::output::lock::{remove_stale_temporaries, FolderLock};
+use crate::output::OutputError;
 use crate::render::{self, overlay::Polyline, RenderError};
 use crate::sandbox::FileId;
 use crate::scene::{FrameParams, Scene, SceneError};
@@ -151,6 +152,9 @@ pub enum SequenceError {
     Deform { frame: usize, error: DeformError },
     #[error("frame {frame}: {error}")]
     Render { frame: usize, error: RenderError },
+    /// A frame's image that cannot be written.
+    #[error("frame {frame}: {error}")]
+    Output { frame: usize, error: OutputError },
     #[error("{}: {error}", path.display())]
     Io {
         path: PathBuf,
@@ -901,8 +905,8 @@ impl Prepared {
                 .map_err(|error| SequenceError::Render { frame: k, error })?;
                 timings.render = ms(t);
                 let t = Instant::now();
-                let write = |r: Result<(), RenderError>| {
-                    r.map_err(|error| SequenceError::Render { frame: k, error })
+                let write = |r: Result<(), OutputError>| {
+                    r.map_err(|error| SequenceError::Output { frame: k, error })
                 };
                 if scene.outputs.exr {
                     guard(job, &exr_path)?;
@@ -1522,8 +1526,7 @@ fn write_png_rgba8(path: &Path, img: &RgbaImage) -> Result<(), SequenceError> {
     crate::output::image::write_rgba8_png(path, img).map_err(|e| SequenceError::Io {
         path: path.to_path_buf(),
         error: std::io::Error::other(match e {
-            RenderError::Output { detail, .. } => detail,
-            other => other.to_string(),
+            OutputError::File { detail, .. } => detail,
         }),
     })
 }
