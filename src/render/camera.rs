@@ -362,6 +362,51 @@ pub fn union_bounds(
     }
 }
 
+/// Camera space → raster space.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Proj {
+    pub(crate) perspective: bool,
+    pub(crate) cx: f64,
+    pub(crate) cy: f64,
+    /// Focal length in pixels (perspective) or pixels per world unit (orthographic).
+    pub(crate) f: f64,
+}
+
+impl Proj {
+    /// Homogeneous raster coordinates `[X, Y, w, depth]`: raster `(X/w, Y/w)`,
+    /// `depth = −z`, `w = depth` (perspective) or 1 (orthographic).
+    #[inline]
+    pub(crate) fn clip(&self, p: &[f64; 3]) -> [f64; 4] {
+        let d = -p[2];
+        if self.perspective {
+            [
+                self.cx * d + self.f * p[0],
+                self.cy * d - self.f * p[1],
+                d,
+                d,
+            ]
+        } else {
+            [self.cx + self.f * p[0], self.cy - self.f * p[1], 1.0, d]
+        }
+    }
+
+    /// Raster position of a camera-space point in front of the eye.
+    pub(crate) fn raster_of(&self, p: &nalgebra::Vector3<f64>) -> [f64; 2] {
+        let c = self.clip(&[p.x, p.y, p.z]);
+        [c[0] / c[2], c[1] / c[2]]
+    }
+
+    /// Depth-test key, linear in raster space and larger when nearer.
+    #[inline]
+    pub(crate) fn key(&self, depth: f64) -> f64 {
+        if self.perspective {
+            1.0 / depth
+        } else {
+            -depth
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -305,13 +305,13 @@ pub fn render(
     let camera_from_world = camera.camera_from_world()?;
     let (w, h) = (settings.width as i32, settings.height as i32);
     let proj = match camera.projection {
-        Projection::Perspective { fov_y_deg } => raster::Proj {
+        Projection::Perspective { fov_y_deg } => camera::Proj {
             perspective: true,
             cx: 0.5 * f64::from(w),
             cy: 0.5 * f64::from(h),
             f: 0.5 * f64::from(h) / (0.5 * fov_y_deg.to_radians()).tan(),
         },
-        Projection::Orthographic { height } => raster::Proj {
+        Projection::Orthographic { height } => camera::Proj {
             perspective: false,
             cx: 0.5 * f64::from(w),
             cy: 0.5 * f64::from(h),
@@ -413,7 +413,7 @@ pub fn render(
 fn exr_camera(
     camera_from_world: &nalgebra::Matrix3<f64>,
     eye: &Point3<f64>,
-    proj: &raster::Proj,
+    proj: &camera::Proj,
     width: u32,
     height: u32,
 ) -> ([[f32; 4]; 4], [[f32; 4]; 4]) {

@@ -7,7 +7,7 @@
 //! [`OverlayStyle::hidden_opacity`], so a centerline inside a tube shows
 //! through it faintly while loops on the near side are drawn in full.
 
-use super::raster::Proj;
+use super::camera::Proj;
 use nalgebra::{Matrix3, Point3};
 
 /// A 3D polyline with one linear-RGB colour; `closed` joins the last point to the first.

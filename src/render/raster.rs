@@ -17,6 +17,7 @@
 //! Every stage either maps independent items in order or sums in a fixed
 //! order, so the result does not depend on the number of threads.
 
+use super::camera::Proj;
 use super::colormap::srgb_to_linear;
 use super::overlay::{self, OverlayStyle, Segment};
 use super::shade::{dot, normalize, Shader};
@@ -33,51 +34,6 @@ const SUB: i64 = 256;
 const GUARD: f64 = 4096.0;
 /// Id of "no triangle" in the id buffer.
 const NONE: u32 = u32::MAX;
-
-/// Camera space → raster space.
-#[derive(Clone, Copy, Debug)]
-pub(crate) struct Proj {
-    pub(crate) perspective: bool,
-    pub(crate) cx: f64,
-    pub(crate) cy: f64,
-    /// Focal length in pixels (perspective) or pixels per world unit (orthographic).
-    pub(crate) f: f64,
-}
-
-impl Proj {
-    /// Homogeneous raster coordinates `[X, Y, w, depth]`: raster `(X/w, Y/w)`,
-    /// `depth = −z`, `w = depth` (perspective) or 1 (orthographic).
-    #[inline]
-    fn clip(&self, p: &[f64; 3]) -> [f64; 4] {
-        let d = -p[2];
-        if self.perspective {
-            [
-                self.cx * d + self.f * p[0],
-                self.cy * d - self.f * p[1],
-                d,
-                d,
-            ]
-        } else {
-            [self.cx + self.f * p[0], self.cy - self.f * p[1], 1.0, d]
-        }
-    }
-
-    /// Raster position of a camera-space point in front of the eye.
-    pub(crate) fn raster_of(&self, p: &nalgebra::Vector3<f64>) -> [f64; 2] {
-        let c = self.clip(&[p.x, p.y, p.z]);
-        [c[0] / c[2], c[1] / c[2]]
-    }
-
-    /// Depth-test key, linear in raster space and larger when nearer.
-    #[inline]
-    fn key(&self, depth: f64) -> f64 {
-        if self.perspective {
-            1.0 / depth
-        } else {
-            -depth
-        }
-    }
-}
 
 /// Per-vertex albedo.
 pub(crate) enum Albedo {
