@@ -7,6 +7,7 @@
 //! mixed Voronoi mass matrix used by the bending-energy solve.
 
 pub mod attributes;
+pub mod builtin;
 pub mod exported;
 pub mod intersect;
 pub mod io;

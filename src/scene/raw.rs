@@ -8,8 +8,8 @@
 //! extensions: `sections: 200` instead of `Some(200)`, `Snake(seed: 2)`
 //! instead of `Snake((seed: 2))`.
 
-use super::builtin::{Colon, Cuboid, Hose, Snake};
 use super::track::Track;
+use crate::mesh::builtin::{Colon, Cuboid, Hose, Snake};
 use serde::de::{Deserialize, Deserializer, Error as _};
 
 type Vec3 = (f64, f64, f64);
@@ -86,10 +86,103 @@ pub enum RawSlit {
 #[serde(deny_unknown_fields)]
 pub enum RawMesh {
     File(String),
-    Snake(Snake),
-    Colon(Colon),
-    Cuboid(Cuboid),
-    Hose(Hose),
+    Snake(#[serde(with = "SnakeDef")] Snake),
+    Colon(#[serde(with = "ColonDef")] Colon),
+    Cuboid(#[serde(with = "CuboidDef")] Cuboid),
+    Hose(#[serde(with = "HoseDef")] Hose),
+}
+
+// ---- the built-in meshes' parameters as a scene writes them ----
+//
+// Mirrors of `crate::mesh::builtin`'s parameter structs (serde's remote
+// derive): the field names, the mesh's own defaults for what is left out,
+// and the checks below on each value.
+
+#[derive(serde::Deserialize, serde::Serialize)]
+#[serde(
+    remote = "Snake",
+    rename = "Snake",
+    deny_unknown_fields,
+    default = "Snake::default"
+)]
+pub(crate) struct SnakeDef {
+    #[serde(deserialize_with = "positive_f64")]
+    pub length: f64,
+    #[serde(deserialize_with = "positive_f64")]
+    pub radius: f64,
+    #[serde(deserialize_with = "unit_fraction")]
+    pub wave: f64,
+    #[serde(deserialize_with = "at_least_3")]
+    pub around: usize,
+    #[serde(deserialize_with = "at_least_3")]
+    pub rings: usize,
+    pub seed: u64,
+}
+
+#[derive(serde::Deserialize, serde::Serialize)]
+#[serde(
+    remote = "Colon",
+    rename = "Colon",
+    deny_unknown_fields,
+    default = "Colon::default"
+)]
+pub(crate) struct ColonDef {
+    #[serde(deserialize_with = "positive_f64")]
+    pub length: f64,
+    #[serde(deserialize_with = "positive_f64")]
+    pub radius: f64,
+    pub haustra: usize,
+    #[serde(deserialize_with = "unit_fraction")]
+    pub fold_depth: f64,
+    #[serde(deserialize_with = "at_least_3")]
+    pub around: usize,
+    #[serde(deserialize_with = "at_least_3")]
+    pub rings: usize,
+    pub capped: bool,
+    pub seed: u64,
+}
+
+#[derive(serde::Deserialize, serde::Serialize)]
+#[serde(
+    remote = "Cuboid",
+    rename = "Cuboid",
+    deny_unknown_fields,
+    default = "Cuboid::default"
+)]
+pub(crate) struct CuboidDef {
+    #[serde(deserialize_with = "positive_f64")]
+    pub length: f64,
+    #[serde(deserialize_with = "positive_f64")]
+    pub width: f64,
+    #[serde(deserialize_with = "positive_f64")]
+    pub height: f64,
+    #[serde(deserialize_with = "at_least_3")]
+    pub around: usize,
+    #[serde(deserialize_with = "at_least_3")]
+    pub rings: usize,
+}
+
+#[derive(serde::Deserialize, serde::Serialize)]
+#[serde(
+    remote = "Hose",
+    rename = "Hose",
+    deny_unknown_fields,
+    default = "Hose::default"
+)]
+pub(crate) struct HoseDef {
+    #[serde(deserialize_with = "positive_f64")]
+    pub length: f64,
+    #[serde(deserialize_with = "positive_f64")]
+    pub radius: f64,
+    pub ribs: usize,
+    #[serde(deserialize_with = "unit_fraction")]
+    pub rib_depth: f64,
+    pub bend: f64,
+    #[serde(deserialize_with = "at_least_3")]
+    pub around: usize,
+    #[serde(deserialize_with = "at_least_3")]
+    pub rings: usize,
+    pub capped: bool,
 }
 
 /// Skeleton settings (see [`crate::skeleton::SkeletonSettings`]).
