@@ -2,9 +2,9 @@
 
 use nalgebra::{Matrix3, Point3, Vector3};
 use std::path::Path;
+use tubemorph::curve::kabsch::fit_rigid;
 use tubemorph::curve::target::ResolvedTarget;
 use tubemorph::curve::Target;
-use tubemorph::deform::kabsch::fit_rigid;
 use tubemorph::deform::{Rig, RigSettings};
 use tubemorph::mesh::intersect::new_self_intersecting_faces;
 use tubemorph::mesh::procedural::{self, ProceduralTube};

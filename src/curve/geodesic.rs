@@ -130,8 +130,9 @@
 //! ```
 
 use super::frames::{any_perpendicular, Frame};
+use super::kabsch::best_rotation;
 use super::polyline;
-use nalgebra::{Matrix3, Point3, Rotation3, Vector3};
+use nalgebra::{Point3, Rotation3, Vector3};
 
 /// A point on a geodesic path, and how `b` was turned to get there.
 #[derive(Clone, Debug)]
@@ -170,19 +171,6 @@ pub(crate) fn inner(p: &[Vector3<f64>], q: &[Vector3<f64>]) -> f64 {
 
 pub(crate) fn l2_norm(q: &[Vector3<f64>]) -> f64 {
     inner(q, q).sqrt()
-}
-
-/// The rotation R maximising Σⱼ xⱼ·(R pⱼ) (Kabsch, SO(3) only).
-pub(crate) fn kabsch_rotation(p: &[Vector3<f64>], x: &[Vector3<f64>]) -> Rotation3<f64> {
-    let h: Matrix3<f64> = p.iter().zip(x).map(|(p, x)| p * x.transpose()).sum();
-    let svd = h.svd(true, true);
-    let (Some(u), Some(v_t)) = (svd.u, svd.v_t) else {
-        return Rotation3::identity();
-    };
-    let v = v_t.transpose();
-    let d = (v * u.transpose()).determinant().signum();
-    let r = v * Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, d)) * u.transpose();
-    Rotation3::from_matrix_unchecked(r)
 }
 
 /// The SRVF geodesic between `a` and `b` at `t`, with the rotation applied to `b`.
@@ -225,7 +213,7 @@ pub fn srvf_path(a: &[Point3<f64>], b: &[Point3<f64>], t: f64, align: bool) -> G
     let qa: Vec<Vector3<f64>> = qa.iter().map(|q| q / na).collect();
     let mut qb: Vec<Vector3<f64>> = qb.iter().map(|q| q / nb).collect();
     let to_rotation = if align {
-        let r = kabsch_rotation(&qb, &qa);
+        let r = best_rotation(&qb, &qa);
         for q in &mut qb {
             *q = r * *q;
         }
@@ -580,6 +568,7 @@ fn orthogonal_or_any(t: &Vector3<f64>, n: Vector3<f64>) -> Vector3<f64> {
 mod tests {
     use super::*;
     use crate::curve::frames::rotation_minimizing_frames;
+    use nalgebra::Matrix3;
     use std::f64::consts::TAU;
 
     const N: usize = 201;
@@ -648,7 +637,7 @@ mod tests {
         let cb = b.iter().map(|p| p.coords).sum::<Vector3<f64>>() / b.len() as f64;
         let pa: Vec<Vector3<f64>> = a.iter().map(|p| p.coords - ca).collect();
         let pb: Vec<Vector3<f64>> = b.iter().map(|p| p.coords - cb).collect();
-        let r = kabsch_rotation(&pa, &pb);
+        let r = best_rotation(&pa, &pb);
         let s: f64 = pa
             .iter()
             .zip(&pb)

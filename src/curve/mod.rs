@@ -1,10 +1,13 @@
 //! Curves: polylines and arc length ([`polyline`]), the parametric target
 //! curves a tube can be bent onto ([`target`]), rotation minimizing
 //! frames ([`frames`]), shape-space geodesics between curves
-//! ([`geodesic`]) and distances in that space ([`shape_space`]).
+//! ([`geodesic`]), distances in that space ([`shape_space`]), and the best
+//! rotation between point sets ([`kabsch`]: curves in shape space, the
+//! rig's regions).
 
 pub mod frames;
 pub mod geodesic;
+pub mod kabsch;
 pub mod polyline;
 pub mod shape_space;
 pub mod target;

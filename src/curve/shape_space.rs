@@ -34,7 +34,8 @@
 //! assert!(d > 0.1 && (d - srvf_distance(&bent, &line)).abs() < 1e-12);
 //! ```
 
-use super::geodesic::{inner, kabsch_rotation, l2_norm, srvf};
+use super::geodesic::{inner, l2_norm, srvf};
+use super::kabsch::best_rotation;
 use nalgebra::{DMatrix, Point3, Vector3};
 use rayon::prelude::*;
 
@@ -51,7 +52,7 @@ fn unit_srvf(points: &[Point3<f64>]) -> Option<Vec<Vector3<f64>>> {
 
 /// The rotation-aligned great-circle angle between two unit SRVFs.
 fn angle(qa: &[Vector3<f64>], qb: &[Vector3<f64>]) -> f64 {
-    let r = kabsch_rotation(qb, qa);
+    let r = best_rotation(qb, qa);
     let qb: Vec<Vector3<f64>> = qb.iter().map(|q| r * q).collect();
     let cos = inner(qa, &qb);
     let ortho: Vec<Vector3<f64>> = qa.iter().zip(&qb).map(|(a, b)| b - a * cos).collect();

@@ -18,12 +18,12 @@
 pub mod bilaplacian;
 pub mod cache;
 pub mod fixed;
-pub mod kabsch;
 pub mod safety;
 pub mod sweep;
 pub mod unfold;
 
 use crate::curve::frames::{rotation_minimizing_frames, Frame};
+use crate::curve::kabsch::{fit_rigid, Rigid};
 use crate::curve::polyline;
 use crate::curve::target::{place, ResolvedTarget};
 use crate::mesh::spatial::PointIndex;
@@ -35,7 +35,6 @@ use crate::skeleton::{
 use crate::util::timing::ms;
 use bilaplacian::RegionSystem;
 use fixed::FixedVertex;
-use kabsch::{fit_rigid, Rigid};
 use nalgebra::{Point3, UnitQuaternion, Vector3};
 use rayon::prelude::*;
 use std::time::Instant;

@@ -7,8 +7,8 @@
 use nalgebra::{Matrix3, Point3, Vector3};
 use std::f64::consts::{PI, TAU};
 use tubemorph::curve::frames::Frame;
+use tubemorph::curve::kabsch::fit_rigid;
 use tubemorph::curve::{polyline, Target};
-use tubemorph::deform::kabsch::fit_rigid;
 use tubemorph::deform::{Rig, RigSettings};
 use tubemorph::mesh::intersect::new_self_intersecting_faces;
 use tubemorph::mesh::procedural::{self, Caps, ProceduralTube};

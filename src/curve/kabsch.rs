@@ -1,7 +1,15 @@
-//! Best rigid fit (Kabsch 1976): the rotation R and translation t that
-//! minimise Σ |R pᵢ + t − qᵢ|², via the SVD of the 3×3 covariance.
+//! Best rotations (Kabsch 1976), for the rig's per-region rigid fit
+//! ([`fit_rigid`]: the rotation R and translation t that minimise
+//! Σ |R pᵢ + t − qᵢ|²) and for aligning curves in shape space
+//! ([`best_rotation`]: the R that maximises Σ xᵢ·(R pᵢ), about the
+//! origin). Both take the SVD of a 3×3 correlation and end in
+//! [`proper_rotation`], which keeps R a rotation (det +1).
+//!
+//! The two correlations are transposes of each other (`Σ q pᵀ` for the fit,
+//! `Σ p xᵀ` for curves) and stay so: their SVDs round differently, and the
+//! rig and the shape-space distances keep the bits they had.
 
-use nalgebra::{Matrix3, Point3, Vector3};
+use nalgebra::{Matrix3, Point3, Rotation3, Vector3};
 
 /// A rigid transform `x ↦ rotation · x + translation`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -47,16 +55,35 @@ pub fn fit_rigid(from: &[Point3<f64>], to: &[Point3<f64>]) -> Option<Rigid> {
         return None;
     }
     let svd = h.svd(true, true);
-    let (u, v_t) = (svd.u?, svd.v_t?);
-    let mut d = Matrix3::identity();
-    if (u * v_t).determinant() < 0.0 {
-        d[(2, 2)] = -1.0;
-    }
-    let rotation = u * d * v_t;
+    let rotation = proper_rotation(&svd.u?, &svd.v_t?);
     Some(Rigid {
         rotation,
         translation: cb - rotation * ca,
     })
+}
+
+/// The rotation R maximising Σⱼ xⱼ·(R pⱼ) over vectors about the origin
+/// (Kabsch, SO(3) only); the identity when the SVD fails.
+pub fn best_rotation(p: &[Vector3<f64>], x: &[Vector3<f64>]) -> Rotation3<f64> {
+    let h: Matrix3<f64> = p.iter().zip(x).map(|(p, x)| p * x.transpose()).sum();
+    let svd = h.svd(true, true);
+    let (Some(u), Some(v_t)) = (svd.u, svd.v_t) else {
+        return Rotation3::identity();
+    };
+    // h = Σ p xᵀ = U S Vᵀ is the transpose of the fit's correlation: the
+    // roles of U and V swap.
+    Rotation3::from_matrix_unchecked(proper_rotation(&v_t.transpose(), &u.transpose()))
+}
+
+/// `U · diag(1, 1, ±1) · Vᵀ` for the SVD `U S Vᵀ` of a correlation
+/// `Σ targetᵢ sourceᵢᵀ`: the closest rotation, the sign chosen so that the
+/// determinant is +1 (a reflection is never returned).
+pub fn proper_rotation(u: &Matrix3<f64>, v_t: &Matrix3<f64>) -> Matrix3<f64> {
+    let mut d = Matrix3::identity();
+    if (u * v_t).determinant() < 0.0 {
+        d[(2, 2)] = -1.0;
+    }
+    u * d * v_t
 }
 
 #[cfg(test)]
