@@ -11,7 +11,7 @@
 //! linear variational surface deformation methods").
 
 use crate::deform::DeformError;
-use crate::mesh::operators::TriangleTerms;
+use crate::mesh::operators::{self, TriangleTerms};
 use faer::linalg::solvers::Solve;
 use faer::sparse::linalg::solvers::{Llt, SymbolicLlt};
 use faer::sparse::{SparseColMat, Triplet};
@@ -116,40 +116,16 @@ impl RegionSystem {
     ) -> Result<RegionSystem, DeformError> {
         let nu = unknown.len();
         // Local numbering: unknowns 0..nu, fixed nu..nu+nf.
-        let mut local: HashMap<u32, usize> = HashMap::with_capacity(nu + fixed.len());
+        let mut local: HashMap<u32, u32> = HashMap::with_capacity(nu + fixed.len());
         for (i, &v) in unknown.iter().chain(fixed.iter()).enumerate() {
-            local.insert(v, i);
+            local.insert(v, i as u32);
         }
         let nv = local.len();
-        let mut rows: Vec<Vec<(usize, f64)>> = vec![Vec::new(); nv];
-        let mut mass = vec![0.0; nv];
-        for (t, term) in triangles.iter().zip(terms) {
-            let l = t.map(|v| local[&v]);
-            for k in 0..3 {
-                let (i, j) = (l[(k + 1) % 3], l[(k + 2) % 3]);
-                let w = term.half_cot[k];
-                rows[i].push((j, w));
-                rows[j].push((i, w));
-                rows[i].push((i, -w));
-                rows[j].push((j, -w));
-                mass[l[k]] += term.mixed_area[k];
-            }
-        }
-        // Compress each Laplacian row.
-        let rows: Vec<Vec<(usize, f64)>> = rows
-            .into_iter()
-            .map(|mut r| {
-                r.sort_by_key(|e| e.0);
-                let mut out: Vec<(usize, f64)> = Vec::with_capacity(r.len() / 2);
-                for (c, v) in r {
-                    match out.last_mut() {
-                        Some(last) if last.0 == c => last.1 += v,
-                        _ => out.push((c, v)),
-                    }
-                }
-                out
-            })
-            .collect();
+        let local_triangles: Vec<[u32; 3]> =
+            triangles.iter().map(|t| t.map(|v| local[&v])).collect();
+        // The sub-mesh's Laplacian rows and lumped mass.
+        let rows = operators::cotan_laplacian_rows(nv, &local_triangles, terms);
+        let mass = operators::mass_diagonal(nv, &local_triangles, terms);
         let mean_mass = mass.iter().sum::<f64>() / nv.max(1) as f64;
         // Q = Σ_k L_kᵀ L_k / M_k, split into UU (lower triangle) and UF.
         let mut uu: HashMap<(usize, usize), f64> = HashMap::new();

@@ -1,13 +1,15 @@
 //! Discrete differential operators on triangle meshes: per-triangle
 //! cotangent weights and mixed Voronoi areas (Meyer, Desbrun, Schröder, Barr
 //! 2003), from which the cotangent Laplacian and the mass matrix of any
-//! sub-mesh are assembled.
+//! sub-mesh are assembled (the rig's regions assemble theirs here too, on
+//! their sub-meshes in local numbering).
 //!
 //! Convention: `L_ij = ½ (cot α_ij + cot β_ij)` for an edge (i, j),
 //! `L_ii = −Σ_j L_ij`, so `L` is negative semi-definite and `L·1 = 0`; the
 //! Laplace–Beltrami operator of the paper's eq. 3 is `Δ = M⁻¹ L`.
 
 use nalgebra::Point3;
+use std::borrow::Borrow;
 
 /// Cotangent half-weights and mixed Voronoi areas of one triangle.
 #[derive(Clone, Copy, Debug, Default)]
@@ -69,34 +71,71 @@ pub fn triangle_terms(positions: &[Point3<f64>], triangles: &[[u32; 3]]) -> Vec<
         .collect()
 }
 
-/// The cotangent Laplacian of the whole mesh as (row, col, value) triplets, duplicates to be summed.
-pub fn cotan_laplacian_triplets(
-    triangles: &[[u32; 3]],
-    terms: &[TriangleTerms],
-) -> Vec<(usize, usize, f64)> {
-    let mut out = Vec::with_capacity(triangles.len() * 12);
-    for (t, term) in triangles.iter().zip(terms) {
-        for k in 0..3 {
+/// The cotangent Laplacian's entries as (row, col, value), triangle by
+/// triangle and corner by corner: for the edge (i, j) opposite corner k,
+/// `(i, j, w)`, `(j, i, w)`, `(i, i, −w)`, `(j, j, −w)` with
+/// `w = ½ cot` of that corner. Duplicates are to be summed.
+fn laplacian_entries<'a, T: Borrow<TriangleTerms>>(
+    triangles: &'a [[u32; 3]],
+    terms: &'a [T],
+) -> impl Iterator<Item = (usize, usize, f64)> + 'a {
+    triangles.iter().zip(terms).flat_map(|(t, term)| {
+        let half_cot = term.borrow().half_cot;
+        (0..3).flat_map(move |k| {
             let i = t[(k + 1) % 3] as usize;
             let j = t[(k + 2) % 3] as usize;
-            let w = term.half_cot[k];
-            out.push((i, j, w));
-            out.push((j, i, w));
-            out.push((i, i, -w));
-            out.push((j, j, -w));
-        }
-    }
+            let w = half_cot[k];
+            [(i, j, w), (j, i, w), (i, i, -w), (j, j, -w)]
+        })
+    })
+}
+
+/// The cotangent Laplacian of the whole mesh as (row, col, value) triplets, duplicates to be summed.
+pub fn cotan_laplacian_triplets<T: Borrow<TriangleTerms>>(
+    triangles: &[[u32; 3]],
+    terms: &[T],
+) -> Vec<(usize, usize, f64)> {
+    let mut out = Vec::with_capacity(triangles.len() * 12);
+    out.extend(laplacian_entries(triangles, terms));
     out
 }
 
-/// Lumped mixed Voronoi mass per vertex, `#V` (0 for unreferenced vertices).
-pub fn mass_diagonal(
+/// The cotangent Laplacian as `vertex_count` sparse rows: row i holds
+/// `(column, value)` sorted by column, each value the sum of its entries in
+/// the order of [`cotan_laplacian_triplets`].
+pub fn cotan_laplacian_rows<T: Borrow<TriangleTerms>>(
     vertex_count: usize,
     triangles: &[[u32; 3]],
-    terms: &[TriangleTerms],
+    terms: &[T],
+) -> Vec<Vec<(usize, f64)>> {
+    let mut rows: Vec<Vec<(usize, f64)>> = vec![Vec::new(); vertex_count];
+    for (i, j, w) in laplacian_entries(triangles, terms) {
+        rows[i].push((j, w));
+    }
+    rows.into_iter()
+        .map(|mut r| {
+            r.sort_by_key(|e| e.0);
+            let mut out: Vec<(usize, f64)> = Vec::with_capacity(r.len() / 2);
+            for (c, v) in r {
+                match out.last_mut() {
+                    Some(last) if last.0 == c => last.1 += v,
+                    _ => out.push((c, v)),
+                }
+            }
+            out
+        })
+        .collect()
+}
+
+/// Lumped mixed Voronoi mass per vertex, `#V` (0 for unreferenced vertices).
+pub fn mass_diagonal<T: Borrow<TriangleTerms>>(
+    vertex_count: usize,
+    triangles: &[[u32; 3]],
+    terms: &[T],
 ) -> Vec<f64> {
     let mut m = vec![0.0; vertex_count];
     for (t, term) in triangles.iter().zip(terms) {
+        let term = term.borrow();
         for k in 0..3 {
             m[t[k] as usize] += term.mixed_area[k];
         }
@@ -124,6 +163,27 @@ mod tests {
         assert!(row_sum.iter().all(|s| s.abs() < 1e-9));
         for (&(i, j), &w) in &sym {
             assert!((w - sym[&(j, i)]).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn rows_are_the_summed_triplets() {
+        let mesh = procedural::straight_tube(1.0, 6.0, 12, 20, true);
+        let terms = triangle_terms(&mesh.positions, &mesh.triangles);
+        let refs: Vec<&TriangleTerms> = terms.iter().collect();
+        let n = mesh.positions.len();
+        let rows = cotan_laplacian_rows(n, &mesh.triangles, &refs);
+        let mut sum = std::collections::HashMap::new();
+        for (i, j, w) in cotan_laplacian_triplets(&mesh.triangles, &terms) {
+            *sum.entry((i, j)).or_insert(0.0) += w;
+        }
+        assert_eq!(rows.len(), n);
+        assert_eq!(rows.iter().map(Vec::len).sum::<usize>(), sum.len());
+        for (i, row) in rows.iter().enumerate() {
+            assert!(row.windows(2).all(|w| w[0].0 < w[1].0));
+            for &(j, v) in row {
+                assert_eq!(v, sum[&(i, j)]);
+            }
         }
     }
 
