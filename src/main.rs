@@ -86,7 +86,7 @@ fn out_of_memory(size: usize) -> ! {
     unsafe {
         libc::write(2, line.as_ptr().cast(), n);
     }
-    tubemorph::output::atomic::remove_temporary_files(false);
+    tubemorph::output::cleanup::remove_temporary_files(false);
     #[cfg(unix)]
     unsafe {
         libc::_exit(1)

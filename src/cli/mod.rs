@@ -124,7 +124,7 @@ pub fn main() -> ExitCode {
             tubemorph::util::text::excerpt(&msg, 200)
         ));
     }));
-    if let Err(e) = tubemorph::output::atomic::install_signal_cleanup() {
+    if let Err(e) = tubemorph::output::cleanup::install_signal_cleanup() {
         say(&format!("warning: cannot clean up on signals: {e}"));
     }
     let matches = match Cli::command()
@@ -168,7 +168,7 @@ pub fn main() -> ExitCode {
             ExitCode::from(1)
         }
         Err(_) => {
-            tubemorph::output::atomic::remove_temporary_files(false);
+            tubemorph::output::cleanup::remove_temporary_files(false);
             ExitCode::from(1)
         }
     }

@@ -8,8 +8,9 @@
 //! - a replaced file keeps its permission bits (a new file gets 0666 less
 //!   the umask);
 //! - every temporary file is registered while it exists, so that
-//!   [`remove_temporary_files`] (called on SIGINT/SIGTERM by the binary,
-//!   see [`install_signal_cleanup`]) leaves no `.part` file behind.
+//!   `cleanup::remove_temporary_files` (called on SIGINT/SIGTERM by the
+//!   binary, see `cleanup::install_signal_cleanup`) leaves no `.part` file
+//!   behind.
 //!
 //! Checks that an output is not one of the command's inputs are the
 //! caller's ([`check_outputs`]): only it knows its inputs.
@@ -240,17 +241,18 @@ fn unregister(id: u64) {
 }
 
 /// Remove every temporary file that exists now. With `wait`, take the
-/// registry's lock (signal handler thread) and keep it, so that no new
-/// temporary file appears before the process ends; without, only try it
-/// (out-of-memory path, which must not block or allocate). Returns how many
-/// were removed.
-pub fn remove_temporary_files(wait: bool) -> usize {
+/// registry's lock and keep it, so that no new temporary file appears
+/// before the process ends; without, only try it (must not block or
+/// allocate). Returns how many were removed, `None` when the registry was
+/// busy. [`super::cleanup::remove_temporary_files`] also removes the
+/// render locks.
+pub(crate) fn remove_registered(wait: bool) -> Option<usize> {
     let guard = if wait {
         Some(registry())
     } else {
         TEMPORARIES.try_lock().ok()
     };
-    let Some(guard) = guard else { return 0 };
+    let guard = guard?;
     let mut removed = 0;
     for (_, path) in guard.iter() {
         #[cfg(unix)]
@@ -259,40 +261,9 @@ pub fn remove_temporary_files(wait: bool) -> usize {
         let ok = std::fs::remove_file(path.to_string_lossy().as_ref()).is_ok();
         removed += usize::from(ok);
     }
-    crate::output::lock::remove_lock_files();
     // Keep the lock: the process is about to end.
     std::mem::forget(guard);
-    removed
-}
-
-/// On SIGINT, SIGTERM or SIGHUP: remove the temporary files (and render
-/// locks), say so on stderr, then die of the signal as the default handler
-/// would. For the binary; call once.
-///
-/// # Errors
-/// The I/O error registering the handlers.
-pub fn install_signal_cleanup() -> std::io::Result<()> {
-    use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
-    let mut signals = signal_hook::iterator::Signals::new([SIGINT, SIGTERM, SIGHUP])?;
-    std::thread::Builder::new()
-        .name("tubemorph-signals".into())
-        .spawn(move || {
-            if let Some(sig) = signals.forever().next() {
-                let n = remove_temporary_files(true);
-                let name = match sig {
-                    SIGINT => "SIGINT",
-                    SIGTERM => "SIGTERM",
-                    _ => "SIGHUP",
-                };
-                let _ = writeln!(
-                    std::io::stderr(),
-                    "tubemorph: interrupted by {name}; removed {n} temporary files"
-                );
-                let _ = signal_hook::low_level::emulate_default_handler(sig);
-                std::process::exit(128 + sig);
-            }
-        })?;
-    Ok(())
+    Some(removed)
 }
 
 /// The umask, without changing it: from /proc (Linux), else 022.

@@ -6,6 +6,7 @@
 
 pub mod atomic;
 pub mod check_html;
+pub mod cleanup;
 pub mod gltf;
 pub mod image;
 pub mod lock;
