@@ -18,8 +18,9 @@
 //! (`mesh::attributes`, `mesh::Surface`).
 //!
 //! `curve` holds the target curves and rotation minimizing frames; `scene`
-//! reads RON scenes with keyframed parameters; `output` writes glTF, PC2, EXR
-//! and PNG; `render` is a CPU rasterizer that knows nothing about skeletons.
+//! reads RON scenes with keyframed parameters; `output` writes mesh files,
+//! glTF, PC2, EXR and PNG; `render` is a CPU rasterizer that knows nothing
+//! about skeletons.
 //! `sandbox` reads the files inputs name (only inside their own folders,
 //! only regular files, size-capped), `limits` holds every size limit, and
 //! `util` the few helpers every layer shares (message text, timings,
