@@ -14,8 +14,8 @@ pub mod unfold;
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use std::path::PathBuf;
 use std::process::ExitCode;
-use tubemorph::error::printable;
 use tubemorph::sandbox::Sandbox;
+use tubemorph::util::text::printable;
 
 #[derive(Parser, Debug)]
 #[command(
@@ -121,10 +121,10 @@ pub fn main() -> ExitCode {
             .map_or_else(String::new, |l| format!(" at {}:{}", l.file(), l.line()));
         say(&format!(
             "internal error{at}: {} (a bug in tubemorph: please report it with the input)",
-            tubemorph::error::excerpt(&msg, 200)
+            tubemorph::util::text::excerpt(&msg, 200)
         ));
     }));
-    if let Err(e) = tubemorph::output::atomic::install_signal_cleanup() {
+    if let Err(e) = tubemorph::output::cleanup::install_signal_cleanup() {
         say(&format!("warning: cannot clean up on signals: {e}"));
     }
     let matches = match Cli::command()
@@ -168,7 +168,7 @@ pub fn main() -> ExitCode {
             ExitCode::from(1)
         }
         Err(_) => {
-            tubemorph::output::atomic::remove_temporary_files(false);
+            tubemorph::output::cleanup::remove_temporary_files(false);
             ExitCode::from(1)
         }
     }

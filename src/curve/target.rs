@@ -356,8 +356,8 @@ impl Target {
             other => other,
         };
         let target: Target = ron::from_str(normalized).map_err(|e| TargetError::Parse {
-            input: crate::error::excerpt(text, 80),
-            message: crate::error::excerpt(&e.code.to_string(), 120),
+            input: crate::util::text::excerpt(text, 80),
+            message: crate::util::text::excerpt(&e.code.to_string(), 120),
             column: e.span.start.col,
         })?;
         target.validate()?;
@@ -484,7 +484,7 @@ impl Target {
                 if points.len() < 2 {
                     return Err(format!(
                         "{}: a polyline needs at least 2 points, found {}",
-                        crate::error::printable(&path.display().to_string()),
+                        crate::util::text::printable(&path.display().to_string()),
                         points.len()
                     ));
                 }
@@ -918,7 +918,7 @@ pub fn read_polyline_file_in(
 /// A message naming the file and line.
 pub fn parse_polyline(text: &str, path: &Path) -> Result<Vec<Point3<f64>>, String> {
     use crate::limits::MAX_POLYLINE_POINTS;
-    let shown = crate::error::printable(&path.display().to_string());
+    let shown = crate::util::text::printable(&path.display().to_string());
     let mut points = Vec::new();
     for (lineno, line) in text.lines().enumerate() {
         let line = line.split('#').next().unwrap_or("").trim();

@@ -18,12 +18,12 @@
 pub mod bilaplacian;
 pub mod cache;
 pub mod fixed;
-pub mod kabsch;
 pub mod safety;
 pub mod sweep;
 pub mod unfold;
 
 use crate::curve::frames::{rotation_minimizing_frames, Frame};
+use crate::curve::kabsch::{fit_rigid, Rigid};
 use crate::curve::polyline;
 use crate::curve::target::{place, CurveError, ResolvedTarget};
 use crate::mesh::spatial::PointIndex;
@@ -32,9 +32,9 @@ use crate::mesh::{intersect, operators, topology, TriMesh};
 use crate::skeleton::{
     extract_skeleton_of_welded, weld_settings, Skeleton, SkeletonError, SkeletonSettings,
 };
+use crate::util::timing::ms;
 use bilaplacian::RegionSystem;
 use fixed::FixedVertex;
-use kabsch::{fit_rigid, Rigid};
 use nalgebra::{Point3, UnitQuaternion, Vector3};
 use rayon::prelude::*;
 use std::time::Instant;
@@ -144,10 +144,6 @@ pub struct Deformed {
     pub frames: Vec<Frame>,
     /// RCC on the deformed skeleton.
     pub safety: Safety,
-}
-
-fn ms(t: Instant) -> f64 {
-    t.elapsed().as_secs_f64() * 1e3
 }
 
 impl Rig {

@@ -7,6 +7,7 @@
 //! mixed Voronoi mass matrix used by the bending-energy solve.
 
 pub mod attributes;
+pub mod builtin;
 pub mod exported;
 pub mod intersect;
 pub mod io;
@@ -17,12 +18,11 @@ pub mod spatial;
 pub mod surface;
 pub mod topology;
 pub mod weld;
-mod write;
 
 use nalgebra::{Point3, Vector3};
 use std::path::PathBuf;
 
-pub use io::{load_mesh, load_mesh_in, write_mesh, write_surface, LoadedMesh};
+pub use io::{load_mesh, load_mesh_in, LoadedMesh};
 pub use surface::Surface;
 pub use topology::{analyze, analyze_welded, MeshReport};
 pub use weld::Weld;

@@ -42,7 +42,6 @@ pub use overlay::{OverlayStyle, Polyline};
 pub use shade::{HemisphereAmbient, Light, LightRig, LightSpace, Material};
 
 use nalgebra::Point3;
-use std::path::PathBuf;
 
 /// Errors from rendering and image output.
 ///
@@ -58,9 +57,6 @@ use std::path::PathBuf;
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum RenderError {
-    /// Writing or reading an image file failed.
-    #[error("{path}: {detail}")]
-    Output { path: PathBuf, detail: String },
     /// A setting is out of range; the message repeats the value.
     #[error("invalid render settings: {0}")]
     Settings(String),
@@ -309,13 +305,13 @@ pub fn render(
     let camera_from_world = camera.camera_from_world()?;
     let (w, h) = (settings.width as i32, settings.height as i32);
     let proj = match camera.projection {
-        Projection::Perspective { fov_y_deg } => raster::Proj {
+        Projection::Perspective { fov_y_deg } => camera::Proj {
             perspective: true,
             cx: 0.5 * f64::from(w),
             cy: 0.5 * f64::from(h),
             f: 0.5 * f64::from(h) / (0.5 * fov_y_deg.to_radians()).tan(),
         },
-        Projection::Orthographic { height } => raster::Proj {
+        Projection::Orthographic { height } => camera::Proj {
             perspective: false,
             cx: 0.5 * f64::from(w),
             cy: 0.5 * f64::from(h),
@@ -417,7 +413,7 @@ pub fn render(
 fn exr_camera(
     camera_from_world: &nalgebra::Matrix3<f64>,
     eye: &Point3<f64>,
-    proj: &raster::Proj,
+    proj: &camera::Proj,
     width: u32,
     height: u32,
 ) -> ([[f32; 4]; 4], [[f32; 4]; 4]) {

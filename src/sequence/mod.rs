@@ -121,9 +121,11 @@ use crate::output::atomic::write_atomic;
 use crate::output::gltf::{surface_glb_bytes, write_external_images};
 use crate::output::image::{frame_file_name, to_rgba8, write_exr, write_png};
 use crate::output::lock::{remove_stale_temporaries, FolderLock};
+use crate::output::OutputError;
 use crate::render::{self, overlay::Polyline, RenderError};
 use crate::sandbox::FileId;
 use crate::scene::{FrameParams, Scene, SceneError};
+use crate::util::timing::ms_rounded as ms;
 use image::RgbaImage;
 use nalgebra::{Point3, Vector3};
 use rayon::prelude::*;
@@ -149,6 +151,9 @@ pub enum SequenceError {
     Deform { frame: usize, error: DeformError },
     #[error("frame {frame}: {error}")]
     Render { frame: usize, error: RenderError },
+    /// A frame's image that cannot be written.
+    #[error("frame {frame}: {error}")]
+    Output { frame: usize, error: OutputError },
     #[error("{}: {error}", path.display())]
     Io {
         path: PathBuf,
@@ -186,10 +191,6 @@ fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> SequenceError + '_ {
         path: path.to_path_buf(),
         error,
     }
-}
-
-fn ms(t: Instant) -> f64 {
-    (t.elapsed().as_secs_f64() * 1e6).round() / 1e3
 }
 
 /// A scene with its mesh loaded and its rig built: ready to render any frames.
@@ -901,8 +902,8 @@ impl Prepared {
                 .map_err(|error| SequenceError::Render { frame: k, error })?;
                 timings.render = ms(t);
                 let t = Instant::now();
-                let write = |r: Result<(), RenderError>| {
-                    r.map_err(|error| SequenceError::Render { frame: k, error })
+                let write = |r: Result<(), OutputError>| {
+                    r.map_err(|error| SequenceError::Output { frame: k, error })
                 };
                 if scene.outputs.exr {
                     guard(job, &exr_path)?;
@@ -1520,8 +1521,7 @@ fn write_png_rgba8(path: &Path, img: &RgbaImage) -> Result<(), SequenceError> {
     crate::output::image::write_rgba8_png(path, img).map_err(|e| SequenceError::Io {
         path: path.to_path_buf(),
         error: std::io::Error::other(match e {
-            RenderError::Output { detail, .. } => detail,
-            other => other.to_string(),
+            OutputError::File { detail, .. } => detail,
         }),
     })
 }
