@@ -4,7 +4,7 @@
 //! rendered, then the shape-space panel, `centerlines.json`, `report.html`
 //! and `timings.html`.
 
-use super::{guard, io_err, ms, wrote, Job, SequenceError};
+use super::*;
 use crate::output::atomic::write_atomic;
 use crate::scene::Scene;
 use nalgebra::Point3;
@@ -145,4 +145,96 @@ pub(super) fn write(job: &Job, report: &mut Value, f: &Finish) -> Result<(), Seq
         }
     }
     Ok(())
+}
+
+impl super::Prepared {
+    /// The report's parts that do not depend on which frames were rendered
+    /// (nor on timings): the scene, mesh, skeleton and rig.
+    pub(super) fn report_head(&self, images: bool) -> Value {
+        let scene = &self.scene;
+        let sk = &self.rig.skeleton;
+        let st = &sk.stats;
+        let rig = &self.rig.stats;
+        json!({
+            "scene": scene.name,
+            "scene_file": scene.path.display().to_string(),
+            "mesh": self.mesh_name,
+            "vertices": self.mesh.positions.len(),
+            "faces": self.mesh.triangles.len(),
+            "welded_vertices": self.rig.weld().welded_vertices(),
+            "duplicate_faces": self.rig.weld().duplicate_faces,
+            "weld_tolerance": self.rig.weld().tolerance,
+            "layout_vertices": self.surface.layout_vertex_count(),
+            "output_vertices": self.out_rest.len(),
+            "unfold": self.slit.as_ref().map(|slit| json!({
+                "vertices_in": slit.input_vertex_count(),
+                "vertices_out": slit.output_vertex_count(),
+                "duplicated_vertices": slit.duplicated_vertices(),
+                "slit_faces": slit.slit_faces().iter().filter(|&&f| f).count(),
+                "slit_choice": match scene.unfold.as_ref().map(|u| u.slit) {
+                    Some(SlitChoice::Degrees(_)) => "angle",
+                    _ => "least-curvature",
+                },
+                "slit_angle_degrees": (slit.slit_angle_degrees() * 1e3).round() / 1e3,
+                "mean_radius": slit.mean_radius(),
+                "view_direction": slit.view_direction().as_slice(),
+                "across_direction": slit.across_direction().as_slice(),
+                "index_map": format!("{}_index_map.json", scene.name),
+            })),
+            "frame_count": scene.frames,
+            "fps": scene.fps,
+            "images": images,
+            "allow_folding": scene.allow_folding,
+            "keyframes": scene.keyframes(),
+            "skeleton": {
+                "sections": sk.sections.len(),
+                "centerline_length": sk.length(),
+                "violating_sections_before": st.violating_sections_before,
+                "violating_sections_after": st.violating_sections_after,
+                "smoothing_iterations": st.smoothing_iterations,
+                "interpolated_sections": st.interpolated_sections,
+                "typical_radius": st.typical_radius,
+                "empty_sections": st.empty_sections,
+                "missing_sections": st.missing_sections,
+            },
+            "rig": {
+                "fixed_vertices": rig.fixed_vertices,
+                "regions": rig.regions,
+                "largest_region": rig.largest_region,
+                "rigid_vertices": rig.rigid_vertices,
+                "epsilon": rig.epsilon,
+                "timings_ms": rig
+                    .timings_ms
+                    .iter()
+                    .map(|(k, v)| (k.clone(), json!(v)))
+                    .collect::<serde_json::Map<String, Value>>(),
+            },
+        })
+    }
+
+    /// The render's `timings_ms`: loading, the rig (built or loaded from
+    /// the cache, which `rig_cache` tells), the frames' stages summed, the
+    /// single-file outputs and the whole.
+    pub(super) fn timings_json(&self, s: &Summary) -> Value {
+        let sum = |f: &dyn Fn(&FrameTimings) -> f64| -> f64 {
+            (s.records.iter().map(|r| f(&r.timings_ms)).sum::<f64>() * 1e3).round() / 1e3
+        };
+        json!({
+            "load": self.load_ms,
+            "rig": self.rig_ms,
+            "rig_cache": self.rig_cache.as_ref().map(|c| json!({
+                "file": c.path.display().to_string(),
+                "used": c.used,
+                "write": c.write_ms,
+            })),
+            "slit": self.slit_ms,
+            "frames_wall": s.frames_ms,
+            "deform_sum": sum(&|t| t.deform),
+            "render_sum": sum(&|t| t.render),
+            "write_sum": sum(&|t| t.write),
+            "self_intersection_audit_sum": sum(&|t| t.self_intersection_audit),
+            "sequence_files": s.finish_ms,
+            "total": s.total_ms + self.load_ms + self.rig_ms + self.slit_ms,
+        })
+    }
 }
