@@ -104,6 +104,22 @@ fn assert_same_render(full: &Path, farm: &Path) {
     }
 }
 
+/// Render `scene` in one process into `dir/full` and in `n` shards (with
+/// `extra` arguments) into `dir/farm`, merge, and return both folders.
+fn full_and_farm(dir: &Path, scene: &Path, n: usize, extra: &[&str]) -> (PathBuf, PathBuf) {
+    let stem = scene.file_stem().unwrap().to_str().unwrap();
+    let (full, sharded) = (
+        dir.join(format!("{stem}_full")),
+        dir.join(format!("{stem}_farm")),
+    );
+    ok(&tubemorph(
+        &["render", s(scene), "--out", s(&full), "--quiet"],
+        &[],
+    ));
+    ok(&farm(scene, &sharded, n, extra));
+    (full, sharded)
+}
+
 /// Render `scene` in `n` shards into `out` (with `extra` arguments), then merge.
 fn farm(scene: &Path, out: &Path, n: usize, extra: &[&str]) -> Output {
     for k in 1..=n {
@@ -139,17 +155,8 @@ fn farm(scene: &Path, out: &Path, n: usize, extra: &[&str]) -> Output {
 fn three_shards_merged_are_the_full_render_byte_for_byte_and_merging_twice_changes_nothing() {
     let dir = tempfile::tempdir().unwrap();
     let scene = scenes_dir().join("farm.ron");
-    let (full, sharded) = (dir.path().join("full"), dir.path().join("farm"));
-    ok(&tubemorph(
-        &["render", s(&scene), "--out", s(&full), "--quiet"],
-        &[],
-    ));
-    ok(&farm(
-        &scene,
-        &sharded,
-        3,
-        &["--rig-cache", s(&dir.path().join("rig.bin"))],
-    ));
+    let rig = dir.path().join("rig.bin");
+    let (full, sharded) = full_and_farm(dir.path(), &scene, 3, &["--rig-cache", s(&rig)]);
     for f in [
         "farm.glb",
         "farm.pc2",
@@ -195,12 +202,7 @@ fn without_frame_meshes_and_for_an_unfolding_scene_the_merge_is_the_full_render_
     assert!(text.contains("frame_meshes: false"));
     let scene = dir.path().join("nomesh.ron");
     std::fs::write(&scene, text).unwrap();
-    let (full, sharded) = (dir.path().join("full"), dir.path().join("farm"));
-    ok(&tubemorph(
-        &["render", s(&scene), "--out", s(&full), "--quiet"],
-        &[],
-    ));
-    ok(&farm(&scene, &sharded, 4, &[]));
+    let (full, sharded) = full_and_farm(dir.path(), &scene, 4, &[]);
     assert!(!sharded.join("mesh").exists());
     assert!(sharded
         .join("shards/shard-0002-of-0004.positions")
@@ -209,17 +211,8 @@ fn without_frame_meshes_and_for_an_unfolding_scene_the_merge_is_the_full_render_
 
     // Unfolding: merge re-cuts the slit, from the shards' rig cache.
     let scene = scenes_dir().join("unfold_small.ron");
-    let (full, sharded) = (dir.path().join("ufull"), dir.path().join("ufarm"));
-    ok(&tubemorph(
-        &["render", s(&scene), "--out", s(&full), "--quiet"],
-        &[],
-    ));
-    ok(&farm(
-        &scene,
-        &sharded,
-        2,
-        &["--rig-cache", s(&dir.path().join("urig.bin"))],
-    ));
+    let rig = dir.path().join("urig.bin");
+    let (full, sharded) = full_and_farm(dir.path(), &scene, 2, &["--rig-cache", s(&rig)]);
     assert_same_render(&full, &sharded);
 }
 

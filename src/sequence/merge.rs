@@ -476,17 +476,7 @@ fn merge_locked(
     inputs.extend(FileId::of(&loaded.path));
     let images = first.images;
     let o = &scene.outputs;
-    let job = Job {
-        out_dir: dir,
-        images,
-        keep_positions: false,
-        thumb_width: None,
-        thumb_every: 1,
-        written,
-        inputs: &inputs,
-        sequence_spheres: None,
-        view: None,
-    };
+    let job = Job::new(dir, images, written, &inputs);
     let name = scene.name.clone();
     let paths = super::singles::Paths::of(dir, &name);
     let pages = report::Pages::of(dir);

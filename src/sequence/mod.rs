@@ -386,6 +386,29 @@ struct Job<'a> {
     view: Option<(Vector3<f64>, Vector3<f64>)>,
 }
 
+impl<'a> Job<'a> {
+    /// A job writing into `out_dir` that keeps no positions or thumbnails
+    /// and frames nothing yet (the frame loop fills those in).
+    fn new(
+        out_dir: &'a Path,
+        images: bool,
+        written: &'a Mutex<Vec<PathBuf>>,
+        inputs: &'a HashSet<FileId>,
+    ) -> Job<'a> {
+        Job {
+            out_dir,
+            images,
+            keep_positions: false,
+            thumb_width: None,
+            thumb_every: 1,
+            written,
+            inputs,
+            sequence_spheres: None,
+            view: None,
+        }
+    }
+}
+
 impl Prepared {
     /// The output topology's triangles, `#F`: the slit's for an unfolding scene, else the input's.
     pub fn output_triangles(&self) -> &[[u32; 3]] {
@@ -601,17 +624,7 @@ impl Prepared {
         let paths = singles::Paths::of(out, name);
         let pages = report::Pages::of(out);
         let positions_path = shard.map(|s| shard_dir.join(s.positions_name()));
-        let job = Job {
-            out_dir: out,
-            images,
-            keep_positions: false,
-            thumb_width: None,
-            thumb_every: 1,
-            written,
-            inputs: &inputs,
-            sequence_spheres: None,
-            view: None,
-        };
+        let job = Job::new(out, images, written, &inputs);
         // Every frame's target first: a bad parameter fails before anything
         // in the folder changes.
         self.check_targets(&range)?;
