@@ -22,6 +22,15 @@ fn main() {
         rig.skeleton.sections.len(),
         t.elapsed().as_secs_f64() * 1e3
     );
+    let st = &rig.skeleton.stats;
+    println!(
+        "  re-centring iterations {}, last move {:.4} r; violating sections {}, crossing section pairs {}, fixed vertices {}",
+        st.recentre_iterations,
+        st.recentre_last_move,
+        st.violating_sections_after,
+        st.crossing_section_pairs,
+        rig.stats.fixed_vertices
+    );
     for (k, v) in &rig.skeleton.stats.timings_ms {
         println!("  skeleton {k}: {v:.0} ms");
     }

@@ -75,7 +75,11 @@ pub fn select_fixed(
             owner.push((i as u32, k as u32));
         }
     }
-    let index = PointIndex::new(&loop_points);
+    // The loop points in space: every vertex's nearest loop for `Band`; for
+    // `Sweep` only the rare vertex no loop reaches along the surface needs
+    // it, so it is built on first use.
+    let index = std::sync::OnceLock::new();
+    let index = || index.get_or_init(|| PointIndex::new(&loop_points));
     let locator = SweepLocator::new(skeleton);
     let usable: Vec<bool> = skeleton
         .sections
@@ -100,13 +104,18 @@ pub fn select_fixed(
             let x = positions[v];
             // The section along the surface; failing that (a surface that no
             // loop crosses, such as an inner wall), the nearest loop in space.
-            let spatial = || index.nearest(&x).map(|(q, _)| owner[q].0 as usize);
+            let spatial = || index().nearest(&x).map(|(q, _)| owner[q].0 as usize);
             let hint = match hints[v] {
                 NO_SECTION => spatial()?,
                 h => h as usize,
             };
             let mut best: Option<(f64, usize)> = None;
-            for (q, _) in index.nearest_n(&x, 8) {
+            // The distance to the nearest loop decides only `Band`.
+            let near = match fixing {
+                Fixing::Band => index().nearest_n(&x, 8),
+                Fixing::Sweep => Vec::new(),
+            };
+            for (q, _) in near {
                 let (sec, k) = owner[q];
                 if (sec as usize).abs_diff(hint) > 3 {
                     continue;

@@ -438,10 +438,20 @@ pub fn initial_centerline(
     let axis = coarse_axis(positions, adj, members, &ends[0].point, 64);
     let inward = inward_normals(positions, normals, members, &axis);
     let axis_index = PointIndex::new(&axis);
-    // Sample at most 12k surface points for medial balls (deterministic stride).
-    let stride = members.len().div_ceil(12_000).max(1);
-    let samples: Vec<usize> = (0..members.len()).step_by(stride).collect();
-    let member_positions: Vec<Point3<f64>> = members.iter().map(|&v| positions[v]).collect();
+    // The balls shrink against at most MAX_BALL_SURFACE surface points (a
+    // deterministic stride): a ball's centre lies near the axis, where a
+    // whole ring of points is almost equally far, so a nearest query costs
+    // about the ring's size; on a dense mesh a thinned surface gives the
+    // same balls to a fraction of the wall's spacing (the centerline is
+    // re-centred on the full surface afterwards). Sample at most 12k of
+    // those points for medial balls.
+    const MAX_BALL_SURFACE: usize = 250_000;
+    let thin = members.len().div_ceil(MAX_BALL_SURFACE).max(1);
+    let member_positions: Vec<Point3<f64>> =
+        members.iter().step_by(thin).map(|&v| positions[v]).collect();
+    let inward: Vec<Vector3<f64>> = inward.iter().step_by(thin).copied().collect();
+    let stride = member_positions.len().div_ceil(12_000).max(1);
+    let samples: Vec<usize> = (0..member_positions.len()).step_by(stride).collect();
     let index = PointIndex::new(&member_positions);
     let diag = {
         let (lo, hi) = member_positions
