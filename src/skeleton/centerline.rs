@@ -447,8 +447,11 @@ pub fn initial_centerline(
     // those points for medial balls.
     const MAX_BALL_SURFACE: usize = 250_000;
     let thin = members.len().div_ceil(MAX_BALL_SURFACE).max(1);
-    let member_positions: Vec<Point3<f64>> =
-        members.iter().step_by(thin).map(|&v| positions[v]).collect();
+    let member_positions: Vec<Point3<f64>> = members
+        .iter()
+        .step_by(thin)
+        .map(|&v| positions[v])
+        .collect();
     let inward: Vec<Vector3<f64>> = inward.iter().step_by(thin).copied().collect();
     let stride = member_positions.len().div_ceil(12_000).max(1);
     let samples: Vec<usize> = (0..member_positions.len()).step_by(stride).collect();

@@ -14,6 +14,9 @@ use crate::mesh::spatial::PointIndex;
 use nalgebra::{Point3, Vector3};
 use rustc_hash::{FxHashMap as HashMap, FxHashSet};
 
+/// No face across an edge (a boundary, or a non-manifold edge).
+const NO_FACE: u32 = u32::MAX;
+
 /// Cuts one tube (a subset of a mesh's triangles) with planes.
 pub struct SectionCutter<'a> {
     positions: &'a [Point3<f64>],
@@ -22,6 +25,8 @@ pub struct SectionCutter<'a> {
     /// The faces on each undirected edge `[min, max]`: one (boundary), two,
     /// or more (non-manifold, where walks stop).
     edge_faces: HashMap<(u32, u32), EdgeFaces>,
+    /// Per face and edge `k` (`3f + k`): the face across it, or [`NO_FACE`].
+    across: Vec<u32>,
     /// Vertex neighbours (CSR: `neighbours[offsets[v]..offsets[v + 1]]`),
     /// for walking from a seed toward a plane that has moved off it.
     offsets: Vec<u32>,
@@ -110,9 +115,33 @@ impl<'a> SectionCutter<'a> {
                 c
             })
             .collect();
+        // Across each face's edge k (t[k], t[k + 1]): the other face of a
+        // two-face edge, NO_FACE at a boundary or a non-manifold edge — so
+        // a walk steps from face to face without hashing its edges.
+        let across: Vec<u32> = triangles
+            .iter()
+            .enumerate()
+            .flat_map(|(f, t)| {
+                let edge_faces = &edge_faces;
+                (0..3).map(move |k| {
+                    let (a, b) = (t[k], t[(k + 1) % 3]);
+                    match edge_faces.get(&(a.min(b), a.max(b))) {
+                        Some(EdgeFaces::Two(g, h)) => {
+                            if *g == f as u32 {
+                                *h
+                            } else {
+                                *g
+                            }
+                        }
+                        _ => NO_FACE,
+                    }
+                })
+            })
+            .collect();
         SectionCutter {
             positions,
             edge_faces,
+            across,
             offsets,
             neighbours,
             centroids: PointIndex::new(&centroids),
@@ -215,25 +244,19 @@ impl<'a> SectionCutter<'a> {
                 let t = self.triangles[face as usize];
                 // The other edge of this face that the plane crosses.
                 let exit = (0..3)
-                    .map(|k| (t[k].min(t[(k + 1) % 3]), t[k].max(t[(k + 1) % 3])))
-                    .find(|&e| e != entry && crosses(e.0, e.1));
-                let Some(exit) = exit else { break };
+                    .map(|k| (k, (t[k].min(t[(k + 1) % 3]), t[k].max(t[(k + 1) % 3]))))
+                    .find(|&(_, e)| e != entry && crosses(e.0, e.1));
+                let Some((k, exit)) = exit else { break };
                 if exit == start {
                     closed = true;
                     break;
                 }
                 points.push(point_on(exit.0, exit.1));
                 edges.push([exit.0, exit.1]);
-                let next = match self.edge_faces.get(&exit) {
-                    Some(EdgeFaces::Two(a, b)) => {
-                        if *a == face {
-                            *b
-                        } else {
-                            *a
-                        }
-                    }
-                    _ => break, // a boundary or a non-manifold edge
-                };
+                let next = self.across[3 * face as usize + k];
+                if next == NO_FACE {
+                    break; // a boundary or a non-manifold edge
+                }
                 face = next;
                 entry = exit;
             }
