@@ -200,6 +200,15 @@ fn track_rejects_bad_keys() {
         Interpolation::Linear,
     )
     .unwrap_err();
+    assert_eq!(
+        e,
+        tubemorph::scene::track::TrackError::NotIncreasing {
+            key: 3,
+            frame: 3.0,
+            previous: 3.0
+        }
+    );
+    let e = e.to_string();
     assert!(e.contains("key 3") && e.contains("increase"), "{e}");
     assert!(Track::keys(vec![(f64::NAN, 0.0)], Interpolation::Linear).is_err());
 }

@@ -81,9 +81,9 @@ impl Track {
     /// assert_eq!(t.value_at(6.0), 5.0);
     /// assert!(Track::keys(vec![(5.0, 0.0), (5.0, 1.0)], Interpolation::Linear).is_err());
     /// ```
-    pub fn keys(keys: Vec<(f64, f64)>, interpolation: Interpolation) -> Result<Track, String> {
+    pub fn keys(keys: Vec<(f64, f64)>, interpolation: Interpolation) -> Result<Track, TrackError> {
         if keys.is_empty() {
-            return Err("Keys needs at least one (frame, value) key".into());
+            return Err(TrackError::NoKeys);
         }
         for (i, &(t, v)) in keys.iter().enumerate() {
             check_key(i, t, v, (i > 0).then(|| keys[i - 1].0))?;
@@ -156,19 +156,37 @@ impl Track {
     }
 }
 
-fn check_key(i: usize, t: f64, v: f64, previous: Option<f64>) -> Result<(), String> {
+/// A list of keys that is not a track (`key` counts from 1).
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum TrackError {
+    #[error("Keys needs at least one (frame, value) key")]
+    NoKeys,
+    #[error("key {key} ({frame}, {value}): frame and value must be finite numbers")]
+    NotFinite { key: usize, frame: f64, value: f64 },
+    #[error("key {key} is at frame {frame}, not after the previous key at frame {previous}: key frames must strictly increase")]
+    NotIncreasing {
+        key: usize,
+        frame: f64,
+        previous: f64,
+    },
+}
+
+fn check_key(i: usize, t: f64, v: f64, previous: Option<f64>) -> Result<(), TrackError> {
     if !t.is_finite() || !v.is_finite() {
-        return Err(format!(
-            "key {} ({t}, {v}): frame and value must be finite numbers",
-            i + 1
-        ));
+        return Err(TrackError::NotFinite {
+            key: i + 1,
+            frame: t,
+            value: v,
+        });
     }
     if let Some(p) = previous {
         if t <= p {
-            return Err(format!(
-                "key {} is at frame {t}, not after the previous key at frame {p}: key frames must strictly increase",
-                i + 1
-            ));
+            return Err(TrackError::NotIncreasing {
+                key: i + 1,
+                frame: t,
+                previous: p,
+            });
         }
     }
     Ok(())
