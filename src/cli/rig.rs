@@ -24,12 +24,9 @@ pub struct RigArgs {
 pub fn run(args: &RigArgs, sandbox: &Sandbox) -> anyhow::Result<ExitCode> {
     let scene = Scene::load_in(&args.scene, sandbox)?;
     let name = scene.name.clone();
-    let prepared = tubemorph::sequence::prepare_with_cache(scene, Some(&args.out))
+    let (rig, rig_ms, cache) = tubemorph::sequence::rig_of(&scene, Some(&args.out))
         .with_context(|| format!("building the rig of {}", args.scene.display()))?;
-    let cache = prepared
-        .rig_cache
-        .as_ref()
-        .expect("prepare_with_cache with a path reports the cache");
+    let cache = cache.expect("rig_of with a path reports the cache");
     if let Some(note) = &cache.note {
         super::note(note);
     }
@@ -39,14 +36,14 @@ pub fn run(args: &RigArgs, sandbox: &Sandbox) -> anyhow::Result<ExitCode> {
             format!(
                 "{name}: {} already holds this rig (checked and loaded in {:.2} s)",
                 args.out.display(),
-                prepared.rig_ms / 1e3
+                rig_ms / 1e3
             )
         } else {
             format!(
                 "{name}: rig built in {:.2} s ({} sections, {} fixed vertices), written to {} ({}) in {:.2} s",
-                prepared.rig_ms / 1e3,
-                prepared.rig.skeleton.sections.len(),
-                prepared.rig.stats.fixed_vertices,
+                rig_ms / 1e3,
+                rig.skeleton.sections.len(),
+                rig.stats.fixed_vertices,
                 args.out.display(),
                 tubemorph::limits::human_bytes(size.into()),
                 cache.write_ms / 1e3

@@ -477,28 +477,25 @@ impl Target {
         base_dir: &Path,
         sandbox: &crate::sandbox::Sandbox,
     ) -> Result<ResolvedTarget, String> {
-        self.resolve_with(&mut |leaf| match leaf {
-            Target::Polyline { file } => {
-                let path = sandbox.resolve(base_dir, file).map_err(|e| e.to_string())?;
-                let points = read_polyline_file_in(&path, sandbox)?;
-                if points.len() < 2 {
-                    return Err(format!(
-                        "{}: a polyline needs at least 2 points, found {}",
-                        crate::util::text::printable(&path.display().to_string()),
-                        points.len()
-                    ));
-                }
-                Ok(ResolvedTarget::Points {
-                    points,
-                    smooth: false,
-                })
+        self.resolve_with(&mut |file| {
+            let path = sandbox.resolve(base_dir, file).map_err(|e| e.to_string())?;
+            let points = read_polyline_file_in(&path, sandbox)?;
+            if points.len() < 2 {
+                return Err(format!(
+                    "{}: a polyline needs at least 2 points, found {}",
+                    crate::util::text::printable(&path.display().to_string()),
+                    points.len()
+                ));
             }
-            other => Ok(spline_points(other)),
+            Ok(ResolvedTarget::Points {
+                points,
+                smooth: false,
+            })
         })
     }
 
     /// The sampler of this target, with `curve_file` giving each
-    /// `Polyline`'s points (a scene reads its files once, then resolves
+    /// `Polyline` file's points (a scene reads its files once, then resolves
     /// every frame's target from what it read). A `Morph` at amount 0 or 1
     /// is its end; a `Path` is the `Geodesic` at its `t`.
     ///
@@ -506,7 +503,7 @@ impl Target {
     /// What `curve_file` returns.
     pub fn resolve_with(
         &self,
-        curve_file: &mut dyn FnMut(&Target) -> Result<ResolvedTarget, String>,
+        curve_file: &mut dyn FnMut(&Path) -> Result<ResolvedTarget, String>,
     ) -> Result<ResolvedTarget, String> {
         Ok(match self {
             Target::Line() => ResolvedTarget::Line,
@@ -522,8 +519,11 @@ impl Target {
                 amplitude: *amplitude,
                 wavelength: *wavelength,
             },
-            Target::Spline { .. } => spline_points(self),
-            Target::Polyline { .. } => curve_file(self)?,
+            Target::Spline { points } => ResolvedTarget::Points {
+                points: points.iter().map(|p| Point3::new(p.0, p.1, p.2)).collect(),
+                smooth: true,
+            },
+            Target::Polyline { file } => curve_file(file)?,
             Target::Source => ResolvedTarget::Source,
             Target::Geodesic {
                 from,
@@ -553,17 +553,6 @@ impl Target {
             }
             Target::Path { .. } => self.at(0.0).resolve_with(curve_file)?,
         })
-    }
-}
-
-/// A `Spline`'s points ready to sample (other targets: `Line`, unused).
-fn spline_points(t: &Target) -> ResolvedTarget {
-    match t {
-        Target::Spline { points } => ResolvedTarget::Points {
-            points: points.iter().map(|p| Point3::new(p.0, p.1, p.2)).collect(),
-            smooth: true,
-        },
-        _ => ResolvedTarget::Line,
     }
 }
 

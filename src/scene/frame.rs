@@ -27,14 +27,12 @@ impl Scene {
         let f = frame as f64;
         let target = self.target.at(f);
         let resolved = target
-            .resolve_with(&mut |leaf| match leaf {
-                Target::Polyline { file } => self
-                    .curve_files
+            .resolve_with(&mut |file| {
+                self.curve_files
                     .iter()
                     .find(|(f, _)| f == file)
                     .map(|(_, r)| r.clone())
-                    .ok_or_else(|| format!("{} was not read with the scene", file.display())),
-                _ => unreachable!("only a Polyline is a file"),
+                    .ok_or_else(|| format!("{} was not read with the scene", file.display()))
             })
             .expect("every Polyline file is read when the scene is loaded");
         FrameParams {

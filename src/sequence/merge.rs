@@ -535,7 +535,8 @@ fn merge_locked(
             if singles.wants_positions() {
                 for f in r.records.as_array().into_iter().flatten() {
                     let k = f["frame"].as_u64().unwrap_or(0) as usize;
-                    let raw = match &mut spool {
+                    // Layout-order positions, f32 values as the frame GLB stores them.
+                    let stored = match &mut spool {
                         Some(file) => {
                             let mut raw = vec![0u8; 12 * layout_n];
                             file.read_exact(&mut raw).map_err(|e| {
@@ -547,15 +548,38 @@ fn merge_locked(
                                     ),
                                 )
                             })?;
-                            raw
+                            raw.chunks_exact(12)
+                                .map(|b| {
+                                    let c = |i: usize| {
+                                        f64::from(f32::from_le_bytes([
+                                            b[4 * i],
+                                            b[4 * i + 1],
+                                            b[4 * i + 2],
+                                            b[4 * i + 3],
+                                        ]))
+                                    };
+                                    Point3::new(c(0), c(1), c(2))
+                                })
+                                .collect()
                         }
                         None => {
                             let path = super::frame_mesh_path(dir, &name, k);
-                            read_glb_positions(&path, layout_n, &files)
-                                .map_err(|e| merge_err(dir, format!("{}: {e}", path.display())))?
+                            let p = crate::output::gltf::read_glb_positions_in(&path, &files)
+                                .map_err(|e| merge_err(dir, e))?;
+                            if p.len() != layout_n {
+                                return Err(merge_err(
+                                    dir,
+                                    format!(
+                                        "{}: {} positions, not this render's {layout_n} (is it a frame of this render?)",
+                                        path.display(),
+                                        p.len()
+                                    ),
+                                ));
+                            }
+                            p
                         }
                     };
-                    let sum = format!("fnv1a64:{:016x}", super::fnv1a64(super::FNV_OFFSET, &raw));
+                    let sum = format!("fnv1a64:{:016x}", super::positions_checksum(&stored));
                     if f["checksum"].as_str() != Some(sum.as_str()) {
                         return Err(merge_err(
                             dir,
@@ -565,7 +589,7 @@ fn merge_locked(
                             ),
                         ));
                     }
-                    singles.add(&sink, k, &from_layout(&surface, &raw, rest.len()))?;
+                    singles.add(&sink, k, &from_layout(&surface, &stored, rest.len()))?;
                 }
             }
             if contact {
@@ -746,63 +770,16 @@ fn read_thumbnail(dir: &Path, t: &Value, files: &Sandbox) -> Result<RgbaImage, S
     Ok(img)
 }
 
-/// The `POSITION` bytes (`layout_n` little-endian f32 `x y z`) of a frame GLB.
-fn read_glb_positions(path: &Path, layout_n: usize, files: &Sandbox) -> Result<Vec<u8>, String> {
-    let bytes = files
-        .read(path, crate::limits::MAX_GLB_BYTES)
-        .map_err(|e| e.to_string())?;
-    let glb = gltf::Gltf::from_slice(&bytes).map_err(|e| format!("not a GLB ({e})"))?;
-    let blob = glb.blob.as_deref().ok_or("no binary chunk")?;
-    let prim = glb
-        .meshes()
-        .next()
-        .and_then(|m| m.primitives().next())
-        .ok_or("no mesh")?;
-    let acc = prim.get(&gltf::Semantic::Positions).ok_or("no POSITION")?;
-    if acc.count() != layout_n
-        || acc.data_type() != gltf::accessor::DataType::F32
-        || acc.dimensions() != gltf::accessor::Dimensions::Vec3
-        || acc.sparse().is_some()
-    {
-        return Err(format!(
-            "POSITION is not {layout_n} f32 vectors (is it a frame of this render?)"
-        ));
-    }
-    let view = acc.view().ok_or("POSITION without a buffer view")?;
-    if view.stride().is_some_and(|s| s != 12)
-        || !matches!(view.buffer().source(), gltf::buffer::Source::Bin)
-    {
-        return Err("POSITION is not packed in the binary chunk".into());
-    }
-    let start = view.offset() + acc.offset();
-    let end = start + 12 * layout_n;
-    if end > view.offset() + view.length() || end > blob.len() {
-        return Err("POSITION runs past its buffer".into());
-    }
-    Ok(blob[start..end].to_vec())
-}
-
-/// Positions of the output topology (`#V_out` = `vertices`) from layout-order f32 bytes.
-fn from_layout(surface: &Surface, raw: &[u8], vertices: usize) -> Vec<Point3<f64>> {
-    let at = |l: usize| {
-        let c = |i: usize| {
-            let b = &raw[12 * l + 4 * i..12 * l + 4 * i + 4];
-            f64::from(f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
-        };
-        Point3::new(c(0), c(1), c(2))
-    };
-    let mut out = vec![Point3::origin(); vertices];
+/// Positions of the output topology (`#V_out` = `vertices`) from the layout's.
+fn from_layout(surface: &Surface, layout: &[Point3<f64>], vertices: usize) -> Vec<Point3<f64>> {
     match surface.split() {
-        Some(layout) => {
-            for (l, &v) in layout.vertex_of.iter().enumerate() {
-                out[v as usize] = at(l);
+        Some(split) => {
+            let mut out = vec![Point3::origin(); vertices];
+            for (&v, p) in split.vertex_of.iter().zip(layout) {
+                out[v as usize] = *p;
             }
+            out
         }
-        None => {
-            for (v, p) in out.iter_mut().enumerate() {
-                *p = at(v);
-            }
-        }
+        None => layout[..vertices].to_vec(),
     }
-    out
 }

@@ -114,7 +114,7 @@ pub mod shard;
 mod singles;
 
 use prepare::duplicate;
-pub use prepare::{prepare, prepare_with_cache, RigCacheUse};
+pub use prepare::{prepare, prepare_with_cache, rig_of, RigCacheUse};
 
 pub use shard::{Shard, ShardError, SHARD_DIR};
 use singles::{Singles, Sink};

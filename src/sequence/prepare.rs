@@ -26,6 +26,26 @@ pub fn prepare(scene: Scene) -> Result<Prepared, SequenceError> {
     prepare_with_cache(scene, None)
 }
 
+/// The rig of `scene`'s mesh alone (`tubemorph rig`): the mesh loaded and
+/// the rig built, or loaded from `cache` as [`prepare_with_cache`] does,
+/// without the rest of what a render prepares. Returns the rig, the
+/// milliseconds it took and what became of the cache.
+///
+/// # Errors
+/// As [`prepare_with_cache`].
+pub fn rig_of(
+    scene: &Scene,
+    cache: Option<&Path>,
+) -> Result<(Rig, f64, Option<RigCacheUse>), SequenceError> {
+    let loaded = scene.load_mesh()?;
+    rig_for(
+        scene,
+        &loaded.mesh,
+        &loaded.path.display().to_string(),
+        cache,
+    )
+}
+
 /// Build the rig of `mesh` for `scene`, or load it from `cache` when that
 /// holds this mesh's rig with these settings (see [`crate::deform::cache`]).
 /// A missing, stale or damaged cache is (re)built and written; a file that
