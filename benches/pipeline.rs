@@ -22,7 +22,7 @@ fn main() {
     println!("threads: {threads}");
     // Skeleton at ~100k vertices, 300 sections.
     let tube = procedural::s_bend_bumpy(1.0, 12.0, 200, 500, true);
-    let n = tube.mesh.positions.len();
+    let n = tube.mesh.positions().len();
     let settings = SkeletonSettings {
         sections: Some(300),
         ..Default::default()
@@ -57,7 +57,7 @@ fn main() {
         .unwrap();
     for (around, rings) in [(100, 250), (200, 500), (400, 1000)] {
         let tube = procedural::s_bend_bumpy(1.0, 12.0, around, rings, true);
-        let n = tube.mesh.positions.len();
+        let n = tube.mesh.positions().len();
         let t = Instant::now();
         let rig = Rig::build(&tube.mesh, &RigSettings::default()).unwrap();
         let build = t.elapsed().as_secs_f64() * 1e3;

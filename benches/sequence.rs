@@ -71,8 +71,8 @@ fn main() {
     let threads = rayon::current_num_threads();
     println!(
         "sequence/colon_100k: {} vertices, {} triangles, {frames} frames, {threads} threads, morph file {}",
-        prepared.mesh.positions.len(),
-        prepared.mesh.triangles.len(),
+        prepared.mesh.positions().len(),
+        prepared.mesh.triangles().len(),
         if morph { "on" } else { "off" }
     );
     println!(

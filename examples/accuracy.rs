@@ -28,7 +28,7 @@ fn main() {
         }
         if let Ok(dir) = std::env::var("TM_DUMP_MESH") {
             let path = std::path::Path::new(&dir).join(format!("{}.obj", case.name));
-            tubemorph::output::write_mesh(&path, &case.tube.mesh, &case.tube.mesh.positions)
+            tubemorph::output::write_mesh(&path, &case.tube.mesh, case.tube.mesh.positions())
                 .unwrap();
         }
         match accuracy::measure(&case, sections) {

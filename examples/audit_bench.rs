@@ -11,12 +11,14 @@ fn main() {
         ] {
             let tube = procedural::s_bend_bumpy(1.0, 12.0, around, rings, false);
             let t = procedural::sweep_tube_with_caps(&tube.axis, &|_, _| 1.0, around, rings, caps);
-            let n = t.mesh.positions.len();
+            let n = t.mesh.positions().len();
             let mut times = Vec::new();
             for _ in 0..5 {
                 let s = Instant::now();
-                let c =
-                    intersect::count_self_intersecting_faces(&t.mesh.positions, &t.mesh.triangles);
+                let c = intersect::count_self_intersecting_faces(
+                    t.mesh.positions(),
+                    t.mesh.triangles(),
+                );
                 std::hint::black_box(c);
                 times.push(s.elapsed().as_secs_f64() * 1e3);
             }

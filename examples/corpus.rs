@@ -34,7 +34,7 @@ fn main() {
             Err(e) => {
                 println!(
                     "| {name} | {} | rig error: {e} |",
-                    loaded.mesh.positions.len()
+                    loaded.mesh.positions().len()
                 );
                 continue;
             }
@@ -58,9 +58,9 @@ fn main() {
             frame_ms = t.elapsed().as_secs_f64() * 1e3;
             rig.audit(&mut out);
             let n = intersect::new_self_intersecting_faces(
-                &loaded.mesh.positions,
+                loaded.mesh.positions(),
                 &out.positions,
-                &loaded.mesh.triangles,
+                loaded.mesh.triangles(),
             );
             cells.push(format!(
                 "{n} / {}",
@@ -93,7 +93,7 @@ fn main() {
         }
         println!(
             "| {name} | {} | {} | {} → {} | {} | {} | {} | {} | {} | {} | {:.0} | {:.0} | {:.1} | {} | {} |",
-            loaded.mesh.positions.len(),
+            loaded.mesh.positions().len(),
             rig.skeleton.sections.len(),
             s.violating_sections_before,
             s.violating_sections_after,

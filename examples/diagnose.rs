@@ -39,7 +39,7 @@ fn main() {
     println!(
         "fixed {} / {}, regions {}, largest {}, free: {:?}",
         rig.stats.fixed_vertices,
-        mesh.positions.len(),
+        mesh.positions().len(),
         rig.stats.regions,
         rig.stats.largest_region,
         rig.stats.free_vertices
@@ -58,9 +58,9 @@ fn main() {
         out.safety.refused(),
         out.safety.worst_rcc
     );
-    let before = intersect::self_intersecting_faces(&mesh.positions, &mesh.triangles);
-    let after = intersect::self_intersecting_faces(&out.positions, &mesh.triangles);
-    let new: Vec<usize> = (0..mesh.triangles.len())
+    let before = intersect::self_intersecting_faces(mesh.positions(), mesh.triangles());
+    let after = intersect::self_intersecting_faces(&out.positions, mesh.triangles());
+    let new: Vec<usize> = (0..mesh.triangles().len())
         .filter(|&f| after[f] && !before[f])
         .collect();
     println!(
@@ -76,9 +76,9 @@ fn main() {
     let mut by_section: BTreeMap<usize, usize> = BTreeMap::new();
     let (mut all_fixed, mut some_free) = (0, 0);
     for &f in &new {
-        let t = mesh.triangles[f];
+        let t = mesh.triangles()[f];
         let c = t.iter().fold(nalgebra::Vector3::zeros(), |a, &v| {
-            a + mesh.positions[v as usize].coords
+            a + mesh.positions()[v as usize].coords
         }) / 3.0;
         let (i, _) = index.nearest(&nalgebra::Point3::from(c)).unwrap();
         *by_section.entry(i).or_default() += 1;

@@ -44,7 +44,7 @@ fn main() {
     let (build, load) = (median(builds), median(loads));
     println!(
         "{} vertices, {} sections: build {build:.0} ms, write {write:.0} ms, load {load:.0} ms ({:.1}% of the build), {:.1} MB",
-        tube.mesh.positions.len(),
+        tube.mesh.positions().len(),
         rig.skeleton.sections.len(),
         100.0 * load / build,
         bytes as f64 / 1e6

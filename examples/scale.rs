@@ -12,7 +12,7 @@ fn main() {
         .collect();
     let (around, rings) = (a[0], a[1]);
     let tube = procedural::s_bend_bumpy(1.0, 12.0, around, rings, true);
-    let n = tube.mesh.positions.len();
+    let n = tube.mesh.positions().len();
     let mut settings = RigSettings::default();
     settings.skeleton.sections = a.get(2).copied();
     let t = Instant::now();

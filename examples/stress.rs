@@ -86,7 +86,7 @@ fn main() {
         ("jittered helix", {
             let mut m = procedural::helix_tube(0.5, 2.5, 3.0, 1.5, 40, 500, true).mesh;
             let mut st = 12345u64;
-            for p in &mut m.positions {
+            for p in m.positions_mut() {
                 for c in 0..3 {
                     st = st
                         .wrapping_mul(6364136223846793005)
@@ -98,7 +98,7 @@ fn main() {
         }),
         ("mm far away arc", {
             let mut m = procedural::arc_tube(12.0, 60.0, 2.0, 48, 300, true).mesh;
-            for p in &mut m.positions {
+            for p in m.positions_mut() {
                 *p += Vector3::new(-250.0, 180.0, 1200.0);
             }
             m
@@ -114,7 +114,7 @@ fn main() {
             }
         };
         let r = rig.skeleton.stats.typical_radius;
-        let v0 = volume(&mesh.positions, &mesh.triangles);
+        let v0 = volume(mesh.positions(), mesh.triangles());
         let mut row = format!(
             "{name}: rig {:.0} ms, N {}, viol {}→{}, interp {}, fixed {}/{} |",
             t0.elapsed().as_secs_f64() * 1e3,
@@ -123,7 +123,7 @@ fn main() {
             rig.skeleton.stats.violating_sections_after,
             rig.skeleton.stats.interpolated_sections,
             rig.stats.fixed_vertices,
-            mesh.positions.len()
+            mesh.positions().len()
         );
         for text in [
             "Line()".to_string(),
@@ -139,11 +139,11 @@ fn main() {
                 .deform(&tgt, &|a| if text == "Source" { a * 3.0 } else { 0.0 }, 1.0)
                 .unwrap();
             let si = intersect::new_self_intersecting_faces(
-                &mesh.positions,
+                mesh.positions(),
                 &out.positions,
-                &mesh.triangles,
+                mesh.triangles(),
             );
-            let vr = volume(&out.positions, &mesh.triangles) / v0;
+            let vr = volume(&out.positions, mesh.triangles()) / v0;
             row += &format!(
                 " {}: si {si} vol {:.4}{} |",
                 text.split('(').next().unwrap(),

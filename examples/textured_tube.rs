@@ -14,16 +14,16 @@ fn main() {
         .unwrap_or_else(|| "out/textured_tube.glb".into());
     let tube = procedural::s_bend_bumpy(1.0, 5.0, 32, 160, true);
     let e = exported_tube(&tube);
-    let n = e.mesh.positions.len();
-    let surface = Surface::new(e.mesh.triangles.clone(), n, e.attributes, None);
+    let n = e.mesh.positions().len();
+    let surface = Surface::new(e.mesh.triangles().to_vec(), n, e.attributes, None);
     let path = std::path::PathBuf::from(path);
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).expect("create the output folder");
     }
-    write_surface(&path, &surface, &e.mesh.positions).expect("write the GLB");
+    write_surface(&path, &surface, e.mesh.positions()).expect("write the GLB");
     println!(
         "{}: {n} vertices ({} before the UV split)",
         path.display(),
-        tube.mesh.positions.len()
+        tube.mesh.positions().len()
     );
 }

@@ -782,3 +782,46 @@ fn the_table_is_read_from_markdown() {
     );
     assert!(allowed_table("# nothing\n").is_err());
 }
+
+/// Struct literals `TriMesh { … }` in `text` (comments and strings
+/// stripped), outside its own definition: `file:line` of each.
+fn trimesh_literals(rel: &str, text: &str) -> Vec<String> {
+    let code = strip(text);
+    let mut out = Vec::new();
+    for (k, line) in code.lines().enumerate() {
+        let mut rest = line;
+        while let Some(at) = rest.find("TriMesh {") {
+            let before = rest[..at].trim_end();
+            let head = before.ends_with("struct")
+                || before.ends_with("impl")
+                || before.ends_with("for")
+                || before.ends_with("->");
+            let word = at > 0 && rest[..at].ends_with(|c: char| c.is_alphanumeric() || c == '_');
+            if !head && !word {
+                out.push(format!("{rel}:{}", k + 1));
+            }
+            rest = &rest[at + "TriMesh {".len()..];
+        }
+    }
+    out
+}
+
+#[test]
+fn a_trimesh_is_built_only_by_its_constructors() {
+    // ARCHITECTURE.md: "a `TriMesh` is built only by `TriMesh::new` or by
+    // `TriMesh::from_valid`"; only `src/mesh/mod.rs` writes the literal.
+    let src = root().join("src");
+    let mut found = Vec::new();
+    for p in rust_files(&src) {
+        let rel = p.strip_prefix(&src).unwrap().to_string_lossy().into_owned();
+        if rel == "mesh/mod.rs" {
+            continue;
+        }
+        found.extend(trimesh_literals(&rel, &std::fs::read_to_string(&p).unwrap()));
+    }
+    assert!(found.is_empty(), "TriMesh literals outside mesh/mod.rs: {found:?}");
+    // The check itself sees a literal, and not the definition, a return
+    // type or a comment.
+    let sample = "impl TriMesh {\n}\nfn f() -> TriMesh {\n    TriMesh { positions, triangles }\n}\n// TriMesh { x }\nstruct TriMesh {\n";
+    assert_eq!(trimesh_literals("x.rs", sample), vec!["x.rs:4".to_string()]);
+}

@@ -25,7 +25,7 @@ fn temp() -> tempfile::TempDir {
 fn write_tube(dir: &Path) -> PathBuf {
     let tube = procedural::s_bend_bumpy(1.0, 5.0, 32, 200, true);
     let path = dir.join("tube.obj");
-    write_mesh(&path, &tube.mesh, &tube.mesh.positions).unwrap();
+    write_mesh(&path, &tube.mesh, tube.mesh.positions()).unwrap();
     path
 }
 
@@ -95,8 +95,8 @@ fn deform_keeps_vertex_order_and_faces() {
         );
         assert!(o.status.success(), "{}", stderr(&o));
         let output = load_mesh(&dir.path().join(out)).unwrap().mesh;
-        assert_eq!(output.positions.len(), input.positions.len(), "{out}");
-        assert_eq!(output.triangles, input.triangles, "{out}");
+        assert_eq!(output.positions().len(), input.positions().len(), "{out}");
+        assert_eq!(output.triangles(), input.triangles(), "{out}");
     }
     let r = report(&dir.path().join("r.json"));
     for key in [
@@ -128,9 +128,9 @@ fn source_target_reproduces_the_input() {
     let a = load_mesh(&mesh).unwrap().mesh;
     let b = load_mesh(&dir.path().join("same.obj")).unwrap().mesh;
     let worst = a
-        .positions
+        .positions()
         .iter()
-        .zip(&b.positions)
+        .zip(b.positions())
         .map(|(p, q)| (p - q).norm())
         .fold(0.0, f64::max);
     assert!(worst < 1e-9 * a.diagonal(), "{worst}");

@@ -78,12 +78,12 @@ fn straightened_ideal(tube: &ProceduralTube) -> Vec<Point3<f64>> {
     let f0 = tube.frames[0].matrix();
     let rings = tube.axis.len();
     let h = tubemorph::curve::polyline::length(&tube.axis) / (rings - 1) as f64;
-    let mut out = tube.mesh.positions.clone();
+    let mut out = tube.mesh.positions().to_vec();
     for k in 0..rings {
         let m: Matrix3<f64> = f0 * tube.frames[k].matrix().transpose();
         for j in 0..tube.around {
             let v = k * tube.around + j;
-            out[v] = a0 + t0 * (h * k as f64) + m * (tube.mesh.positions[v] - tube.axis[k]);
+            out[v] = a0 + t0 * (h * k as f64) + m * (tube.mesh.positions()[v] - tube.axis[k]);
         }
     }
     out
@@ -109,7 +109,7 @@ fn source_target_without_twist_is_the_identity() {
     let worst = out
         .positions
         .iter()
-        .zip(&tube.mesh.positions)
+        .zip(tube.mesh.positions())
         .map(|(a, b)| (a - b).norm())
         .fold(0.0, f64::max);
     assert!(worst < 1e-9 * diag, "worst {worst}");
@@ -139,7 +139,7 @@ fn straightening_an_arc_tube_matches_the_analytic_ideal() {
         .fold(0.0, f64::max);
     assert!(max_dev < 0.03 * r, "radial deviation {max_dev}");
     assert_eq!(
-        new_self_intersecting_faces(&tube.mesh.positions, &out.positions, &tube.mesh.triangles),
+        new_self_intersecting_faces(tube.mesh.positions(), &out.positions, tube.mesh.triangles()),
         0
     );
 }
@@ -150,17 +150,17 @@ fn straightening_keeps_volume_and_area() {
     let rig = rig(&tube.mesh, None);
     let out = rig.deform(&target("Line()"), &no_twist, 1.0).unwrap();
     let (v0, v1) = (
-        volume(&tube.mesh.positions, &tube.mesh.triangles),
-        volume(&out.positions, &tube.mesh.triangles),
+        volume(tube.mesh.positions(), tube.mesh.triangles()),
+        volume(&out.positions, tube.mesh.triangles()),
     );
     let (a0, a1) = (
-        area(&tube.mesh.positions, &tube.mesh.triangles),
-        area(&out.positions, &tube.mesh.triangles),
+        area(tube.mesh.positions(), tube.mesh.triangles()),
+        area(&out.positions, tube.mesh.triangles()),
     );
     assert!((v1 / v0 - 1.0).abs() < 0.02, "volume {v0} -> {v1}");
     assert!((a1 / a0 - 1.0).abs() < 0.02, "area {a0} -> {a1}");
     assert_eq!(
-        new_self_intersecting_faces(&tube.mesh.positions, &out.positions, &tube.mesh.triangles),
+        new_self_intersecting_faces(tube.mesh.positions(), &out.positions, tube.mesh.triangles()),
         0
     );
 }
@@ -176,27 +176,33 @@ fn helix_straightened_and_bent_back_returns_near_the_input() {
     assert!(!straight.safety.refused());
     assert_eq!(
         new_self_intersecting_faces(
-            &tube.mesh.positions,
+            tube.mesh.positions(),
             &straight.positions,
-            &tube.mesh.triangles
+            tube.mesh.triangles()
         ),
         0
     );
     // Bend back onto its own helix from the rig: returns to the input.
     let back = rig_helix.deform(&helix, &no_twist, 1.0).unwrap();
     let interior = interior_ring_vertices(&tube, 2.0 * r);
-    let rms = aligned_rms(&back.positions, &tube.mesh.positions, &interior);
+    let rms = aligned_rms(&back.positions, tube.mesh.positions(), &interior);
     assert!(rms < 0.05 * r, "rms {rms}");
     // And from the straightened mesh, rigged anew: the centerline lands on the helix
     // and every wall vertex stays at the tube radius from it.
     let mut straight_mesh = tube.mesh.clone();
-    straight_mesh.positions = straight.positions.clone();
+    straight_mesh
+        .positions_mut()
+        .copy_from_slice(&straight.positions);
     let again = rig(&straight_mesh, Some(300))
         .deform(&helix, &no_twist, 1.0)
         .unwrap();
     assert!(!again.safety.refused());
     assert_eq!(
-        new_self_intersecting_faces(&tube.mesh.positions, &again.positions, &tube.mesh.triangles),
+        new_self_intersecting_faces(
+            tube.mesh.positions(),
+            &again.positions,
+            tube.mesh.triangles()
+        ),
         0
     );
     let (k, _) = tubemorph::curve::polyline::curvature(&again.centerline);
@@ -233,7 +239,7 @@ fn twist_of_360_degrees_turns_the_far_end_once_around() {
     // Circular mean of each ring's turn, in [0, 2π).
     let turn = |k: usize| -> f64 {
         let (s, c) = ring(k).fold((0.0, 0.0), |(s, c), v| {
-            let a = angle(&out.positions[v]) - angle(&tube.mesh.positions[v]);
+            let a = angle(&out.positions[v]) - angle(&tube.mesh.positions()[v]);
             (s + a.sin(), c + a.cos())
         });
         s.atan2(c).rem_euclid(full)
@@ -245,7 +251,7 @@ fn twist_of_360_degrees_turns_the_far_end_once_around() {
     let off = far_turn.min(full - far_turn);
     assert!(off < 0.05, "far end turned {far_turn}");
     let far_dev = ring(far)
-        .map(|v| (out.positions[v] - tube.mesh.positions[v]).norm())
+        .map(|v| (out.positions[v] - tube.mesh.positions()[v]).norm())
         .fold(0.0, f64::max);
     assert!(far_dev < 0.05 * r, "far end moved by {far_dev}");
     // Halfway it has turned half a turn; a quarter of the way, a quarter turn.
@@ -257,7 +263,7 @@ fn twist_of_360_degrees_turns_the_far_end_once_around() {
         "quarter {quarter}"
     );
     assert_eq!(
-        new_self_intersecting_faces(&tube.mesh.positions, &out.positions, &tube.mesh.triangles),
+        new_self_intersecting_faces(tube.mesh.positions(), &out.positions, tube.mesh.triangles()),
         0
     );
 }
@@ -294,7 +300,7 @@ fn rotating_the_mesh_rotates_the_output() {
     let tube = procedural::arc_tube(0.5, 3.0, 2.0, 24, 160, false);
     let rot = nalgebra::Rotation3::from_euler_angles(0.4, -0.7, 1.1);
     let mut turned = tube.mesh.clone();
-    for p in &mut turned.positions {
+    for p in turned.positions_mut() {
         *p = rot * *p + Vector3::new(3.0, -1.0, 2.0);
     }
     let a = rig(&tube.mesh, Some(120))
@@ -313,8 +319,8 @@ fn detached_pieces_follow_their_nearest_section_rigidly() {
     // A bent tube plus a small box floating beside its middle: the box is not
     // the tube, so it moves rigidly with the nearest cross section.
     let tube = procedural::arc_tube(1.0, 5.0, 2.0, 32, 200, true);
-    let mut mesh = tube.mesh.clone();
-    let base = mesh.positions.len() as u32;
+    let (mut positions, mut triangles) = tube.mesh.clone().into_parts();
+    let base = positions.len() as u32;
     let mid = tube.axis[100];
     let corners = [
         (0.0, 0.0, 0.0),
@@ -327,7 +333,7 @@ fn detached_pieces_follow_their_nearest_section_rigidly() {
         (0.0, 0.3, 0.3),
     ];
     for (x, y, z) in corners {
-        mesh.positions.push(mid + Vector3::new(x, y, 2.0 + z));
+        positions.push(mid + Vector3::new(x, y, 2.0 + z));
     }
     for f in [
         [0, 2, 1],
@@ -343,15 +349,16 @@ fn detached_pieces_follow_their_nearest_section_rigidly() {
         [3, 0, 4],
         [3, 4, 7],
     ] {
-        mesh.triangles.push(f.map(|i: u32| base + i));
+        triangles.push(f.map(|i: u32| base + i));
     }
+    let mesh = TriMesh::new(positions, triangles).unwrap();
     let rig = rig(&mesh, None);
     assert_eq!(rig.stats.rigid_vertices, 8);
     let out = rig.deform(&target("Line()"), &no_twist, 1.0).unwrap();
     let b = base as usize;
     for i in 0..8 {
         for j in 0..8 {
-            let before = (mesh.positions[b + i] - mesh.positions[b + j]).norm();
+            let before = (mesh.positions()[b + i] - mesh.positions()[b + j]).norm();
             let after = (out.positions[b + i] - out.positions[b + j]).norm();
             assert!((before - after).abs() < 1e-9, "box not rigid");
         }
@@ -407,13 +414,13 @@ impl Region {
     /// other corners of the triangles touching them are fixed.
     fn band(tube: &ProceduralTube, s0: f64, s1: f64) -> Region {
         let mesh = &tube.mesh;
-        let unknown: Vec<u32> = (0..mesh.positions.len())
+        let unknown: Vec<u32> = (0..mesh.positions().len())
             .filter(|&v| !tube.sweep[v].cap && (s0..s1).contains(&tube.sweep[v].s))
             .map(|v| v as u32)
             .collect();
         let is_unknown = |v: u32| unknown.binary_search(&v).is_ok();
         let tris: Vec<[u32; 3]> = mesh
-            .triangles
+            .triangles()
             .iter()
             .filter(|t| t.iter().any(|&v| is_unknown(v)))
             .copied()
@@ -426,10 +433,10 @@ impl Region {
             .collect();
         fixed.sort_unstable();
         fixed.dedup();
-        let terms = triangle_terms(&mesh.positions, &tris);
+        let terms = triangle_terms(mesh.positions(), &tris);
         let term_refs: Vec<&TriangleTerms> = terms.iter().collect();
         let system = RegionSystem::new(
-            &mesh.positions,
+            mesh.positions(),
             unknown.clone(),
             fixed.clone(),
             &tris,
@@ -447,7 +454,7 @@ impl Region {
         let mut dense_l = vec![std::collections::BTreeMap::<usize, f64>::new(); n];
         let mut mass = vec![0.0; n];
         for t in &tris {
-            let p = t.map(|v| mesh.positions[v as usize]);
+            let p = t.map(|v| mesh.positions()[v as usize]);
             let l = t.map(|v| local[&v]);
             let angle = |k: usize| {
                 let (a, b) = (p[(k + 1) % 3] - p[k], p[(k + 2) % 3] - p[k]);
@@ -683,7 +690,7 @@ fn the_rig_is_invariant_to_scale() {
     for fixing in [Fixing::Sweep, Fixing::Band] {
         let build = |s: f64| {
             let mut mesh = tube.mesh.clone();
-            for p in &mut mesh.positions {
+            for p in mesh.positions_mut() {
                 *p = Point3::from(p.coords * s);
             }
             let rig = rig_fixing(&mesh, fixing);
@@ -813,7 +820,8 @@ fn deform_gives_the_same_positions_with_one_and_two_threads() {
             assert_eq!(a.new_crossing_faces, b.new_crossing_faces, "target {k}");
         }
         assert_ne!(
-            one[k].positions, tube.mesh.positions,
+            one[k].positions,
+            tube.mesh.positions(),
             "target {k} moves the tube"
         );
     }

@@ -43,7 +43,7 @@ fn max_dev(a: &[Point3<f64>], b: &[Point3<f64>]) -> f64 {
 /// A deterministic shuffle of `ExportedTube`'s vertices (exporters order
 /// vertices as they like), so the welded numbering differs from the tube's.
 fn shuffled(e: &ExportedTube) -> ExportedTube {
-    let n = e.mesh.positions.len();
+    let n = e.mesh.positions().len();
     let mut order: Vec<u32> = (0..n as u32).collect();
     let mut state = 0x2545_f491_4f6c_dd1du64;
     for i in (1..n).rev() {
@@ -60,18 +60,18 @@ fn shuffled(e: &ExportedTube) -> ExportedTube {
     let mut attributes = e.attributes.gathered(&order);
     attributes.face_groups = e.attributes.face_groups.clone();
     ExportedTube {
-        mesh: TriMesh {
-            positions: order
+        mesh: TriMesh::new(
+            order
                 .iter()
-                .map(|&o| e.mesh.positions[o as usize])
+                .map(|&o| e.mesh.positions()[o as usize])
                 .collect(),
-            triangles: e
-                .mesh
-                .triangles
+            e.mesh
+                .triangles()
                 .iter()
                 .map(|t| t.map(|v| new_of[v as usize]))
                 .collect(),
-        },
+        )
+        .unwrap(),
         attributes,
         original_of: order.iter().map(|&o| e.original_of[o as usize]).collect(),
     }
@@ -117,7 +117,7 @@ fn seamed_tubes_deform_like_their_welded_copy() {
         let seamed = Rig::build(&e.mesh, &RigSettings::default()).unwrap();
         assert_eq!(
             seamed.weld().welded_vertices(),
-            e.mesh.positions.len() - tube.mesh.positions.len()
+            e.mesh.positions().len() - tube.mesh.positions().len()
         );
         let diag = tube.mesh.diagonal();
         assert!(
@@ -129,16 +129,16 @@ fn seamed_tubes_deform_like_their_welded_copy() {
         for text in ["Line()", "Helix(radius: 2.0, pitch: 2.5)", "Source"] {
             let a = clean.deform(&target(text), &|x| 0.5 * x, 1.0).unwrap();
             let b = seamed.deform(&target(text), &|x| 0.5 * x, 1.0).unwrap();
-            assert_eq!(b.positions.len(), e.mesh.positions.len());
+            assert_eq!(b.positions.len(), e.mesh.positions().len());
             let expected: Vec<Point3<f64>> =
                 copy_of.iter().map(|&o| a.positions[o as usize]).collect();
             let dev = max_dev(&b.positions, &expected);
             assert!(dev <= 1e-9 * diag, "{text} capped {capped}: {dev:e}");
             assert_copies_identical(&b.positions, &e.original_of);
             let new = intersect::new_self_intersecting_faces(
-                &e.mesh.positions,
+                e.mesh.positions(),
                 &b.positions,
-                &e.mesh.triangles,
+                e.mesh.triangles(),
             );
             assert_eq!(new, 0, "{text} capped {capped}: new self-intersections");
             assert_eq!(
@@ -179,12 +179,12 @@ fn glb_json(path: &Path) -> serde_json::Value {
 fn write_exported(dir: &Path, name: &str, e: &ExportedTube) -> PathBuf {
     let path = dir.join(name);
     let surface = Surface::new(
-        e.mesh.triangles.clone(),
-        e.mesh.positions.len(),
+        e.mesh.triangles().to_vec(),
+        e.mesh.positions().len(),
         e.attributes.clone(),
         None,
     );
-    write_surface(&path, &surface, &e.mesh.positions).unwrap();
+    write_surface(&path, &surface, e.mesh.positions()).unwrap();
     path
 }
 
@@ -195,8 +195,8 @@ fn textured_glb_keeps_texcoords_colours_material_and_smooth_seams() {
     let e = exported_tube(&tube);
     let input = write_exported(&dir, "textured_input.glb", &e);
     let loaded = load_mesh(&input).unwrap();
-    assert_eq!(loaded.mesh.positions.len(), e.mesh.positions.len());
-    assert_eq!(loaded.mesh.triangles, e.mesh.triangles);
+    assert_eq!(loaded.mesh.positions().len(), e.mesh.positions().len());
+    assert_eq!(loaded.mesh.triangles(), e.mesh.triangles());
     assert_eq!(loaded.attributes.texcoords.len(), 1);
     assert_eq!(loaded.attributes.face_groups.len(), 1);
     let m = loaded.attributes.materials.as_ref().unwrap();
@@ -227,7 +227,8 @@ fn textured_glb_keeps_texcoords_colours_material_and_smooth_seams() {
     // The seam copies: same position, and the same normal (no shading crease).
     let back = load_mesh(&out).unwrap();
     assert_eq!(
-        back.mesh.triangles, e.mesh.triangles,
+        back.mesh.triangles(),
+        e.mesh.triangles(),
         "faces and order kept"
     );
     let normals = attribute_bytes(&out, "NORMAL");
@@ -263,14 +264,14 @@ fn textured_glb_keeps_texcoords_colours_material_and_smooth_seams() {
 fn obj_with_seam(tube: &procedural::ProceduralTube) -> (String, ExportedTube) {
     let e = exported_tube(tube);
     let mut text = String::from("# a tube with a UV seam\nmtllib tube.mtl\no tube\n");
-    for p in &tube.mesh.positions {
+    for p in tube.mesh.positions() {
         text += &format!("v {} {} {}\n", p.x, p.y, p.z);
     }
     for uv in &e.attributes.texcoords[0].values {
         text += &format!("vt {} {}\n", uv[0], uv[1]);
     }
     text += "usemtl skin\n";
-    for (t, s) in tube.mesh.triangles.iter().zip(&e.mesh.triangles) {
+    for (t, s) in tube.mesh.triangles().iter().zip(e.mesh.triangles()) {
         text += &format!(
             "f {}/{} {}/{} {}/{}\n",
             t[0] + 1,
@@ -295,7 +296,7 @@ fn obj_vt_indices_survive_obj_and_split_for_glb() {
     assert_eq!(loaded.mesh, tube.mesh, "v order and faces are the file's");
     let uv = &loaded.attributes.texcoords[0];
     assert_eq!(uv.values, e.attributes.texcoords[0].values);
-    assert_eq!(uv.corners.as_deref().unwrap(), &e.mesh.triangles[..]);
+    assert_eq!(uv.corners.as_deref().unwrap(), &e.mesh.triangles()[..]);
 
     let rig = Rig::build(&loaded.mesh, &RigSettings::default()).unwrap();
     let d = rig
@@ -327,26 +328,26 @@ fn obj_vt_indices_survive_obj_and_split_for_glb() {
     assert_eq!(lines("vt "), input_lines("vt "));
     assert_eq!(lines("f "), input_lines("f "));
     let back = load_mesh(&out).unwrap();
-    assert_eq!(back.mesh.positions, d.positions, "positions bit for bit");
+    assert_eq!(back.mesh.positions(), d.positions, "positions bit for bit");
     assert_eq!(back.attributes.texcoords, loaded.attributes.texcoords);
 
     // OBJ → GLB: split by (v, vt) pair; the first #V are the OBJ's v in order.
     let glb = dir.path().join("out.glb");
     write_surface(&glb, &surface, &d.positions).unwrap();
     let g = load_mesh(&glb).unwrap();
-    let n = tube.mesh.positions.len();
+    let n = tube.mesh.positions().len();
     let split = surface.split().expect("the seam splits vertices");
-    assert_eq!(g.mesh.positions.len(), split.vertex_of.len());
+    assert_eq!(g.mesh.positions().len(), split.vertex_of.len());
     assert_eq!(
-        g.mesh.positions.len(),
-        e.mesh.positions.len(),
+        g.mesh.positions().len(),
+        e.mesh.positions().len(),
         "as an exporter splits it"
     );
-    for k in 0..g.mesh.positions.len() {
+    for k in 0..g.mesh.positions().len() {
         let v = split.vertex_of[k] as usize;
         assert!(k >= n || v == k, "vertex {k} < #V is v {k}");
         let p = d.positions[v];
-        let q = g.mesh.positions[k];
+        let q = g.mesh.positions()[k];
         assert_eq!(
             [q.x as f32, q.y as f32, q.z as f32],
             [p.x as f32, p.y as f32, p.z as f32]
@@ -359,10 +360,10 @@ fn obj_vt_indices_survive_obj_and_split_for_glb() {
         );
     }
     // Each face corner of the GLB takes the v and the vt of the OBJ corner.
-    for (f, t) in g.mesh.triangles.iter().enumerate() {
+    for (f, t) in g.mesh.triangles().iter().enumerate() {
         for (c, &k) in t.iter().enumerate() {
-            assert_eq!(split.vertex_of[k as usize], tube.mesh.triangles[f][c]);
-            assert_eq!(split.corner_value[k as usize], e.mesh.triangles[f][c]);
+            assert_eq!(split.vertex_of[k as usize], tube.mesh.triangles()[f][c]);
+            assert_eq!(split.corner_value[k as usize], e.mesh.triangles()[f][c]);
         }
     }
     tubemorph::output::atomic::write_atomic(
@@ -376,24 +377,24 @@ fn obj_vt_indices_survive_obj_and_split_for_glb() {
 /// three vertices (positions repeated, unmerged), every fifth face twice
 /// (every other of those reversed).
 fn dirty(mesh: &TriMesh) -> (TriMesh, Vec<u32>) {
-    let mut d = TriMesh::default();
+    let (mut positions, mut triangles) = (Vec::new(), Vec::new());
     let mut original_of = Vec::new();
-    for (f, t) in mesh.triangles.iter().enumerate() {
-        let b = d.positions.len() as u32;
+    for (f, t) in mesh.triangles().iter().enumerate() {
+        let b = positions.len() as u32;
         for &v in t {
-            d.positions.push(mesh.positions[v as usize]);
+            positions.push(mesh.positions()[v as usize]);
             original_of.push(v);
         }
-        d.triangles.push([b, b + 1, b + 2]);
+        triangles.push([b, b + 1, b + 2]);
         if f % 5 == 0 {
-            d.triangles.push(if f % 10 == 0 {
+            triangles.push(if f % 10 == 0 {
                 [b, b + 2, b + 1]
             } else {
                 [b, b + 1, b + 2]
             });
         }
     }
-    (d, original_of)
+    (TriMesh::new(positions, triangles).unwrap(), original_of)
 }
 
 #[test]
@@ -416,12 +417,12 @@ fn dirty_u_tube_recovers(bend: f64) {
         "centerline {b} vs welded copy {a}"
     );
     assert_eq!(sk.stats.empty_sections, 0);
-    assert_eq!(sk.in_tube.len(), d.positions.len());
+    assert_eq!(sk.in_tube.len(), d.positions().len());
     // The rig: copies move identically, like the clean tube's vertices.
     let rig = Rig::build(&d, &RigSettings::default()).unwrap();
     assert_eq!(
         rig.weld().duplicate_faces,
-        tube.mesh.triangles.len().div_ceil(5)
+        tube.mesh.triangles().len().div_ceil(5)
     );
     let clean_rig = Rig::build(&tube.mesh, &RigSettings::default()).unwrap();
     let x = rig.deform(&target("Line()"), &|_| 0.0, 1.0).unwrap();
@@ -438,7 +439,7 @@ fn dirty_u_tube_recovers(bend: f64) {
         tube.mesh.diagonal()
     );
     assert_eq!(
-        intersect::new_self_intersecting_faces(&d.positions, &x.positions, &d.triangles),
+        intersect::new_self_intersecting_faces(d.positions(), &x.positions, d.triangles()),
         0
     );
     // Without welding it would be a heap of loose triangles: refused, not a silent success.
@@ -451,16 +452,17 @@ fn zero_area_faces_connect_and_stay_finite() {
     // Split one wall edge at its midpoint m: the two faces on one side use m,
     // and a zero-area face (a, b, m) with three distinct vertices joins it.
     let tube = procedural::straight_tube(1.0, 8.0, 24, 60, true);
-    let mut mesh = tube.clone();
-    let [a, b, c] = mesh.triangles[600];
-    let m = mesh.positions.len() as u32;
-    mesh.positions.push(nalgebra::center(
-        &mesh.positions[a as usize],
-        &mesh.positions[b as usize],
+    let (mut positions, mut triangles) = tube.into_parts();
+    let [a, b, c] = triangles[600];
+    let m = positions.len() as u32;
+    positions.push(nalgebra::center(
+        &positions[a as usize],
+        &positions[b as usize],
     ));
-    mesh.triangles[600] = [a, m, c];
-    mesh.triangles.push([m, b, c]);
-    mesh.triangles.push([a, b, m]);
+    triangles[600] = [a, m, c];
+    triangles.push([m, b, c]);
+    triangles.push([a, b, m]);
+    let mesh = TriMesh::new(positions, triangles).unwrap();
     let rig = Rig::build(&mesh, &RigSettings::default()).unwrap();
     for text in [
         "Line()",
@@ -503,7 +505,7 @@ fn unfolding_a_seamed_tube_opens_only_the_slit() {
     };
     let (_, clean) = cut(&copy);
     let (straight, slit) = cut(&e.mesh);
-    assert_eq!(slit.input_vertex_count(), e.mesh.positions.len());
+    assert_eq!(slit.input_vertex_count(), e.mesh.positions().len());
     // The seam is no boundary: only the slit's vertices are duplicated, as on the clean tube.
     assert_eq!(slit.duplicated_vertices(), clean.duplicated_vertices());
     let open = unfold_positions(&slit, 1.0);
@@ -521,7 +523,8 @@ fn unfolding_a_seamed_tube_opens_only_the_slit() {
             "output vertex {k}: {d:e} from the clean unfolding"
         );
     }
-    let straight_flags = intersect::self_intersecting_faces(&straight.positions, &e.mesh.triangles);
+    let straight_flags =
+        intersect::self_intersecting_faces(&straight.positions, e.mesh.triangles());
     let (off, on) = slit.new_self_intersecting_faces(&straight_flags, &open);
     assert_eq!(off + on, 0);
     // Duplicates copy their original's attributes.
@@ -551,21 +554,21 @@ fn ply_and_obj_texture_coordinates_and_colours_round_trip() {
     attributes.materials = None;
     attributes.face_groups.clear();
     let surface = Surface::new(
-        e.mesh.triangles.clone(),
-        e.mesh.positions.len(),
+        e.mesh.triangles().to_vec(),
+        e.mesh.positions().len(),
         attributes.clone(),
         None,
     );
     for name in ["t.ply", "t.obj"] {
         let path = dir.path().join(name);
-        write_surface(&path, &surface, &e.mesh.positions).unwrap();
+        write_surface(&path, &surface, e.mesh.positions()).unwrap();
         let back = load_mesh(&path).unwrap();
         assert_eq!(back.mesh, e.mesh, "{name}");
         let uv = &back.attributes.texcoords[0];
         let values: Vec<[f64; 2]> = match &uv.corners {
             // OBJ keeps its own vt list per corner: one vt per vertex here.
             Some(c) => {
-                assert_eq!(c, &e.mesh.triangles, "{name}");
+                assert_eq!(c, e.mesh.triangles(), "{name}");
                 uv.values.clone()
             }
             None => uv.values.clone(),
@@ -696,11 +699,11 @@ fn cli_deform_of_a_seamed_textured_glb() {
     );
     assert!(o.status.success(), "{}", stderr(&o));
     let r = report(&dir.path().join("r.json"));
-    assert_eq!(r["vertices"], e.mesh.positions.len());
-    assert_eq!(r["faces"], e.mesh.triangles.len());
+    assert_eq!(r["vertices"], e.mesh.positions().len());
+    assert_eq!(r["faces"], e.mesh.triangles().len());
     assert_eq!(
         r["welded_vertices"],
-        e.mesh.positions.len() - tube.mesh.positions.len()
+        e.mesh.positions().len() - tube.mesh.positions().len()
     );
     assert_eq!(r["duplicate_faces"], 0);
     assert_eq!(r["weld_tolerance"], 1e-12);
@@ -717,7 +720,7 @@ fn cli_deform_of_a_seamed_textured_glb() {
         attribute_bytes(&dir.path().join("snake.glb"), "TEXCOORD_0")
     );
     let back = load_mesh(&out).unwrap();
-    assert_copies_identical(&back.mesh.positions, &e.original_of);
+    assert_copies_identical(back.mesh.positions(), &e.original_of);
     assert!(stderr(&o).contains("welded"), "{}", stderr(&o));
     // The same through unfold: the duplicates copy their originals' uv.
     let o = tubemorph(
@@ -750,7 +753,7 @@ fn cli_dirty_obj_skeleton_and_weld_tolerance() {
     let dir = tempfile::tempdir().unwrap();
     let tube = procedural::arc_tube(1.0, 2.5, std::f64::consts::PI, 32, 160, false);
     let (d, _) = dirty(&tube.mesh);
-    tubemorph::output::write_mesh(&dir.path().join("dirty.obj"), &d, &d.positions).unwrap();
+    tubemorph::output::write_mesh(&dir.path().join("dirty.obj"), &d, d.positions()).unwrap();
     let o = tubemorph(
         &[
             "skeleton",
@@ -764,12 +767,15 @@ fn cli_dirty_obj_skeleton_and_weld_tolerance() {
     );
     assert!(o.status.success(), "{}", stderr(&o));
     let r = report(&dir.path().join("r.json"));
-    assert_eq!(r["vertices"], d.positions.len());
+    assert_eq!(r["vertices"], d.positions().len());
     assert_eq!(
         r["welded_vertices"],
-        d.positions.len() - tube.mesh.positions.len()
+        d.positions().len() - tube.mesh.positions().len()
     );
-    assert_eq!(r["duplicate_faces"], tube.mesh.triangles.len().div_ceil(5));
+    assert_eq!(
+        r["duplicate_faces"],
+        tube.mesh.triangles().len().div_ceil(5)
+    );
     assert_eq!(r["empty_sections"], 0);
     let length = r["centerline_length"].as_f64().unwrap();
     let clean = extract_skeleton(&tube.mesh, &SkeletonSettings::default())
@@ -783,9 +789,9 @@ fn cli_dirty_obj_skeleton_and_weld_tolerance() {
     let diag = e.mesh.diagonal();
     let around = 16;
     for k in 0..80 {
-        e.mesh.positions[k * (around + 1) + around].x += 1e-7 * diag;
+        e.mesh.positions_mut()[k * (around + 1) + around].x += 1e-7 * diag;
     }
-    tubemorph::output::write_mesh(&dir.path().join("torn.obj"), &e.mesh, &e.mesh.positions)
+    tubemorph::output::write_mesh(&dir.path().join("torn.obj"), &e.mesh, e.mesh.positions())
         .unwrap();
     let o = tubemorph(&["skeleton", "torn.obj", "--out", "t.glb"], dir.path());
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
@@ -932,15 +938,15 @@ fn issue_9_the_snake_as_a_glb_exporter_writes_it() {
     let obj = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/meshes/snake_coiled.obj");
     let snake = load_mesh(&obj).unwrap();
     let surface = Surface::new(
-        snake.mesh.triangles.clone(),
-        snake.mesh.positions.len(),
+        snake.mesh.triangles().to_vec(),
+        snake.mesh.positions().len(),
         snake.attributes.clone(),
         None,
     );
     let glb = dir.path().join("snake.glb");
-    write_surface(&glb, &surface, &snake.mesh.positions).unwrap();
+    write_surface(&glb, &surface, snake.mesh.positions()).unwrap();
     let seamed = load_mesh(&glb).unwrap();
-    assert_eq!(seamed.mesh.positions.len(), 3966);
+    assert_eq!(seamed.mesh.positions().len(), 3966);
     assert_eq!(
         tubemorph::mesh::topology::connected_components(&seamed.mesh).count(),
         4,
@@ -962,9 +968,9 @@ fn issue_9_the_snake_as_a_glb_exporter_writes_it() {
         assert!(dev < 1e-5 * diag, "{text}: {dev:e} of {diag}");
         assert_eq!(
             intersect::new_self_intersecting_faces(
-                &seamed.mesh.positions,
+                seamed.mesh.positions(),
                 &d.positions,
-                &seamed.mesh.triangles
+                seamed.mesh.triangles()
             ),
             0,
             "{text}"
@@ -1018,7 +1024,7 @@ fn materials_per_primitive_and_their_extensions_pass_through() {
         },
         tubemorph::mesh::attributes::FaceGroup {
             start: walls,
-            count: e.mesh.triangles.len() - walls,
+            count: e.mesh.triangles().len() - walls,
             material: Some(1),
         },
     ];
@@ -1031,11 +1037,11 @@ fn materials_per_primitive_and_their_extensions_pass_through() {
     );
     let loaded = load_mesh(&input).unwrap();
     assert_eq!(
-        loaded.mesh.positions.len(),
-        e.mesh.positions.len(),
+        loaded.mesh.positions().len(),
+        e.mesh.positions().len(),
         "primitives share their vertices"
     );
-    assert!(loaded.mesh.triangles == e.mesh.triangles);
+    assert!(loaded.mesh.triangles() == e.mesh.triangles());
     assert_eq!(loaded.attributes.face_groups, e.attributes.face_groups);
     let rig = Rig::build(&loaded.mesh, &RigSettings::default()).unwrap();
     let d = rig
@@ -1062,7 +1068,7 @@ fn materials_per_primitive_and_their_extensions_pass_through() {
         j["extensionsUsed"],
         serde_json::json!(["KHR_materials_emissive_strength"])
     );
-    assert!(load_mesh(&out).unwrap().mesh.triangles == e.mesh.triangles);
+    assert!(load_mesh(&out).unwrap().mesh.triangles() == e.mesh.triangles());
 }
 
 #[test]
@@ -1071,7 +1077,7 @@ fn a_rig_from_an_extracted_skeleton_is_the_built_rig() {
     let e = shuffled(&exported_tube(&tube));
     let settings = RigSettings::default();
     let skeleton = extract_skeleton(&e.mesh, &settings.skeleton).unwrap();
-    assert_eq!(skeleton.in_tube.len(), e.mesh.positions.len());
+    assert_eq!(skeleton.in_tube.len(), e.mesh.positions().len());
     let a = Rig::from_skeleton(&e.mesh, skeleton, &settings, std::time::Instant::now()).unwrap();
     let b = Rig::build(&e.mesh, &settings).unwrap();
     let line = target("Helix(radius: 2.0, pitch: 3.0)");
@@ -1080,9 +1086,9 @@ fn a_rig_from_an_extracted_skeleton_is_the_built_rig() {
         b.deform(&line, &|_| 0.0, 1.0).unwrap().positions,
     );
     assert!(pa == pb, "the same rig");
-    assert_eq!(a.rest_positions(), &e.mesh.positions[..]);
-    assert_eq!(a.triangles(), &e.mesh.triangles[..]);
-    assert_eq!(a.region_of_vertices().len(), e.mesh.positions.len());
+    assert_eq!(a.rest_positions(), &e.mesh.positions()[..]);
+    assert_eq!(a.triangles(), &e.mesh.triangles()[..]);
+    assert_eq!(a.region_of_vertices().len(), e.mesh.positions().len());
 }
 
 #[test]

@@ -348,7 +348,7 @@ fn helix_tube() -> &'static (ProceduralTube, Rig) {
 #[test]
 fn rig_geodesic_from_source_to_line() {
     let (tube, rig) = helix_tube();
-    let input = &tube.mesh.positions;
+    let input = tube.mesh.positions();
     let diag = tube.mesh.diagonal();
     let line = rig.deform(&target("Line()"), &no_twist, 1.0).unwrap();
     let source_len = rig.skeleton.length();

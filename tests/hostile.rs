@@ -114,13 +114,13 @@ fn job() -> (tempfile::TempDir, PathBuf) {
 fn gltf_with_uri(dir: &Path, name: &str, uri: &str) -> PathBuf {
     let tube = tubemorph::mesh::procedural::straight_tube(0.5, 6.0, 16, 30, true);
     let mut bin = Vec::new();
-    for p in &tube.positions {
+    for p in tube.positions() {
         for c in [p.x, p.y, p.z] {
             bin.extend_from_slice(&(c as f32).to_le_bytes());
         }
     }
     let pos_len = bin.len();
-    for t in &tube.triangles {
+    for t in tube.triangles() {
         for i in t {
             bin.extend_from_slice(&i.to_le_bytes());
         }
@@ -138,9 +138,9 @@ fn gltf_with_uri(dir: &Path, name: &str, uri: &str) -> PathBuf {
             {"buffer": 0, "byteOffset": pos_len, "byteLength": bin.len() - pos_len}
         ],
         "accessors": [
-            {"bufferView": 0, "componentType": 5126, "count": tube.positions.len(),
+            {"bufferView": 0, "componentType": 5126, "count": tube.positions().len(),
              "type": "VEC3", "min": [lo.x, lo.y, lo.z], "max": [hi.x, hi.y, hi.z]},
-            {"bufferView": 1, "componentType": 5125, "count": tube.triangles.len() * 3,
+            {"bufferView": 1, "componentType": 5125, "count": tube.triangles().len() * 3,
              "type": "SCALAR"}
         ]
     });

@@ -48,10 +48,7 @@ fn tube(around: u32, rings: u32, capped: bool) -> TriMesh {
             triangles.push([top, last + k, last + k1]);
         }
     }
-    TriMesh {
-        positions,
-        triangles,
-    }
+    TriMesh::new(positions, triangles).unwrap()
 }
 
 fn f32_point(p: &Point3<f64>) -> Point3<f64> {
@@ -94,10 +91,10 @@ fn base64(bytes: &[u8]) -> String {
 
 fn obj_text(m: &TriMesh) -> String {
     let mut s = String::from("# tube\n");
-    for p in &m.positions {
+    for p in m.positions() {
         s += &format!("v {} {} {}\n", p.x, p.y, p.z);
     }
-    for t in &m.triangles {
+    for t in m.triangles() {
         s += &format!("f {} {} {}\n", t[0] + 1, t[1] + 1, t[2] + 1);
     }
     s
@@ -106,13 +103,13 @@ fn obj_text(m: &TriMesh) -> String {
 fn off_text(m: &TriMesh) -> String {
     let mut s = format!(
         "OFF\n# tube\n{} {} 0\n",
-        m.positions.len(),
-        m.triangles.len()
+        m.positions().len(),
+        m.triangles().len()
     );
-    for p in &m.positions {
+    for p in m.positions() {
         s += &format!("{} {} {}\n", p.x, p.y, p.z);
     }
-    for t in &m.triangles {
+    for t in m.triangles() {
         s += &format!("3 {} {} {}\n", t[0], t[1], t[2]);
     }
     s
@@ -126,8 +123,8 @@ fn ply_bytes(m: &TriMesh, encoding: &str, double: bool) -> Vec<u8> {
         "ply\nformat {encoding} 1.0\ncomment tube\nelement vertex {}\nproperty {scalar} x\n\
          property {scalar} y\nproperty {scalar} z\nproperty uchar alpha\nelement face {}\n\
          property list uchar int vertex_indices\nend_header\n",
-        m.positions.len(),
-        m.triangles.len()
+        m.positions().len(),
+        m.triangles().len()
     )
     .into_bytes();
     let big = encoding == "binary_big_endian";
@@ -138,7 +135,7 @@ fn ply_bytes(m: &TriMesh, encoding: &str, double: bool) -> Vec<u8> {
         (_, false, true) => out.extend((x as f32).to_be_bytes()),
         (_, false, false) => out.extend((x as f32).to_le_bytes()),
     };
-    for p in &m.positions {
+    for p in m.positions() {
         for c in [p.x, p.y, p.z] {
             num(&mut out, c);
         }
@@ -148,7 +145,7 @@ fn ply_bytes(m: &TriMesh, encoding: &str, double: bool) -> Vec<u8> {
             out.push(7);
         }
     }
-    for t in &m.triangles {
+    for t in m.triangles() {
         if encoding == "ascii" {
             out.extend(format!("3 {} {} {}\n", t[0], t[1], t[2]).bytes());
         } else {
@@ -169,11 +166,11 @@ fn ply_bytes(m: &TriMesh, encoding: &str, double: bool) -> Vec<u8> {
 fn stl_binary(m: &TriMesh, header: &[u8]) -> Vec<u8> {
     let mut out = header.to_vec();
     out.resize(80, b' ');
-    out.extend((m.triangles.len() as u32).to_le_bytes());
-    for t in &m.triangles {
+    out.extend((m.triangles().len() as u32).to_le_bytes());
+    for t in m.triangles() {
         out.extend([0f32; 3].iter().flat_map(|c| c.to_le_bytes()));
         for &i in t {
-            let p = m.positions[i as usize];
+            let p = m.positions()[i as usize];
             for c in [p.x, p.y, p.z] {
                 out.extend((c as f32).to_le_bytes());
             }
@@ -185,10 +182,10 @@ fn stl_binary(m: &TriMesh, header: &[u8]) -> Vec<u8> {
 
 fn stl_ascii(m: &TriMesh) -> String {
     let mut s = String::from("solid tube\n");
-    for t in &m.triangles {
+    for t in m.triangles() {
         s += "  facet normal 0 0 0\n    outer loop\n";
         for &i in t {
-            let p = f32_point(&m.positions[i as usize]);
+            let p = f32_point(&m.positions()[i as usize]);
             s += &format!(
                 "      vertex {} {} {}\n",
                 p.x as f32, p.y as f32, p.z as f32
@@ -203,13 +200,13 @@ fn stl_ascii(m: &TriMesh) -> String {
 /// placed by `nodes` (JSON node objects; node 0 is the scene root).
 fn gltf_parts(m: &TriMesh, nodes: &str, uri: Option<&str>) -> (String, Vec<u8>) {
     let mut bin = Vec::new();
-    for p in &m.positions {
+    for p in m.positions() {
         for c in [p.x, p.y, p.z] {
             bin.extend((c as f32).to_le_bytes());
         }
     }
     let pos_len = bin.len();
-    for t in &m.triangles {
+    for t in m.triangles() {
         for &i in t {
             bin.extend(i.to_le_bytes());
         }
@@ -235,8 +232,8 @@ fn gltf_parts(m: &TriMesh, nodes: &str, uri: Option<&str>) -> (String, Vec<u8>) 
         hi.x as f32,
         hi.y as f32,
         hi.z as f32,
-        nv = m.positions.len(),
-        ni = 3 * m.triangles.len(),
+        nv = m.positions().len(),
+        ni = 3 * m.triangles().len(),
         total = bin.len(),
     );
     (json, bin)
@@ -267,6 +264,51 @@ fn glb(json: &str, bin: &[u8]) -> Vec<u8> {
 // ------------------------------------------------------------------ formats
 
 #[test]
+fn a_hand_built_mesh_is_checked_when_it_is_made() {
+    // The same checks as a file gets, at the boundary: a bad index or a NaN
+    // is an error naming the triangle / vertex, so nothing downstream
+    // (`Rig::build`, `extract_skeleton`) ever sees such a mesh.
+    let good = tube(12, 6, false);
+    let (positions, mut triangles) = good.clone().into_parts();
+    let n = positions.len();
+    triangles[17][2] = n as u32;
+    let err = TriMesh::new(positions.clone(), triangles).unwrap_err();
+    assert!(
+        matches!(err, MeshError::IndexOutOfRange { triangle: 17, index, vertices } if index as usize == n && vertices == n),
+        "{err:?}"
+    );
+    assert_eq!(
+        err.to_string(),
+        format!("triangle 17 refers to vertex {n}, but the mesh has {n} vertices")
+    );
+
+    let mut nan = positions.clone();
+    nan[5].y = f64::NAN;
+    let err = TriMesh::new(nan, good.triangles().to_vec()).unwrap_err();
+    assert!(
+        matches!(err, MeshError::NonFinitePosition { vertex: 5 }),
+        "{err:?}"
+    );
+    assert_eq!(err.to_string(), "vertex 5 has a non-finite coordinate");
+
+    // What the loaders keep, `new` keeps: a triangle with a repeated index.
+    let mut repeated = good.triangles().to_vec();
+    repeated.push([0, 0, 1]);
+    let m = TriMesh::new(positions.clone(), repeated.clone()).unwrap();
+    assert_eq!(m.triangles(), &repeated[..]);
+    assert_eq!(m.positions(), &positions[..]);
+
+    // The positions can move, not grow; the parts come back unchanged.
+    let mut moved = good.clone();
+    moved.positions_mut()[0].x += 1.0;
+    assert_eq!(moved.positions()[0].x, good.positions()[0].x + 1.0);
+    assert_eq!(
+        good.clone().into_parts(),
+        (positions, good.triangles().to_vec())
+    );
+}
+
+#[test]
 fn every_format_loads_the_tube() {
     let m = tube(9, 6, true);
     let dir = tempfile::tempdir().unwrap();
@@ -275,7 +317,7 @@ fn every_format_loads_the_tube() {
         std::fs::write(&p, bytes).unwrap();
         p
     };
-    let f32_positions: Vec<_> = m.positions.iter().map(f32_point).collect();
+    let f32_positions: Vec<_> = m.positions().iter().map(f32_point).collect();
 
     // Exact f64 formats: positions bit-identical, faces identical.
     for path in [
@@ -286,8 +328,8 @@ fn every_format_loads_the_tube() {
         put("tube_be.Ply", &ply_bytes(&m, "binary_big_endian", true)),
     ] {
         let l = load(&path);
-        assert_eq!(bits(&l.mesh.positions), bits(&m.positions), "{path:?}");
-        assert_eq!(l.mesh.triangles, m.triangles, "{path:?}");
+        assert_eq!(bits(l.mesh.positions()), bits(m.positions()), "{path:?}");
+        assert_eq!(l.mesh.triangles(), m.triangles(), "{path:?}");
         assert!(l.welded_from.is_none());
     }
     // f32 formats with shared vertices.
@@ -313,8 +355,8 @@ fn every_format_loads_the_tube() {
         put("tube.gltf", json_uri.as_bytes()),
     ] {
         let l = load(&path);
-        assert_eq!(l.mesh.positions, f32_positions, "{path:?}");
-        assert_eq!(l.mesh.triangles, m.triangles, "{path:?}");
+        assert_eq!(l.mesh.positions(), f32_positions, "{path:?}");
+        assert_eq!(l.mesh.triangles(), m.triangles(), "{path:?}");
     }
     // STL: corners welded back to the tube's vertices (in first-use order).
     for path in [
@@ -326,20 +368,21 @@ fn every_format_loads_the_tube() {
         put("tube_ascii.stl", stl_ascii(&m).as_bytes()),
     ] {
         let l = load(&path);
-        assert_eq!(l.mesh.positions.len(), m.positions.len(), "{path:?}");
-        assert_eq!(l.mesh.triangles.len(), m.triangles.len());
-        for (t, (a, b)) in l.mesh.triangles.iter().zip(&m.triangles).enumerate() {
+        assert_eq!(l.mesh.positions().len(), m.positions().len(), "{path:?}");
+        assert_eq!(l.mesh.triangles().len(), m.triangles().len());
+        for (t, (a, b)) in l.mesh.triangles().iter().zip(m.triangles()).enumerate() {
             for k in 0..3 {
                 assert_eq!(
-                    l.mesh.positions[a[k] as usize], f32_positions[b[k] as usize],
+                    l.mesh.positions()[a[k] as usize],
+                    f32_positions[b[k] as usize],
                     "triangle {t}"
                 );
             }
         }
         assert!(l.notes[0].contains(&format!(
             "{} STL corners into {} vertices",
-            3 * m.triangles.len(),
-            m.positions.len()
+            3 * m.triangles().len(),
+            m.positions().len()
         )));
     }
 }
@@ -352,8 +395,8 @@ fn stl_welding_map_is_corner_to_vertex() {
     std::fs::write(&p, stl_binary(&m, b"x")).unwrap();
     let l = load(&p);
     let map = l.welded_from.as_ref().unwrap();
-    assert_eq!(map.len(), 3 * m.triangles.len());
-    for (t, tri) in l.mesh.triangles.iter().enumerate() {
+    assert_eq!(map.len(), 3 * m.triangles().len());
+    for (t, tri) in l.mesh.triangles().iter().enumerate() {
         assert_eq!(&map[3 * t..3 * t + 3], tri);
     }
     // Order of first appearance: the map's first occurrences are 0, 1, 2, ...
@@ -364,10 +407,10 @@ fn stl_welding_map_is_corner_to_vertex() {
             next += 1;
         }
     }
-    assert_eq!(next as usize, l.mesh.positions.len());
+    assert_eq!(next as usize, l.mesh.positions().len());
     // Welding means original vertex ↔ welded vertex is a bijection.
-    let mut seen = vec![None; m.positions.len()];
-    for (a, b) in m.triangles.iter().zip(&l.mesh.triangles) {
+    let mut seen = vec![None; m.positions().len()];
+    for (a, b) in m.triangles().iter().zip(l.mesh.triangles()) {
         for k in 0..3 {
             let prev = seen[a[k] as usize].replace(b[k]);
             assert!(prev.is_none() || prev == Some(b[k]));
@@ -380,7 +423,7 @@ fn write_mesh_round_trips() {
     let m = tube(11, 5, true);
     // Deformed positions differ from the rest mesh's: write those.
     let moved: Vec<_> = m
-        .positions
+        .positions()
         .iter()
         .map(|p| Point3::new(p.x.sqrt(), p.y * std::f64::consts::PI, -p.z / 3.0))
         .collect();
@@ -389,17 +432,17 @@ fn write_mesh_round_trips() {
         let p = dir.path().join(name);
         write_mesh(&p, &m, &moved).unwrap();
         let l = load(&p);
-        assert_eq!(bits(&l.mesh.positions), bits(&moved), "{name}");
-        assert_eq!(l.mesh.triangles, m.triangles, "{name}");
+        assert_eq!(bits(l.mesh.positions()), bits(&moved), "{name}");
+        assert_eq!(l.mesh.triangles(), m.triangles(), "{name}");
     }
     let p = dir.path().join("out.stl");
     write_mesh(&p, &m, &moved).unwrap();
     let l = load(&p);
-    assert_eq!(l.mesh.positions.len(), m.positions.len());
-    for (a, b) in l.mesh.triangles.iter().zip(&m.triangles) {
+    assert_eq!(l.mesh.positions().len(), m.positions().len());
+    for (a, b) in l.mesh.triangles().iter().zip(m.triangles()) {
         for k in 0..3 {
             assert_eq!(
-                l.mesh.positions[a[k] as usize],
+                l.mesh.positions()[a[k] as usize],
                 f32_point(&moved[b[k] as usize])
             );
         }
@@ -407,8 +450,8 @@ fn write_mesh_round_trips() {
     let p = dir.path().join("out.glb");
     write_mesh(&p, &m, &moved).unwrap();
     let l = load(&p);
-    assert_eq!(l.mesh.triangles, m.triangles);
-    for (a, b) in l.mesh.positions.iter().zip(&moved) {
+    assert_eq!(l.mesh.triangles(), m.triangles());
+    for (a, b) in l.mesh.positions().iter().zip(&moved) {
         assert!(
             (a - b).norm() <= 1e-6 * (1.0 + b.coords.norm()),
             "{a} vs {b}"
@@ -441,13 +484,13 @@ fn obj_with_texture_coordinates_keeps_vertex_order() {
     let p = dir.path().join("uv.obj");
     std::fs::write(&p, text).unwrap();
     let l = load(&p);
-    let xs: Vec<_> = l.mesh.positions.iter().map(|p| (p.x, p.y)).collect();
+    let xs: Vec<_> = l.mesh.positions().iter().map(|p| (p.x, p.y)).collect();
     assert_eq!(
         xs,
         vec![(0., 0.), (1., 0.), (2., 0.), (0., 1.), (1., 1.), (2., 1.)]
     );
     assert_eq!(
-        l.mesh.triangles,
+        l.mesh.triangles(),
         vec![
             [0, 1, 4],
             [0, 4, 3],
@@ -471,15 +514,15 @@ fn gltf_node_transforms_are_applied() {
     let p = dir.path().join("nodes.glb");
     std::fs::write(&p, glb(&json, &bin)).unwrap();
     let l = load(&p);
-    assert_eq!(l.mesh.positions.len(), m.positions.len());
-    for (a, b) in l.mesh.positions.iter().zip(&m.positions) {
+    assert_eq!(l.mesh.positions().len(), m.positions().len());
+    for (a, b) in l.mesh.positions().iter().zip(m.positions()) {
         let b = f32_point(b);
         // world = T(10,0,0)·S(2)·M·p with M = mirror-x then translate y by 5.
         let expected = Point3::new(10.0 - 2.0 * b.x, 2.0 * (b.y + 5.0), 2.0 * b.z);
         assert!((a - expected).norm() < 1e-9, "{a} vs {expected}");
     }
-    let flipped: Vec<_> = m.triangles.iter().map(|t| [t[0], t[2], t[1]]).collect();
-    assert_eq!(l.mesh.triangles, flipped);
+    let flipped: Vec<_> = m.triangles().iter().map(|t| [t[0], t[2], t[1]]).collect();
+    assert_eq!(l.mesh.triangles(), flipped);
     // The line primitive beside the triangles is skipped with a note.
     assert!(
         l.notes.iter().any(|n| n.contains("skipped 1 non-triangle")),
@@ -493,11 +536,11 @@ fn gltf_node_transforms_are_applied() {
     let p = dir.path().join("twice.glb");
     std::fs::write(&p, glb(&json, &bin)).unwrap();
     let l = load(&p);
-    let n = m.positions.len();
-    assert_eq!(l.mesh.positions.len(), 2 * n);
-    assert_eq!(l.mesh.positions[0].z, m.positions[0].z + 1.0);
-    assert_eq!(l.mesh.positions[n], f32_point(&m.positions[0]));
-    assert_eq!(l.mesh.triangles[m.triangles.len()][0], n as u32);
+    let n = m.positions().len();
+    assert_eq!(l.mesh.positions().len(), 2 * n);
+    assert_eq!(l.mesh.positions()[0].z, m.positions()[0].z + 1.0);
+    assert_eq!(l.mesh.positions()[n], f32_point(&m.positions()[0]));
+    assert_eq!(l.mesh.triangles()[m.triangles().len()][0], n as u32);
     assert_eq!(analyze(&l.mesh).component_sizes, vec![n, n]);
 }
 
@@ -523,7 +566,7 @@ fn bad_inputs_fail_with_the_file_name() {
         };
         let name = path.file_name().unwrap().to_str().unwrap();
         match result {
-            Ok(l) => panic!("{name} loaded: {} vertices", l.mesh.positions.len()),
+            Ok(l) => panic!("{name} loaded: {} vertices", l.mesh.positions().len()),
             Err(e) => {
                 let msg = e.to_string();
                 assert!(msg.contains(name), "{name}: {msg}");
@@ -678,7 +721,7 @@ const SHARED_MESHES: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/mesh
 /// Undirected edges of a mesh.
 fn edge_count(mesh: &TriMesh) -> usize {
     let mut edges: Vec<(u32, u32)> = mesh
-        .triangles
+        .triangles()
         .iter()
         .flat_map(|t| (0..3).map(move |k| (t[k].min(t[(k + 1) % 3]), t[k].max(t[(k + 1) % 3]))))
         .collect();
@@ -772,7 +815,10 @@ fn bundled_meshes_match_sources() {
         .split_whitespace()
         .map(|t| t.parse().unwrap())
         .collect();
-    assert_eq!(snake.mesh.positions[0], Point3::new(xyz[0], xyz[1], xyz[2]));
+    assert_eq!(
+        snake.mesh.positions()[0],
+        Point3::new(xyz[0], xyz[1], xyz[2])
+    );
     let loops = topology::boundary_loops(
         &load(&Path::new(DATA).join("meshes/colon_transverse_open.obj")).mesh,
     );
@@ -829,11 +875,11 @@ fn gltf_strips_fans_and_files_without_scenes() {
     let p = dir.path().join("strips.gltf");
     std::fs::write(&p, json).unwrap();
     let l = load(&p);
-    assert_eq!(l.mesh.positions.len(), 8);
-    assert_eq!(l.mesh.positions[3], Point3::new(1.0, 1.0, 1.0));
-    assert_eq!(l.mesh.positions[7], Point3::new(1.0, 1.0, 0.0));
+    assert_eq!(l.mesh.positions().len(), 8);
+    assert_eq!(l.mesh.positions()[3], Point3::new(1.0, 1.0, 1.0));
+    assert_eq!(l.mesh.positions()[7], Point3::new(1.0, 1.0, 0.0));
     assert_eq!(
-        l.mesh.triangles,
+        l.mesh.triangles(),
         vec![[0, 1, 2], [2, 1, 3], [4, 5, 6], [4, 6, 7]]
     );
     assert!(

@@ -557,13 +557,13 @@ fn corpus_audit_report() {
     for path in names {
         let m = tubemorph::mesh::load_mesh(&path).unwrap().mesh;
         let start = std::time::Instant::now();
-        let marks = self_intersecting_faces(&m.positions, &m.triangles);
+        let marks = self_intersecting_faces(m.positions(), m.triangles());
         let ms = start.elapsed().as_secs_f64() * 1e3;
         let marked: Vec<usize> = (0..marks.len()).filter(|&f| marks[f]).collect();
         eprintln!(
             "{}: {} triangles, {} self-intersecting {:?}, {ms:.1} ms",
             path.file_name().unwrap().to_string_lossy(),
-            m.triangles.len(),
+            m.triangles().len(),
             marked.len(),
             &marked[..marked.len().min(10)]
         );

@@ -752,7 +752,7 @@ fn morph_scene_starts_at_the_source_and_ends_at_the_target() {
     )"#;
     let scene = Scene::parse(text, Path::new("m.ron")).unwrap();
     let p = tubemorph::sequence::prepare(scene).unwrap();
-    let rest = &p.mesh.positions;
+    let rest = p.mesh.positions();
     let diag = p.mesh.diagonal();
     // Frame 3's parameters with another amount. Amounts strictly inside
     // (0, 1) take the shape-space path (`morph_curves`); 0 and 1 are
@@ -992,7 +992,7 @@ fn issue_6_unfolding_scene_writes_one_vertex_count_everywhere() {
     let r = unfold_renders();
     let p = unfold_prepared();
     let slit = p.slit.as_ref().expect("the scene unfolds");
-    let v_in = p.mesh.positions.len();
+    let v_in = p.mesh.positions().len();
     let v_out = slit.output_vertex_count();
     assert!(slit.duplicated_vertices() > 0 && v_out == v_in + slit.duplicated_vertices());
 

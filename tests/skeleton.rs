@@ -178,7 +178,7 @@ fn translated_far_from_origin_gives_the_same_skeleton() {
     let tube = procedural::arc_tube(1.0, 6.0, 1.5, 32, 200, false);
     let offset = Vector3::new(-3.0e4, 1.2e4, 8.0e3);
     let mut moved = tube.mesh.clone();
-    for p in &mut moved.positions {
+    for p in moved.positions_mut() {
         *p += offset;
     }
     let a = skeleton_of(&tube, Some(150));

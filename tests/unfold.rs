@@ -29,7 +29,7 @@ fn open(mesh: &TriMesh, choice: SlitChoice) -> Opened {
     let straight = rig.deform(&line, &|_| 0.0, 1.0).expect("straighten");
     assert!(!straight.safety.refused());
     let slit = Slit::from_deformed(&straight, rig.triangles(), choice).expect("slit");
-    let straight_flags = intersect::self_intersecting_faces(&straight.positions, &mesh.triangles);
+    let straight_flags = intersect::self_intersecting_faces(&straight.positions, mesh.triangles());
     Opened {
         mesh: mesh.clone(),
         straight,
@@ -213,7 +213,7 @@ fn the_opened_sheet_faces_the_viewer() {
 fn index_map_is_exact() {
     for o in all() {
         let slit = &o.slit;
-        let n = o.mesh.positions.len();
+        let n = o.mesh.positions().len();
         let map = slit.index_map();
         let source = slit.source_vertices();
         let n_out = slit.output_vertex_count();
@@ -240,9 +240,9 @@ fn index_map_is_exact() {
         // Duplicates in the order of their originals.
         assert!(source[n..].windows(2).all(|w| w[0] < w[1]));
         // Same faces, same order, valid indices, each corner a copy of the input's corner.
-        assert_eq!(slit.triangles().len(), o.mesh.triangles.len());
+        assert_eq!(slit.triangles().len(), o.mesh.triangles().len());
         let mut used = vec![false; n_out];
-        for (cut, orig) in slit.triangles().iter().zip(&o.mesh.triangles) {
+        for (cut, orig) in slit.triangles().iter().zip(o.mesh.triangles()) {
             for c in 0..3 {
                 assert!((cut[c] as usize) < n_out);
                 assert_eq!(source[cut[c] as usize], orig[c]);
@@ -272,10 +272,8 @@ fn the_cut_is_one_slit() {
     // tube's two end loops are joined by the two lips into one.
     for o in all() {
         let before = topology::boundary_loops(&o.mesh).len();
-        let cut = TriMesh {
-            positions: unfold_positions(&o.slit, 0.0),
-            triangles: o.slit.triangles().to_vec(),
-        };
+        let cut =
+            TriMesh::new(unfold_positions(&o.slit, 0.0), o.slit.triangles().to_vec()).unwrap();
         assert!(before == 0 || before == 2);
         assert_eq!(
             topology::boundary_loops(&cut).len(),
@@ -363,8 +361,12 @@ fn least_curvature_slit_avoids_a_ridge_of_bumps() {
     );
     assert!(score_at(high) > 3.0 * best && score_at(low) > 1.5 * best);
     // A given angle is used as given.
-    let given =
-        Slit::from_deformed(&o.straight, &tube.mesh.triangles, SlitChoice::Degrees(high)).unwrap();
+    let given = Slit::from_deformed(
+        &o.straight,
+        tube.mesh.triangles(),
+        SlitChoice::Degrees(high),
+    )
+    .unwrap();
     assert!(angle_between(given.slit_angle_degrees(), high).abs() < 1e-9);
     assert!(given.curvature_scores().is_empty());
 }
@@ -374,8 +376,8 @@ fn slit_errors_name_the_problem() {
     let tube = procedural::arc_tube(0.5, 4.0, 1.5, 24, 80, false);
     let frame = tube.frames[0];
     let bent = Slit::new(
-        &tube.mesh.positions,
-        &tube.mesh.triangles,
+        tube.mesh.positions(),
+        tube.mesh.triangles(),
         &tube.axis,
         &frame,
         SlitChoice::LeastCurvature,
@@ -383,16 +385,16 @@ fn slit_errors_name_the_problem() {
     assert!(bent.unwrap_err().to_string().contains("not straight"));
     let line = [tube.axis[0], tube.axis[0] + tube.frames[0].t * 6.0];
     let nan = Slit::new(
-        &tube.mesh.positions,
-        &tube.mesh.triangles,
+        tube.mesh.positions(),
+        tube.mesh.triangles(),
         &line,
         &frame,
         SlitChoice::Degrees(f64::NAN),
     );
     assert!(nan.unwrap_err().to_string().contains("slit angle"));
     let point = Slit::new(
-        &tube.mesh.positions,
-        &tube.mesh.triangles,
+        tube.mesh.positions(),
+        tube.mesh.triangles(),
         &line[..1],
         &frame,
         SlitChoice::LeastCurvature,
@@ -404,7 +406,7 @@ fn slit_errors_name_the_problem() {
 fn colon_descending_opens_cleanly() {
     let o = colon();
     let slit = &o.slit;
-    let n = o.mesh.positions.len();
+    let n = o.mesh.positions().len();
     // Few duplicates: one strip along the colon (≈ 200 sections' worth).
     // The README's table: 256 duplicated vertices, the slit at 200° (one of
     // 72 candidates, 5° apart).
@@ -506,8 +508,8 @@ fn cli_unfold_writes_mesh_index_map_report_and_render() {
     }
     // The mesh has the map's vertex count, the input's faces.
     let written = load_mesh(&dir.path().join("open.obj")).unwrap().mesh;
-    assert_eq!(written.positions.len(), n_out);
-    assert_eq!(written.triangles.len(), 18342);
+    assert_eq!(written.positions().len(), n_out);
+    assert_eq!(written.triangles().len(), 18342);
     let map: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.path().join("map.json")).unwrap())
             .unwrap();
@@ -536,7 +538,7 @@ fn cli_unfold_at_opening_zero_keeps_the_straightened_positions_for_duplicates() 
     write_mesh(
         &dir.path().join("tube.obj"),
         &tube.mesh,
-        &tube.mesh.positions,
+        tube.mesh.positions(),
     )
     .unwrap();
     let out = tubemorph(
@@ -566,7 +568,10 @@ fn cli_unfold_at_opening_zero_keeps_the_straightened_positions_for_duplicates() 
         serde_json::from_str(&std::fs::read_to_string(dir.path().join("m.json")).unwrap()).unwrap();
     for pair in map["duplicates"].as_array().unwrap() {
         let (v, d) = (pair[0].as_u64().unwrap(), pair[1].as_u64().unwrap());
-        assert_eq!(written.positions[v as usize], written.positions[d as usize]);
+        assert_eq!(
+            written.positions()[v as usize],
+            written.positions()[d as usize]
+        );
     }
     let r: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.path().join("r.json")).unwrap()).unwrap();
@@ -578,7 +583,7 @@ fn cli_unfold_at_opening_zero_keeps_the_straightened_positions_for_duplicates() 
 fn cli_unfold_rejects_bad_arguments_with_a_message() {
     let dir = tempfile::tempdir().unwrap();
     let tube = procedural::straight_tube(1.0, 8.0, 16, 40, false);
-    write_mesh(&dir.path().join("tube.obj"), &tube, &tube.positions).unwrap();
+    write_mesh(&dir.path().join("tube.obj"), &tube, tube.positions()).unwrap();
     for (args, needle) in [
         (vec!["--opening", "1.5"], "--opening"),
         (vec!["--render", "x.exr"], "PNG"),

@@ -71,7 +71,7 @@ fn procedural_sweeps_follow_their_ideals_over_the_whole_tube() {
         if m.straightness.is_finite() && !(m.straightness <= 5.0) {
             why.push(format!("{:.2}% r off straight", m.straightness));
         }
-        if closed(&case.tube.mesh.triangles) && !((m.volume - 1.0).abs() <= 0.05) {
+        if closed(case.tube.mesh.triangles()) && !((m.volume - 1.0).abs() <= 0.05) {
             why.push(format!("volume ratio {:.3}", m.volume));
         }
         if !why.is_empty() {
@@ -196,7 +196,7 @@ fn real_meshes_fold_nowhere_silently() {
             let mut out = rig.deform(&target(text), &|_| 0.0, 1.0).unwrap();
             rig.audit(&mut out);
             let counted =
-                new_self_intersecting_faces(&mesh.positions, &out.positions, &mesh.triangles);
+                new_self_intersecting_faces(mesh.positions(), &out.positions, mesh.triangles());
             let refused = out.safety.refused();
             if counted > 0 && !refused {
                 failures.push(format!(

@@ -106,13 +106,13 @@ pub fn fuzz_mesh(name: &str, data: &[u8]) {
     f.check_reads(&sandbox);
     match result {
         Ok(m) => {
-            let n = m.mesh.positions.len();
+            let n = m.mesh.positions().len();
             assert!(n <= tubemorph::limits::MAX_VERTICES);
-            assert!(m.mesh.triangles.len() <= tubemorph::limits::MAX_TRIANGLES);
-            assert!(m.mesh.triangles.iter().flatten().all(|&i| (i as usize) < n));
+            assert!(m.mesh.triangles().len() <= tubemorph::limits::MAX_TRIANGLES);
+            assert!(m.mesh.triangles().iter().flatten().all(|&i| (i as usize) < n));
             assert!(m
                 .mesh
-                .positions
+                .positions()
                 .iter()
                 .all(|p| p.coords.iter().all(|c| c.is_finite())));
             for note in &m.notes {

@@ -220,8 +220,8 @@ fn render_scene(
         tubemorph::output::atomic::check_outputs(&inputs, &[("the skeleton", &path)])
             .map_err(anyhow::Error::msg)?;
         let bytes = skeleton_glb_bytes(
-            &prepared.mesh.positions,
-            &prepared.mesh.triangles,
+            prepared.mesh.positions(),
+            prepared.mesh.triangles(),
             &skeleton_polylines(&prepared.rig.skeleton),
         );
         write_atomic(&path, &bytes).with_context(|| format!("writing {}", path.display()))?;

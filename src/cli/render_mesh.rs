@@ -155,14 +155,21 @@ pub fn run(args: &RenderMeshArgs, sandbox: &Sandbox) -> anyhow::Result<()> {
         super::note(&format!("{}: {note}", args.mesh.display()));
     }
     super::report::check_outputs(sandbox, &[("--out", Some(&args.out))])?;
-    if mesh.positions.is_empty() {
+    if mesh.positions().is_empty() {
         bail!("{}: the mesh has no vertices", args.mesh.display());
     }
     let aspect = f64::from(args.width.max(1)) / f64::from(args.height.max(1));
-    let camera = Camera::auto_points(&mesh.positions, view_dir, up, args.fov, aspect, args.margin);
+    let camera = Camera::auto_points(
+        mesh.positions(),
+        view_dir,
+        up,
+        args.fov,
+        aspect,
+        args.margin,
+    );
     let image = render::render(
-        &mesh.positions,
-        &mesh.triangles,
+        mesh.positions(),
+        mesh.triangles(),
         None,
         &[],
         &camera,

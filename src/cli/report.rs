@@ -96,10 +96,10 @@ pub fn load_with_warnings(
         super::note(&format!(
             "{name}: welded {} of {} vertices into others (UV seams, repeated positions; tolerance {:e} of the diagonal): {} surface vertices; the output keeps all {}",
             weld.welded_vertices(),
-            weld.input.positions.len(),
+            weld.input.positions().len(),
             weld.tolerance,
-            weld.mesh.positions.len(),
-            weld.input.positions.len()
+            weld.mesh.positions().len(),
+            weld.input.positions().len()
         ));
     }
     if report.component_sizes.len() > 1 {

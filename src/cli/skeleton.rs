@@ -83,8 +83,8 @@ pub fn run(args: &SkeletonArgs, sandbox: &Sandbox) -> anyhow::Result<ExitCode> {
     warn_sections(&args.mesh, &skeleton);
     let t = Instant::now();
     let bytes = skeleton_glb_bytes(
-        &loaded.mesh.positions,
-        &loaded.mesh.triangles,
+        loaded.mesh.positions(),
+        loaded.mesh.triangles(),
         &skeleton_polylines(&skeleton),
     );
     tubemorph::output::atomic::write_atomic(&args.out, &bytes)

@@ -145,7 +145,7 @@ pub fn run(args: &UnfoldArgs, sandbox: &Sandbox) -> anyhow::Result<ExitCode> {
     stages.push(("unfold".into(), ms(t)));
 
     let t = Instant::now();
-    let rest_flags = intersect::self_intersecting_faces(&loaded.mesh.positions, rig.triangles());
+    let rest_flags = intersect::self_intersecting_faces(loaded.mesh.positions(), rig.triangles());
     let straight_flags = intersect::self_intersecting_faces(&straight.positions, rig.triangles());
     let straightening_new = straight_flags
         .iter()

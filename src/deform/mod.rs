@@ -11,7 +11,7 @@
 //! let rig = Rig::build(&tube.mesh, &RigSettings::default()).unwrap();
 //! let line = Target::parse("Line()").unwrap().load_files(std::path::Path::new(".")).unwrap();
 //! let frame = rig.deform(&line, &|_| 0.0, 1.0).unwrap();
-//! assert_eq!(frame.positions.len(), tube.mesh.positions.len());
+//! assert_eq!(frame.positions.len(), tube.mesh.positions().len());
 //! assert!(!frame.safety.refused());
 //! ```
 

@@ -79,7 +79,7 @@
 //! let closed = unfold_positions(&slit, 0.0);
 //! assert_eq!(closed[..straight.positions.len()], straight.positions[..]);
 //! let open = unfold_positions(&slit, 1.0);
-//! assert_eq!(open.len(), tube.mesh.positions.len() + slit.duplicated_vertices());
+//! assert_eq!(open.len(), tube.mesh.positions().len() + slit.duplicated_vertices());
 //! ```
 
 use super::Deformed;
@@ -112,7 +112,7 @@ pub enum SlitChoice {
 /// let tube = procedural::arc_tube(0.5, 4.0, 1.5, 24, 80, false);
 /// let frame = tube.frames[0];
 /// // The tube's own (bent) axis is not a straightened centerline.
-/// let err = Slit::new(&tube.mesh.positions, &tube.mesh.triangles, &tube.axis, &frame, SlitChoice::LeastCurvature);
+/// let err = Slit::new(tube.mesh.positions(), tube.mesh.triangles(), &tube.axis, &frame, SlitChoice::LeastCurvature);
 /// assert!(matches!(err, Err(UnfoldError::NotStraight { .. })));
 /// ```
 #[derive(Debug, thiserror::Error)]
@@ -235,10 +235,7 @@ impl Slit {
             positions.len()
         );
         let weld = Weld::new(
-            &TriMesh {
-                positions: positions.to_vec(),
-                triangles: triangles.to_vec(),
-            },
+            &TriMesh::from_valid(positions.to_vec(), triangles.to_vec()),
             0.0,
         );
         if weld.is_identity() {

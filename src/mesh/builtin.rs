@@ -14,7 +14,7 @@
 //! ```
 //! use tubemorph::mesh::builtin::Cuboid;
 //! let bar = Cuboid { rings: 40, ..Cuboid::default() }.mesh();
-//! assert_eq!(bar.positions.len(), 40 * 64 + 2);
+//! assert_eq!(bar.positions().len(), 40 * 64 + 2);
 //! ```
 
 use super::procedural::{sample_curve, sweep_tube};

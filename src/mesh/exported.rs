@@ -109,10 +109,7 @@ pub fn exported_tube(tube: &ProceduralTube) -> ExportedTube {
         .collect();
     let faces = triangles.len();
     ExportedTube {
-        mesh: TriMesh {
-            positions,
-            triangles,
-        },
+        mesh: TriMesh::from_valid(positions, triangles),
         attributes: Attributes {
             texcoords: vec![TexCoords {
                 values: uv,

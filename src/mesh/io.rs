@@ -21,7 +21,7 @@
 //! let path = dir.path().join("tri.obj");
 //! std::fs::write(&path, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n").unwrap();
 //! let loaded = load_mesh(&path).unwrap();
-//! assert_eq!(loaded.mesh.triangles, vec![[0, 1, 2]]);
+//! assert_eq!(loaded.mesh.triangles(), &[[0, 1, 2]]);
 //!
 //! std::fs::write(&path, "v 0 0 0\nv 1 0 0\nf 1 2 3\n").unwrap();
 //! let err = load_mesh(&path).unwrap_err();
@@ -250,34 +250,30 @@ impl Raw {
         ctx.check_size(self.positions.len() as u64, self.triangles.len() as u64)
     }
 
-    /// Common checks: finite coordinates, at least one triangle.
+    /// Common checks: [`TriMesh::new`]'s (finite coordinates; the indices
+    /// are checked by each reader already, against the file's faces), at
+    /// least one triangle.
     fn finish(self, ctx: &Ctx) -> Result<LoadedMesh, MeshError> {
         self.check_size(ctx)?;
-        if let Some(vertex) = self
-            .positions
-            .iter()
-            .position(|p| !p.coords.iter().all(|c| c.is_finite()))
-        {
-            return Err(MeshError::NonFinite {
-                path: ctx.path.to_path_buf(),
-                vertex,
-            });
-        }
-        if self.triangles.is_empty() {
-            return Err(MeshError::Empty {
-                path: ctx.path.to_path_buf(),
-            });
-        }
         debug_assert_eq!(
             self.attributes
                 .check(self.positions.len(), self.triangles.len()),
             Ok(())
         );
-        Ok(LoadedMesh {
-            mesh: TriMesh {
-                positions: self.positions,
-                triangles: self.triangles,
+        let mesh = TriMesh::new(self.positions, self.triangles).map_err(|e| match e {
+            MeshError::NonFinitePosition { vertex } => MeshError::NonFinite {
+                path: ctx.path.to_path_buf(),
+                vertex,
             },
+            other => ctx.parse(other.to_string()),
+        })?;
+        if mesh.triangles.is_empty() {
+            return Err(MeshError::Empty {
+                path: ctx.path.to_path_buf(),
+            });
+        }
+        Ok(LoadedMesh {
+            mesh,
             path: ctx.path.to_path_buf(),
             welded_from: self.welded_from,
             notes: self.notes,

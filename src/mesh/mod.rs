@@ -27,13 +27,38 @@ pub use surface::Surface;
 pub use topology::{analyze, analyze_welded, MeshReport};
 pub use weld::Weld;
 
-/// An indexed triangle mesh in f64.
+/// An indexed triangle mesh in f64: every triangle's indices name one of
+/// its vertices.
+///
+/// Outside the crate a `TriMesh` comes from [`TriMesh::new`] (which checks
+/// the indices and the positions) or from a loader ([`load_mesh`]); inside,
+/// code that derives a mesh from a valid one or generates it uses
+/// `TriMesh::from_valid` (the index check as a debug assertion). The
+/// positions may change afterwards ([`TriMesh::positions_mut`]), their
+/// count and the triangles may not.
+///
+/// ```
+/// use nalgebra::Point3;
+/// use tubemorph::mesh::{MeshError, TriMesh};
+///
+/// let p = vec![Point3::origin(), Point3::new(1.0, 0.0, 0.0), Point3::new(0.0, 1.0, 0.0)];
+/// let mesh = TriMesh::new(p.clone(), vec![[0, 1, 2]]).unwrap();
+/// assert_eq!(mesh.triangles(), &[[0, 1, 2]]);
+/// let err = TriMesh::new(p, vec![[0, 1, 2], [0, 2, 3]]).unwrap_err();
+/// assert!(matches!(err, MeshError::IndexOutOfRange { triangle: 1, index: 3, vertices: 3 }));
+/// ```
+///
+/// The fields are not public, so a mesh cannot skip the check:
+///
+/// ```compile_fail
+/// let mesh = tubemorph::mesh::TriMesh { positions: vec![], triangles: vec![[0, 1, 2]] };
+/// ```
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct TriMesh {
     /// Vertex positions, `#V`.
-    pub positions: Vec<Point3<f64>>,
+    pub(crate) positions: Vec<Point3<f64>>,
     /// Triangles as vertex indices, `#F`, counter-clockwise seen from outside when the file is consistently oriented.
-    pub triangles: Vec<[u32; 3]>,
+    pub(crate) triangles: Vec<[u32; 3]>,
 }
 
 /// Errors while reading, writing or validating a mesh. Each names the file.
@@ -75,6 +100,17 @@ pub enum MeshError {
     /// regular file, or over a size limit (see [`crate::sandbox`], [`crate::limits`]).
     #[error("{path}: {reason}")]
     Refused { path: PathBuf, reason: String },
+    /// [`TriMesh::new`]: triangle `triangle` names vertex `index`, and
+    /// there are only `vertices`.
+    #[error("triangle {triangle} refers to vertex {index}, but the mesh has {vertices} vertices")]
+    IndexOutOfRange {
+        triangle: usize,
+        index: u32,
+        vertices: usize,
+    },
+    /// [`TriMesh::new`]: a coordinate of vertex `vertex` is NaN or infinite.
+    #[error("vertex {vertex} has a non-finite coordinate")]
+    NonFinitePosition { vertex: usize },
 }
 
 impl From<crate::sandbox::ReadError> for MeshError {
@@ -89,6 +125,64 @@ impl From<crate::sandbox::ReadError> for MeshError {
 }
 
 impl TriMesh {
+    /// A mesh of `positions` and `triangles`, checked: every coordinate
+    /// finite, every index below `positions.len()`. Triangles with a
+    /// repeated index are kept (the loaders keep them too; see
+    /// [`analyze`](topology::analyze)), and so is a mesh without triangles.
+    ///
+    /// # Errors
+    /// [`MeshError::NonFinitePosition`] for the first vertex with a NaN or
+    /// infinite coordinate, then [`MeshError::IndexOutOfRange`] for the
+    /// first triangle with an index past the vertices.
+    pub fn new(
+        positions: Vec<Point3<f64>>,
+        triangles: Vec<[u32; 3]>,
+    ) -> Result<TriMesh, MeshError> {
+        if let Some(vertex) = positions
+            .iter()
+            .position(|p| !p.coords.iter().all(|c| c.is_finite()))
+        {
+            return Err(MeshError::NonFinitePosition { vertex });
+        }
+        check_indices(&triangles, positions.len())?;
+        Ok(TriMesh {
+            positions,
+            triangles,
+        })
+    }
+
+    /// A mesh whose indices are valid by construction (derived from a
+    /// valid mesh, or generated); checked in debug builds only. Positions
+    /// are not checked: deformed positions may be non-finite, and the
+    /// frame's safety verdict reports that.
+    pub(crate) fn from_valid(positions: Vec<Point3<f64>>, triangles: Vec<[u32; 3]>) -> TriMesh {
+        debug_assert_eq!(check_indices(&triangles, positions.len()).ok(), Some(()));
+        TriMesh {
+            positions,
+            triangles,
+        }
+    }
+
+    /// Vertex positions, `#V`.
+    pub fn positions(&self) -> &[Point3<f64>] {
+        &self.positions
+    }
+
+    /// The positions to change in place (their number is fixed).
+    pub fn positions_mut(&mut self) -> &mut [Point3<f64>] {
+        &mut self.positions
+    }
+
+    /// Triangles as vertex indices, `#F`.
+    pub fn triangles(&self) -> &[[u32; 3]] {
+        &self.triangles
+    }
+
+    /// The positions and triangles, to take apart or rebuild with [`TriMesh::new`].
+    pub fn into_parts(self) -> (Vec<Point3<f64>>, Vec<[u32; 3]>) {
+        (self.positions, self.triangles)
+    }
+
     /// Number of vertices.
     pub fn vertex_count(&self) -> usize {
         self.positions.len()
@@ -137,6 +231,20 @@ impl TriMesh {
             .sum();
         total / (3.0 * self.triangles.len() as f64)
     }
+}
+
+/// The first triangle with an index at or past `vertices`.
+fn check_indices(triangles: &[[u32; 3]], vertices: usize) -> Result<(), MeshError> {
+    for (triangle, t) in triangles.iter().enumerate() {
+        if let Some(&index) = t.iter().find(|&&i| i as usize >= vertices) {
+            return Err(MeshError::IndexOutOfRange {
+                triangle,
+                index,
+                vertices,
+            });
+        }
+    }
+    Ok(())
 }
 
 /// Area-weighted unit vertex normals for any positions sharing `triangles`.

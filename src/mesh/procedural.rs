@@ -170,10 +170,7 @@ pub fn sweep_tube_with_caps(
             triangles.push([c1, idx(rings - 1, j), idx(rings - 1, j + 1)]);
         }
     }
-    let mut mesh = TriMesh {
-        positions,
-        triangles,
-    };
+    let mut mesh = TriMesh::from_valid(positions, triangles);
     for end in [0usize, 1] {
         let (ring, s_frac, dir) = if end == 0 {
             (0, 0.0, -1.0)
@@ -458,10 +455,7 @@ pub fn mitred_elbow(radius: f64, leg: f64, around: usize, rings_per_leg: usize) 
         Point3::new(0.0, leg, 0.0),
     ];
     ProceduralTube {
-        mesh: TriMesh {
-            positions,
-            triangles,
-        },
+        mesh: TriMesh::from_valid(positions, triangles),
         frames: Vec::new(),
         axis,
         around,

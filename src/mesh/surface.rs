@@ -84,10 +84,7 @@ impl Surface {
             Some(labels) => first_appearance(labels),
         };
         let weld = Weld::from_classes(
-            TriMesh {
-                positions: vec![Point3::origin(); vertex_count],
-                triangles,
-            },
+            TriMesh::from_valid(vec![Point3::origin(); vertex_count], triangles),
             welded_of,
         );
         let split = attributes

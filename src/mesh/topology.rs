@@ -18,15 +18,16 @@
 //! use tubemorph::mesh::{topology, TriMesh};
 //!
 //! // Two triangles sharing an edge: one component, one boundary loop of 4 vertices.
-//! let mesh = TriMesh {
-//!     positions: vec![
+//! let mesh = TriMesh::new(
+//!     vec![
 //!         Point3::new(0.0, 0.0, 0.0),
 //!         Point3::new(1.0, 0.0, 0.0),
 //!         Point3::new(1.0, 1.0, 0.0),
 //!         Point3::new(0.0, 1.0, 0.0),
 //!     ],
-//!     triangles: vec![[0, 1, 2], [0, 2, 3]],
-//! };
+//!     vec![[0, 1, 2], [0, 2, 3]],
+//! )
+//! .unwrap();
 //! let report = topology::analyze(&mesh);
 //! assert_eq!(report.component_sizes, vec![4]);
 //! assert_eq!(report.boundary_loops, 1);
@@ -602,10 +603,7 @@ mod tests {
                 triangles.push([i, j + around, i + around]);
             }
         }
-        TriMesh {
-            positions,
-            triangles,
-        }
+        TriMesh::from_valid(positions, triangles)
     }
 
     /// The open cylinder with both ends closed by a centre vertex fan.
@@ -645,10 +643,7 @@ mod tests {
             .iter()
             .flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]])
             .collect();
-        TriMesh {
-            positions,
-            triangles,
-        }
+        TriMesh::from_valid(positions, triangles)
     }
 
     fn concat(a: &TriMesh, b: &TriMesh) -> TriMesh {
@@ -723,10 +718,7 @@ mod tests {
             Point3::new(0.5, -1.0, 0.0),
             Point3::new(0.5, 0.0, 1.0),
         ];
-        let m = TriMesh {
-            positions,
-            triangles: vec![[0, 1, 2], [1, 0, 3], [0, 1, 4]],
-        };
+        let m = TriMesh::from_valid(positions, vec![[0, 1, 2], [1, 0, 3], [0, 1, 4]]);
         assert_eq!(non_manifold_edges(&m), vec![[0, 1]]);
         let r = analyze(&m);
         assert_eq!(r.non_manifold_edges, 1);
@@ -747,10 +739,7 @@ mod tests {
             Point3::new(-1.0, 0.0, 0.0),
             Point3::new(-1.0, -1.0, 0.0),
         ];
-        let m = TriMesh {
-            positions,
-            triangles: vec![[0, 1, 2], [0, 3, 4]],
-        };
+        let m = TriMesh::from_valid(positions, vec![[0, 1, 2], [0, 3, 4]]);
         let a = boundary_loops(&m);
         let b = boundary_loops(&m);
         assert_eq!(a, b);

@@ -50,13 +50,14 @@
 //! // Two triangles sharing an edge, exported as two islands (4 → 6 vertices),
 //! // and the second triangle repeated upside down.
 //! let p = |x: f64, y: f64| Point3::new(x, y, 0.0);
-//! let mesh = TriMesh {
-//!     positions: vec![p(0., 0.), p(1., 0.), p(0., 1.), p(1., 0.), p(1., 1.), p(-0., 1.)],
-//!     triangles: vec![[0, 1, 2], [3, 4, 5], [3, 5, 4]],
-//! };
+//! let mesh = TriMesh::new(
+//!     vec![p(0., 0.), p(1., 0.), p(0., 1.), p(1., 0.), p(1., 1.), p(-0., 1.)],
+//!     vec![[0, 1, 2], [3, 4, 5], [3, 5, 4]],
+//! )
+//! .unwrap();
 //! let weld = Weld::new(&mesh, 1e-12);
 //! assert_eq!(weld.welded_of, vec![0, 1, 2, 1, 3, 2]);
-//! assert_eq!(weld.mesh.triangles, vec![[0, 1, 2], [1, 3, 2]]);
+//! assert_eq!(weld.mesh.triangles(), &[[0, 1, 2], [1, 3, 2]]);
 //! assert_eq!((weld.welded_vertices(), weld.duplicate_faces), (2, 1));
 //! let moved = weld.expand(&[10.0, 11.0, 12.0, 13.0]);
 //! assert_eq!(moved, vec![10.0, 11.0, 12.0, 11.0, 13.0, 12.0]);
@@ -186,10 +187,7 @@ impl Weld {
         Weld {
             welded_of,
             representative,
-            mesh: TriMesh {
-                positions,
-                triangles,
-            },
+            mesh: TriMesh::from_valid(positions, triangles),
             face_of,
             duplicate_faces,
             collapsed_faces,
@@ -554,10 +552,10 @@ mod tests {
 
     #[test]
     fn exact_weld_keeps_first_appearance_order_and_signed_zero_is_one() {
-        let mesh = TriMesh {
-            positions: vec![p(0., 0., 0.), p(1., 0., 0.), p(-0., 0., -0.), p(0., 1., 0.)],
-            triangles: vec![[0, 1, 3], [2, 1, 3]],
-        };
+        let mesh = TriMesh::from_valid(
+            vec![p(0., 0., 0.), p(1., 0., 0.), p(-0., 0., -0.), p(0., 1., 0.)],
+            vec![[0, 1, 3], [2, 1, 3]],
+        );
         let w = Weld::new(&mesh, 0.0);
         assert_eq!(w.welded_of, vec![0, 1, 0, 2]);
         assert_eq!(w.representative, vec![0, 1, 3]);
@@ -581,8 +579,8 @@ mod tests {
     #[test]
     fn tolerance_merges_close_vertices_transitively_and_only_those() {
         let d = 1e-3; // diagonal of the box below is about 10
-        let mesh = TriMesh {
-            positions: vec![
+        let mesh = TriMesh::from_valid(
+            vec![
                 p(0., 0., 0.),
                 p(10., 0., 0.),
                 p(0., 0., 0.) + Vector3::repeat(0.4e-3 * d),
@@ -590,8 +588,8 @@ mod tests {
                 p(0., 1., 0.),
                 p(0., 1.0 + 3e-3 * d, 0.), // too far from 4 at τ = 1e-3 relative
             ],
-            triangles: vec![[0, 1, 4], [2, 1, 5], [3, 4, 1]],
-        };
+            vec![[0, 1, 4], [2, 1, 5], [3, 4, 1]],
+        );
         let diag = mesh.diagonal();
         // Merge within 1e-6 (absolute): 0–2 and 2–3 are 6.9e-7 apart, 0–3 and 4–5 more.
         let w = Weld::new(&mesh, 1e-6 / diag);
@@ -604,10 +602,10 @@ mod tests {
 
     #[test]
     fn collapsed_faces_are_dropped_and_counted() {
-        let mesh = TriMesh {
-            positions: vec![p(0., 0., 0.), p(1., 0., 0.), p(1., 0., 0.), p(0., 1., 0.)],
-            triangles: vec![[0, 1, 2], [0, 1, 3], [0, 3, 3]],
-        };
+        let mesh = TriMesh::from_valid(
+            vec![p(0., 0., 0.), p(1., 0., 0.), p(1., 0., 0.), p(0., 1., 0.)],
+            vec![[0, 1, 2], [0, 1, 3], [0, 3, 3]],
+        );
         let w = Weld::new(&mesh, 0.0);
         assert_eq!(w.face_of, vec![None, Some(0), None]);
         assert_eq!(w.collapsed_faces, 2);
@@ -622,10 +620,7 @@ mod tests {
             .collect();
         positions.push(p(0., 0., 0.));
         positions.push(p(2., 2., 2.));
-        let mesh = TriMesh {
-            positions,
-            triangles: vec![[0, 5000, 5001]],
-        };
+        let mesh = TriMesh::from_valid(positions, vec![[0, 5000, 5001]]);
         let w = Weld::new(&mesh, 1e-12);
         assert_eq!(w.mesh.positions.len(), 3);
     }
@@ -634,8 +629,8 @@ mod tests {
     fn normals_are_shared_across_a_seam() {
         // A folded strip whose middle column is split: normals of the copies
         // average both sides.
-        let mesh = TriMesh {
-            positions: vec![
+        let mesh = TriMesh::from_valid(
+            vec![
                 p(0., 0., 0.),
                 p(1., 0., 1.),
                 p(0., 1., 0.),
@@ -645,8 +640,8 @@ mod tests {
                 p(2., 0., 0.),
                 p(2., 1., 0.),
             ],
-            triangles: vec![[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5]],
-        };
+            vec![[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5]],
+        );
         let w = Weld::new(&mesh, 0.0);
         let n = w.normals(&mesh.positions);
         assert_eq!(n[1], n[4]);

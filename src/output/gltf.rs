@@ -72,10 +72,10 @@ pub fn mesh_glb_bytes(positions: &[Point3<f64>], triangles: &[[u32; 3]]) -> Vec<
 }
 
 fn plain_surface(positions: &[Point3<f64>], triangles: &[[u32; 3]]) -> Surface {
-    Surface::plain(&TriMesh {
-        positions: vec![Point3::origin(); positions.len()],
-        triangles: triangles.to_vec(),
-    })
+    Surface::plain(&TriMesh::from_valid(
+        vec![Point3::origin(); positions.len()],
+        triangles.to_vec(),
+    ))
 }
 
 /// A GLB holding `positions` (`#V`) on `surface`: its per-vertex layout
@@ -165,10 +165,7 @@ pub fn skeleton_glb_bytes(
     let mut nodes = Vec::new();
     // Normals smooth across seams: vertices at the same place are one point.
     let weld = crate::mesh::weld::Weld::new(
-        &TriMesh {
-            positions: positions.to_vec(),
-            triangles: triangles.to_vec(),
-        },
+        &TriMesh::from_valid(positions.to_vec(), triangles.to_vec()),
         0.0,
     );
     let surface = Surface::welded(&weld, Default::default());

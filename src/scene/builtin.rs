@@ -12,7 +12,7 @@
 //! ```
 //! use tubemorph::scene::builtin::{Builtin, Cuboid};
 //! let bar = Builtin::Cuboid(Cuboid { rings: 40, ..Cuboid::default() }).mesh();
-//! assert_eq!(bar.positions.len(), 40 * 64 + 2);
+//! assert_eq!(bar.positions().len(), 40 * 64 + 2);
 //! ```
 
 use super::raw::{ColonDef, CuboidDef, HoseDef, SnakeDef};

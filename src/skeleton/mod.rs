@@ -193,15 +193,14 @@ pub fn extract_skeleton_of_welded(
     let origin = mesh
         .bounding_box()
         .map_or(Vector3::zeros(), |(lo, hi)| (lo.coords + hi.coords) * 0.5);
-    let tube = TriMesh {
-        positions: mesh.positions.iter().map(|p| p - origin).collect(),
-        triangles: mesh
-            .triangles
+    let tube = TriMesh::from_valid(
+        mesh.positions.iter().map(|p| p - origin).collect(),
+        mesh.triangles
             .iter()
             .filter(|t| in_tube[t[0] as usize])
             .copied()
             .collect(),
-    };
+    );
     stats.tube_vertices = members.len();
     stats.other_component_vertices = mesh.positions.len() - members.len();
     if tube.triangles.len() < 8 {

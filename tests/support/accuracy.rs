@@ -259,7 +259,7 @@ pub fn cases() -> Vec<Case> {
         procedural::sweep_tube_with_caps(&s_bend(5.0), &c(r), 40, 300, Caps::Flat { rings: 4 });
     // Scanner-like noise: every vertex moved by up to 2% of the radius (seeded).
     let mut state = 0x9e37_79b9_7f4a_7c15u64;
-    for p in &mut jittered.mesh.positions {
+    for p in jittered.mesh.positions_mut() {
         for k in 0..3 {
             state ^= state << 13;
             state ^= state >> 7;
@@ -425,16 +425,16 @@ pub fn measure(case: &Case, sections: Option<usize>) -> Result<Measure, String> 
     } else {
         f64::NAN
     };
-    let t = &tube.mesh.triangles;
+    let t = tube.mesh.triangles();
     Ok(Measure {
         rms: rms_of(&wall),
         max: max_of(&wall),
         ends_max: max_of(&ends),
         middle_rms: rms_of(&middle),
         straightness,
-        volume: volume(&out.positions, t) / volume(&tube.mesh.positions, t),
-        area: area(&out.positions, t) / area(&tube.mesh.positions, t),
-        new_crossing_faces: new_self_intersecting_faces(&tube.mesh.positions, &out.positions, t),
+        volume: volume(&out.positions, t) / volume(tube.mesh.positions(), t),
+        area: area(&out.positions, t) / area(tube.mesh.positions(), t),
+        new_crossing_faces: new_self_intersecting_faces(tube.mesh.positions(), &out.positions, t),
         refused: out.safety.refused(),
         rig_ms,
     })
