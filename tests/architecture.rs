@@ -817,9 +817,15 @@ fn a_trimesh_is_built_only_by_its_constructors() {
         if rel == "mesh/mod.rs" {
             continue;
         }
-        found.extend(trimesh_literals(&rel, &std::fs::read_to_string(&p).unwrap()));
+        found.extend(trimesh_literals(
+            &rel,
+            &std::fs::read_to_string(&p).unwrap(),
+        ));
     }
-    assert!(found.is_empty(), "TriMesh literals outside mesh/mod.rs: {found:?}");
+    assert!(
+        found.is_empty(),
+        "TriMesh literals outside mesh/mod.rs: {found:?}"
+    );
     // The check itself sees a literal, and not the definition, a return
     // type or a comment.
     let sample = "impl TriMesh {\n}\nfn f() -> TriMesh {\n    TriMesh { positions, triangles }\n}\n// TriMesh { x }\nstruct TriMesh {\n";
