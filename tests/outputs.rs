@@ -333,6 +333,7 @@ fn pc2_blender_axes_and_start_frame() {
     assert_eq!(c.frames, vec![vec![[1.0, -3.0, 2.0]]]);
     assert!(read_pc2(&dir.path().join("missing.pc2"))
         .unwrap_err()
+        .to_string()
         .contains("missing.pc2"));
 }
 

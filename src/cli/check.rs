@@ -207,7 +207,7 @@ impl Source {
                 .map(|p| read_glb_positions_in(&inside(&self.sandbox, p)?, &self.sandbox))
                 .transpose(),
             (_, Some(f)) if frame >= 1 && frame <= f.samples => {
-                let v = f.frame(frame - 1)?;
+                let v = f.frame(frame - 1).map_err(|e| e.to_string())?;
                 Ok(Some(
                     v.iter()
                         .map(|p| Point3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2])))

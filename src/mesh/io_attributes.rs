@@ -243,7 +243,7 @@ pub(super) struct GltfAttributes {
 
 /// Decodes an accessor as f64, `count × dims` values, range-checked.
 pub(super) type AccessorReader<'r> =
-    dyn Fn(&gltf::Accessor, usize) -> Result<Vec<f64>, String> + 'r;
+    dyn Fn(&gltf::Accessor, usize) -> Result<Vec<f64>, super::io::gltf::AccessorError> + 'r;
 
 /// The component type of an accessor, for writing it back the same way.
 fn component_of(accessor: &gltf::Accessor) -> Component {

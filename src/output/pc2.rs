@@ -173,17 +173,74 @@ pub struct Pc2 {
     pub frames: Vec<Vec<[f32; 3]>>,
 }
 
+/// What is wrong with the bytes of a PC2 file: its header, or a sample
+/// asked for. Each carries the counts it is about.
+#[derive(Debug, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum Pc2Error {
+    #[error("{bytes} bytes is too short for a PC2 header ({HEADER_LEN})")]
+    TooShort { bytes: u64 },
+    #[error("not a PC2 file (missing POINTCACHE2 signature)")]
+    Signature,
+    #[error("PC2 version {version}, expected 1")]
+    Version { version: i32 },
+    #[error("negative count in header (vertices {vertices}, samples {samples})")]
+    NegativeCount { vertices: i32, samples: i32 },
+    /// The file's length is not the header's samples × vertices.
+    #[error(
+        "{bytes} bytes, but the header promises {samples} samples of {vertices} vertices ({expected} bytes)"
+    )]
+    Length {
+        bytes: u64,
+        samples: usize,
+        vertices: usize,
+        expected: u128,
+    },
+    #[error("{samples} samples, more than the limit of {limit} frames", limit = crate::limits::MAX_FRAMES)]
+    TooManySamples { samples: usize },
+    #[error("{vertices} vertices per sample, more than the limit of {limit}", limit = crate::limits::MAX_VERTICES)]
+    TooManyVertices { vertices: usize },
+    /// [`Pc2Reader::frame`] past the last sample.
+    #[error("no sample {sample} (the file has {samples})")]
+    NoSample { sample: usize, samples: usize },
+    #[error("not enough memory for a sample of {bytes} bytes")]
+    OutOfMemory { bytes: usize },
+}
+
+/// A PC2 file that cannot be read: the sandbox's refusal or I/O error,
+/// or what is wrong with its bytes, naming the file.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum Pc2ReadError {
+    /// Not opened or read: outside the sandbox, not a regular file, too
+    /// large, or the operating system's error.
+    #[error(transparent)]
+    Open(#[from] crate::sandbox::ReadError),
+    /// Opened, then a read failed.
+    #[error("{}: {error}", path.display())]
+    Io {
+        path: std::path::PathBuf,
+        error: std::io::Error,
+    },
+    /// Read, and not a PC2 file tubemorph takes.
+    #[error("{}: {error}", path.display())]
+    Invalid {
+        path: std::path::PathBuf,
+        error: Pc2Error,
+    },
+}
+
 /// Read a whole PC2 file (at most [`crate::limits::MAX_CHECK_FILE_BYTES`]).
 ///
 /// # Errors
-/// A message naming `path`: I/O failure, wrong signature or version,
-/// negative counts, or a length that does not match the header.
-pub fn read_pc2(path: &Path) -> Result<Pc2, String> {
-    let err = |what: String| format!("{}: {what}", path.display());
-    let bytes = crate::sandbox::Sandbox::new()
-        .read(path, crate::limits::MAX_CHECK_FILE_BYTES)
-        .map_err(|e| e.to_string())?;
-    parse_pc2(&bytes).map_err(err)
+/// [`Pc2ReadError`], naming `path`: I/O failure, wrong signature or
+/// version, negative counts, or a length that does not match the header.
+pub fn read_pc2(path: &Path) -> Result<Pc2, Pc2ReadError> {
+    let bytes = crate::sandbox::Sandbox::new().read(path, crate::limits::MAX_CHECK_FILE_BYTES)?;
+    parse_pc2(&bytes).map_err(|error| Pc2ReadError::Invalid {
+        path: path.to_path_buf(),
+        error,
+    })
 }
 
 /// A PC2 file opened for reading one sample at a time: the header is
@@ -206,21 +263,25 @@ impl Pc2Reader {
     /// Open `path` through `sandbox` (a regular file) and check its header.
     ///
     /// # Errors
-    /// A message naming `path`.
-    pub fn open(path: &Path, sandbox: &crate::sandbox::Sandbox) -> Result<Pc2Reader, String> {
+    /// [`Pc2ReadError`], naming `path`.
+    pub fn open(path: &Path, sandbox: &crate::sandbox::Sandbox) -> Result<Pc2Reader, Pc2ReadError> {
         use std::io::Read;
-        let err = |what: String| format!("{}: {what}", path.display());
-        let (mut file, len) = sandbox.open(path).map_err(|e| e.to_string())?;
+        let invalid = |error| Pc2ReadError::Invalid {
+            path: path.to_path_buf(),
+            error,
+        };
+        let (mut file, len) = sandbox.open(path)?;
         let mut header = [0u8; HEADER_LEN];
         if len < HEADER_LEN as u64 {
-            return Err(err(format!(
-                "{len} bytes is too short for a PC2 header ({HEADER_LEN})"
-            )));
+            return Err(invalid(Pc2Error::TooShort { bytes: len }));
         }
         file.read_exact(&mut header)
-            .map_err(|e| err(e.to_string()))?;
+            .map_err(|error| Pc2ReadError::Io {
+                path: path.to_path_buf(),
+                error,
+            })?;
         let (vertex_count, samples, start_frame, sample_rate) =
-            parse_header(&header, len).map_err(err)?;
+            parse_header(&header, len).map_err(invalid)?;
         Ok(Pc2Reader {
             file,
             path: path.to_path_buf(),
@@ -234,23 +295,30 @@ impl Pc2Reader {
     /// Sample `k` (from 0): `vertex_count` f32 triples.
     ///
     /// # Errors
-    /// A message naming the file for `k` out of range or a failed read.
-    pub fn frame(&self, k: usize) -> Result<Vec<[f32; 3]>, String> {
-        let err = |what: String| format!("{}: {what}", self.path.display());
+    /// [`Pc2ReadError`] naming the file, for `k` out of range
+    /// ([`Pc2Error::NoSample`]) or a failed read.
+    pub fn frame(&self, k: usize) -> Result<Vec<[f32; 3]>, Pc2ReadError> {
+        let invalid = |error| Pc2ReadError::Invalid {
+            path: self.path.clone(),
+            error,
+        };
         if k >= self.samples {
-            return Err(err(format!(
-                "no sample {k} (the file has {})",
-                self.samples
-            )));
+            return Err(invalid(Pc2Error::NoSample {
+                sample: k,
+                samples: self.samples,
+            }));
         }
         let size = self.vertex_count * 12;
         let mut bytes = Vec::new();
         bytes
             .try_reserve_exact(size)
-            .map_err(|_| err(format!("not enough memory for a sample of {size} bytes")))?;
+            .map_err(|_| invalid(Pc2Error::OutOfMemory { bytes: size }))?;
         bytes.resize(size, 0);
         let offset = HEADER_LEN as u64 + k as u64 * size as u64;
-        read_at(&self.file, &mut bytes, offset).map_err(|e| err(e.to_string()))?;
+        read_at(&self.file, &mut bytes, offset).map_err(|error| Pc2ReadError::Io {
+            path: self.path.clone(),
+            error,
+        })?;
         Ok(bytes
             .chunks_exact(12)
             .map(|v| {
@@ -277,20 +345,19 @@ fn read_at(file: &std::fs::File, buf: &mut [u8], offset: u64) -> std::io::Result
 
 /// Check a PC2 header against the file length `len`: `(vertices, samples,
 /// start frame, sample rate)`.
-fn parse_header(bytes: &[u8], len: u64) -> Result<(usize, usize, f32, f32), String> {
+fn parse_header(bytes: &[u8], len: u64) -> Result<(usize, usize, f32, f32), Pc2Error> {
     if bytes.len() < HEADER_LEN {
-        return Err(format!(
-            "{} bytes is too short for a PC2 header ({HEADER_LEN})",
-            bytes.len()
-        ));
+        return Err(Pc2Error::TooShort {
+            bytes: bytes.len() as u64,
+        });
     }
     if &bytes[..12] != MAGIC {
-        return Err("not a PC2 file (missing POINTCACHE2 signature)".to_owned());
+        return Err(Pc2Error::Signature);
     }
     let word = |i: usize| -> [u8; 4] { [bytes[i], bytes[i + 1], bytes[i + 2], bytes[i + 3]] };
     let version = i32::from_le_bytes(word(12));
     if version != 1 {
-        return Err(format!("PC2 version {version}, expected 1"));
+        return Err(Pc2Error::Version { version });
     }
     let vertex_count = i32::from_le_bytes(word(16));
     let start_frame = f32::from_le_bytes(word(20));
@@ -298,27 +365,27 @@ fn parse_header(bytes: &[u8], len: u64) -> Result<(usize, usize, f32, f32), Stri
     let samples = i32::from_le_bytes(word(28));
     let (Ok(vertex_count), Ok(samples)) = (usize::try_from(vertex_count), usize::try_from(samples))
     else {
-        return Err(format!(
-            "negative count in header (vertices {vertex_count}, samples {samples})"
-        ));
+        return Err(Pc2Error::NegativeCount {
+            vertices: vertex_count,
+            samples,
+        });
     };
     let expected = (vertex_count as u128) * (samples as u128) * 12 + HEADER_LEN as u128;
     if u128::from(len) != expected {
-        return Err(format!(
-            "{len} bytes, but the header promises {samples} samples of {vertex_count} vertices ({expected} bytes)"
-        ));
+        return Err(Pc2Error::Length {
+            bytes: len,
+            samples,
+            vertices: vertex_count,
+            expected,
+        });
     }
     if samples > crate::limits::MAX_FRAMES {
-        return Err(format!(
-            "{samples} samples, more than the limit of {} frames",
-            crate::limits::MAX_FRAMES
-        ));
+        return Err(Pc2Error::TooManySamples { samples });
     }
     if vertex_count > crate::limits::MAX_VERTICES {
-        return Err(format!(
-            "{vertex_count} vertices per sample, more than the limit of {}",
-            crate::limits::MAX_VERTICES
-        ));
+        return Err(Pc2Error::TooManyVertices {
+            vertices: vertex_count,
+        });
     }
     Ok((vertex_count, samples, start_frame, sample_rate))
 }
@@ -326,8 +393,8 @@ fn parse_header(bytes: &[u8], len: u64) -> Result<(usize, usize, f32, f32), Stri
 /// Parse the bytes of a whole PC2 file (header checked against their length).
 ///
 /// # Errors
-/// A message saying what is wrong.
-pub fn parse_pc2(bytes: &[u8]) -> Result<Pc2, String> {
+/// [`Pc2Error`]: what is wrong with the header.
+pub fn parse_pc2(bytes: &[u8]) -> Result<Pc2, Pc2Error> {
     let (vertex_count, samples, start_frame, sample_rate) =
         parse_header(bytes, bytes.len() as u64)?;
     let frames = if vertex_count == 0 {
@@ -399,15 +466,36 @@ mod tests {
 
     #[test]
     fn truncated_and_foreign_files_are_refused() {
-        assert!(parse_pc2(b"short").unwrap_err().contains("too short"));
+        assert_eq!(
+            parse_pc2(b"short").unwrap_err(),
+            Pc2Error::TooShort { bytes: 5 }
+        );
+        assert!(parse_pc2(b"short")
+            .unwrap_err()
+            .to_string()
+            .contains("too short"));
         let mut b = Vec::from(&MAGIC[..]);
         b.extend(1i32.to_le_bytes());
         b.extend(2i32.to_le_bytes());
         b.extend(0f32.to_le_bytes());
         b.extend(1f32.to_le_bytes());
         b.extend(1i32.to_le_bytes());
-        assert!(parse_pc2(&b).unwrap_err().contains("promises"));
+        let err = parse_pc2(&b).unwrap_err();
+        assert_eq!(
+            err,
+            Pc2Error::Length {
+                bytes: 32,
+                samples: 1,
+                vertices: 2,
+                expected: 56
+            }
+        );
+        assert_eq!(
+            err.to_string(),
+            "32 bytes, but the header promises 1 samples of 2 vertices (56 bytes)"
+        );
         b[0] = b'X';
-        assert!(parse_pc2(&b).unwrap_err().contains("signature"));
+        assert_eq!(parse_pc2(&b).unwrap_err(), Pc2Error::Signature);
+        assert!(parse_pc2(&b).unwrap_err().to_string().contains("signature"));
     }
 }

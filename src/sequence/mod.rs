@@ -97,12 +97,12 @@
 //! use tubemorph::sequence::{prepare, RenderOptions};
 //! let text = "Scene(mesh: Cuboid(around: 16, rings: 40), frames: 3, target: Line(), twist: Keys([(1, 0), (3, 90)]), outputs: (images: false))";
 //! let prepared = prepare(Scene::parse(text, "bar.ron".as_ref())?)?;
-//! let dir = tempfile::tempdir()?;
+//! let dir = tempfile::tempdir().unwrap();
 //! let options = RenderOptions { out_dir: dir.path().to_owned(), range: None, images: false, shard: None };
 //! let summary = prepared.render(&options, &mut |_| {})?;
 //! assert_eq!(summary.records.len(), 3);
 //! assert!(dir.path().join("mesh/bar.0003.glb").is_file() && dir.path().join("bar.pc2").is_file());
-//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! # Ok::<(), tubemorph::Error>(())
 //! ```
 
 mod frame;

@@ -503,13 +503,49 @@ fn triangles_from(mode: gltf::mesh::Mode, n: usize) -> usize {
     }
 }
 
+/// Why an accessor cannot be read: the accessor, view, index or counts it
+/// is about (the loader adds the primitive and attribute).
+#[derive(Debug, PartialEq, thiserror::Error)]
+pub(crate) enum AccessorError {
+    #[error("unexpected accessor type {0:?}")]
+    Type(gltf::accessor::Dimensions),
+    #[error("expected {expected} components per element, found {found:?}")]
+    Dimensions {
+        expected: usize,
+        found: gltf::accessor::Dimensions,
+    },
+    #[error("missing buffer data")]
+    MissingBuffer,
+    #[error("buffer view overflows")]
+    ViewOverflows,
+    #[error("buffer view {view} runs past its buffer")]
+    ViewPastBuffer { view: usize },
+    #[error(
+        "accessor {accessor} has {count} elements, more than the limit of {MAX_ACCESSOR_ELEMENTS}"
+    )]
+    TooManyElements { accessor: usize, count: usize },
+    #[error("not enough memory for {count} accessor elements")]
+    OutOfMemory { count: usize },
+    #[error("sparse index {index} is past the accessor's {count} elements")]
+    SparseIndex { index: usize, count: usize },
+    #[error("accessor range overflows")]
+    RangeOverflows,
+    /// `elements` of the accessor end at byte `needs` of a view of `bytes`.
+    #[error("{elements} elements need {needs} bytes, the buffer view has {bytes}")]
+    PastView {
+        elements: usize,
+        needs: usize,
+        bytes: usize,
+    },
+}
+
 /// Read an accessor's components as f64, `count × dims` values, applying
 /// sparse substitution and integer normalization. Every range is checked.
 fn read_accessor(
     accessor: &gltf::Accessor,
     buffers: &[gltf::buffer::Data],
     dims: usize,
-) -> Result<Vec<f64>, String> {
+) -> Result<Vec<f64>, AccessorError> {
     use gltf::accessor::{DataType, Dimensions};
 
     let multiplicity = match accessor.dimensions() {
@@ -517,13 +553,13 @@ fn read_accessor(
         Dimensions::Vec2 => 2,
         Dimensions::Vec3 => 3,
         Dimensions::Vec4 => 4,
-        other => return Err(format!("unexpected accessor type {other:?}")),
+        other => return Err(AccessorError::Type(other)),
     };
     if multiplicity != dims {
-        return Err(format!(
-            "expected {dims} components per element, found {:?}",
-            accessor.dimensions()
-        ));
+        return Err(AccessorError::Dimensions {
+            expected: dims,
+            found: accessor.dimensions(),
+        });
     }
     let data_type = accessor.data_type();
     let component = data_type.size();
@@ -551,24 +587,24 @@ fn read_accessor(
         }
     };
     // The bytes of a buffer view, range-checked.
-    let view_bytes = |view: &gltf::buffer::View| -> Result<&[u8], String> {
+    let view_bytes = |view: &gltf::buffer::View| -> Result<&[u8], AccessorError> {
         let data = buffers
             .get(view.buffer().index())
-            .ok_or("missing buffer data")?;
+            .ok_or(AccessorError::MissingBuffer)?;
         let end = view
             .offset()
             .checked_add(view.length())
-            .ok_or("buffer view overflows")?;
+            .ok_or(AccessorError::ViewOverflows)?;
         data.get(view.offset()..end)
-            .ok_or_else(|| format!("buffer view {} runs past its buffer", view.index()))
+            .ok_or(AccessorError::ViewPastBuffer { view: view.index() })
     };
     // Budget first: an accessor without a buffer view (zeros, perhaps with
     // sparse values) has a count that no bytes in the file back.
     if count > MAX_ACCESSOR_ELEMENTS {
-        return Err(format!(
-            "accessor {} has {count} elements, more than the limit of {MAX_ACCESSOR_ELEMENTS}",
-            accessor.index()
-        ));
+        return Err(AccessorError::TooManyElements {
+            accessor: accessor.index(),
+            count,
+        });
     }
     // Then the view's bytes, before allocating anything for them.
     let dense = match accessor.view() {
@@ -581,7 +617,7 @@ fn read_accessor(
     };
     let mut out = Vec::new();
     out.try_reserve_exact(count * dims)
-        .map_err(|_| format!("not enough memory for {count} accessor elements"))?;
+        .map_err(|_| AccessorError::OutOfMemory { count })?;
     out.resize(count * dims, 0.0f64);
     if let Some(elements) = dense {
         for (i, e) in elements.into_iter().enumerate() {
@@ -611,9 +647,7 @@ fn read_accessor(
                 _ => u32::from_le_bytes([ib[0], ib[1], ib[2], ib[3]]) as usize,
             };
             if i >= count {
-                return Err(format!(
-                    "sparse index {i} is past the accessor's {count} elements"
-                ));
+                return Err(AccessorError::SparseIndex { index: i, count });
             }
             for k in 0..dims {
                 out[i * dims + k] = decode(&vb[k * component..]);
@@ -630,7 +664,7 @@ fn strided(
     stride: usize,
     n: usize,
     size: usize,
-) -> Result<Vec<&[u8]>, String> {
+) -> Result<Vec<&[u8]>, AccessorError> {
     if n == 0 {
         return Ok(Vec::new());
     }
@@ -638,14 +672,44 @@ fn strided(
         .checked_mul(stride)
         .and_then(|s| s.checked_add(offset))
         .and_then(|s| s.checked_add(size))
-        .ok_or("accessor range overflows")?;
+        .ok_or(AccessorError::RangeOverflows)?;
     if end > bytes.len() {
-        return Err(format!(
-            "{n} elements need {end} bytes, the buffer view has {}",
-            bytes.len()
-        ));
+        return Err(AccessorError::PastView {
+            elements: n,
+            needs: end,
+            bytes: bytes.len(),
+        });
     }
     Ok((0..n)
         .map(|i| &bytes[offset + i * stride..offset + i * stride + size])
         .collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn accessor_ranges_are_typed_errors_with_their_counts() {
+        let bytes = [0u8; 10];
+        let err = strided(&bytes, 0, 4, 3, 4).unwrap_err();
+        assert_eq!(
+            err,
+            AccessorError::PastView {
+                elements: 3,
+                needs: 12,
+                bytes: 10
+            }
+        );
+        assert_eq!(
+            err.to_string(),
+            "3 elements need 12 bytes, the buffer view has 10"
+        );
+        assert_eq!(
+            strided(&bytes, usize::MAX, 1, 2, 1).unwrap_err(),
+            AccessorError::RangeOverflows
+        );
+        assert_eq!(strided(&bytes, 2, 4, 2, 4).unwrap().len(), 2);
+        assert!(strided(&bytes, 99, 4, 0, 4).unwrap().is_empty());
+    }
 }

@@ -305,7 +305,7 @@ fn one_line(s: &str) -> String {
 fn parse_f64(token: &str) -> Option<f64> {
     token.parse::<f64>().ok()
 }
-mod gltf;
+pub(crate) mod gltf;
 mod obj;
 mod off;
 mod ply;
