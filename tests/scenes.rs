@@ -309,6 +309,60 @@ fn scene_errors_name_file_line_and_column() {
 }
 
 #[test]
+fn error_places_come_from_the_value_not_from_the_first_match_in_the_text() {
+    // Each scene names the thing an error is about twice, or has a word the
+    // old text search stopped at: in a comment, in a string, in another
+    // field. The error is at the value it is about: (scene, line, column,
+    // part of the message).
+    let cases = [
+        (
+            // The missing file also in a comment above.
+            "Scene(\n    // was: mesh: File(\"meshes/no_such_tube.obj\"),\n    mesh: File(\"meshes/no_such_tube.obj\"),\n    frames: 2,\n    target: Line(),\n)",
+            3,
+            16,
+            "mesh file 'meshes/no_such_tube.obj' not found",
+        ),
+        (
+            // `image` in a comment and in the name before the field.
+            "Scene(\n    name: \"image_test\", // an image too large\n    mesh: Cuboid(rings: 30),\n    frames: 2,\n    target: Line(),\n    image: (width: 16000, height: 16000),\n)",
+            6,
+            5,
+            "more than the limit",
+        ),
+        (
+            // The polyline file also in a comment above.
+            "Scene(\n    // to: Polyline(file: \"missing.txt\")\n    mesh: Cuboid(rings: 30),\n    frames: 2,\n    target: Morph(\n        from: Line(),\n        to: Polyline(file: \"missing.txt\"),\n        amount: 0.5,\n    ),\n)",
+            7,
+            28,
+            "target polyline",
+        ),
+        (
+            // A misnamed track after a string and a comment holding the same call.
+            "Scene(\n    name: \"k\", // twist: Key([(1, 0)])\n    mesh: Cuboid(rings: 30),\n    frames: 2,\n    target: Line(),\n    stretch: Keys([(1, 1), (2, 1.5)]),\n    twist: Key([(1, 0), (2, 9)]),\n)",
+            7,
+            12,
+            "unknown name `Key`",
+        ),
+    ];
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("s.ron");
+    for (text, line, column, part) in cases {
+        match Scene::parse(text, &path) {
+            Err(SceneError::At {
+                line: l,
+                column: c,
+                message,
+                ..
+            }) => {
+                assert_eq!((l, c), (line, column), "{message}\n{text}");
+                assert!(message.contains(part), "{message}");
+            }
+            other => panic!("{other:?}\n{text}"),
+        }
+    }
+}
+
+#[test]
 fn scene_file_that_cannot_be_read_is_named() {
     let out = tubemorph(&["render", "no/such/scene.ron"], &root(), &[]);
     assert_eq!(out.status.code(), Some(1));

@@ -96,6 +96,7 @@ mod camera;
 mod frame;
 mod parse;
 pub mod raw;
+mod spans;
 pub mod track;
 mod validate;
 

@@ -5,123 +5,130 @@
 
 use super::*;
 
-/// 1-based line and column of byte `offset` in `text` (columns count characters).
-fn line_col(text: &str, offset: usize) -> (usize, usize) {
-    let before = &text[..offset.min(text.len())];
-    let line = before.matches('\n').count() + 1;
-    let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
-    (line, col)
+use super::spans::{LineCol, Spans};
+
+/// One scene text being parsed: where it came from, how the files it names
+/// are read, and where each of its values sits ([`Spans`], recorded from
+/// the tokens, so that an error found after serde has read the records is
+/// placed at the value it is about).
+struct Parsing<'a> {
+    path: &'a Path,
+    sandbox: &'a Sandbox,
+    /// The scene file's folder: the files it names are relative to it.
+    base: PathBuf,
+    spans: Spans,
 }
 
-impl Scene {
-    /// [`Scene::parse`] with the files it names resolved through `sandbox`.
-    ///
-    /// # Errors
-    /// As [`Scene::parse`]; a file outside the sandbox is an error at its literal.
-    pub fn parse_in(text: &str, path: &Path, sandbox: &Sandbox) -> Result<Scene, SceneError> {
-        let at = |offset: usize, message: String| {
-            let (line, column) = line_col(text, offset);
-            SceneError::At {
-                path: path.to_path_buf(),
-                line,
-                column,
-                message,
-            }
-        };
-        // Where a string literal sits in the text, for errors found after parsing.
-        let literal = |s: &str, fallback: &str| {
-            text.find(&format!("{s:?}"))
-                .or_else(|| text.find(fallback))
-                .unwrap_or(0)
-        };
+impl Parsing<'_> {
+    /// An error at `at` (`None`: the start of the file).
+    fn at(&self, at: Option<LineCol>, message: String) -> SceneError {
+        let (line, column) = at.unwrap_or((1, 1));
+        SceneError::At {
+            path: self.path.to_path_buf(),
+            line,
+            column,
+            message,
+        }
+    }
+
+    /// The RON text read into the raw records, and the places of its values.
+    fn read(text: &str) -> Result<(RawScene, Spans), (LineCol, String)> {
         let options = ron::Options::default().with_default_extension(
             ron::extensions::Extensions::IMPLICIT_SOME
                 | ron::extensions::Extensions::UNWRAP_VARIANT_NEWTYPES,
         );
-        let raw: RawScene = options.from_str(text).map_err(|e| SceneError::At {
-            path: path.to_path_buf(),
-            line: e.span.start.line,
-            column: e.span.start.col,
-            message: crate::util::text::excerpt(&e.code.to_string(), 200),
+        let raw: RawScene = options.from_str(text).map_err(|e| {
+            (
+                (e.span.start.line, e.span.start.col),
+                crate::util::text::excerpt(&e.code.to_string(), 200),
+            )
         })?;
-        if let Some((offset, name)) = raw::check_call_names(text) {
-            return Err(at(
-                offset,
+        let spans = Spans::of(text);
+        if let Some((name, at)) = spans.misnamed_track() {
+            return Err((
+                at,
                 format!("unknown name `{name}` (a track is a number or Keys([(frame, value), ...], Linear))"),
             ));
         }
-        let base = path.parent().unwrap_or(Path::new("")).to_path_buf();
-        // A file the scene names: inside its folder tree (or an allowed folder).
-        let resolve = |p: &str, what: &str, fallback: &str| {
-            sandbox.resolve(&base, Path::new(p)).map_err(|e| {
-                let message = match e {
-                    crate::sandbox::ReadError::Io { path: looked, error }
-                        if error.kind() == std::io::ErrorKind::NotFound =>
-                    {
-                        format!(
-                            "{what} '{}' not found (looked for {}; paths are relative to the scene file)",
-                            crate::util::text::excerpt(p, 80),
-                            crate::util::text::printable(&looked.display().to_string())
-                        )
-                    }
-                    crate::sandbox::ReadError::Io { error, .. } => format!(
-                        "{what} '{}': {error}",
-                        crate::util::text::excerpt(p, 80)
-                    ),
-                    crate::sandbox::ReadError::Refused { reason, .. } => format!(
-                        "{what} '{}': {reason}",
-                        crate::util::text::excerpt(p, 80)
-                    ),
-                };
-                at(literal(p, fallback), message)
-            })
-        };
+        Ok((raw, spans))
+    }
 
-        let name = match &raw.name {
-            Some(n) => n.clone(),
+    /// A file the scene names at `path_in_scene` (its value is the string
+    /// literal): inside the scene's folder tree (or an allowed folder).
+    fn resolve(&self, p: &str, what: &str, path_in_scene: &str) -> Result<PathBuf, SceneError> {
+        self.sandbox.resolve(&self.base, Path::new(p)).map_err(|e| {
+            let message = match e {
+                crate::sandbox::ReadError::Io { path: looked, error }
+                    if error.kind() == std::io::ErrorKind::NotFound =>
+                {
+                    format!(
+                        "{what} '{}' not found (looked for {}; paths are relative to the scene file)",
+                        crate::util::text::excerpt(p, 80),
+                        crate::util::text::printable(&looked.display().to_string())
+                    )
+                }
+                crate::sandbox::ReadError::Io { error, .. } => format!(
+                    "{what} '{}': {error}",
+                    crate::util::text::excerpt(p, 80)
+                ),
+                crate::sandbox::ReadError::Refused { reason, .. } => format!(
+                    "{what} '{}': {reason}",
+                    crate::util::text::excerpt(p, 80)
+                ),
+            };
+            self.at(self.spans.value(path_in_scene), message)
+        })
+    }
+
+    /// `name:`, or the file's stem when the scene has no name.
+    fn name(&self, raw: &RawScene) -> Result<String, SceneError> {
+        match &raw.name {
+            Some(n) => Ok(n.clone()),
             None => {
-                let stem = path
+                let stem = self
+                    .path
                     .file_stem()
                     .map(|s| s.to_string_lossy().into_owned())
                     .unwrap_or_default();
-                raw::check_scene_name(&stem)
-                    .map_err(|e| at(0, format!("{e}; give the scene a name: (name: \"...\")")))?;
-                stem
+                raw::check_scene_name(&stem).map_err(|e| {
+                    self.at(None, format!("{e}; give the scene a name: (name: \"...\")"))
+                })?;
+                Ok(stem)
             }
-        };
+        }
+    }
 
+    /// `mesh:`: a file (resolved) or a built-in tube (within its size limits).
+    fn mesh(&self, raw: &RawScene) -> Result<MeshSource, SceneError> {
         let mesh = match &raw.mesh {
-            raw::RawMesh::File(f) => MeshSource::File(resolve(f, "mesh file", "File(")?),
+            raw::RawMesh::File(f) => MeshSource::File(self.resolve(f, "mesh file", "mesh[0]")?),
             raw::RawMesh::Snake(p) => MeshSource::Builtin(Builtin::Snake(p.clone())),
             raw::RawMesh::Colon(p) => MeshSource::Builtin(Builtin::Colon(p.clone())),
             raw::RawMesh::Cuboid(p) => MeshSource::Builtin(Builtin::Cuboid(p.clone())),
             raw::RawMesh::Hose(p) => MeshSource::Builtin(Builtin::Hose(p.clone())),
         };
-
         if let MeshSource::Builtin(b) = &mesh {
-            b.check_size().map_err(|e| {
-                at(
-                    raw::find_identifier(text, "mesh", Some(1), true).unwrap_or(0),
-                    e,
-                )
-            })?;
+            b.check_size()
+                .map_err(|e| self.at(self.spans.key("mesh"), e))?;
         }
+        Ok(mesh)
+    }
 
+    /// `skeleton:` → the rig's settings (the centerline file read).
+    fn rig(&self, raw: &RawScene) -> Result<RigSettings, SceneError> {
         let sk = &raw.skeleton;
         let centerline = match &sk.centerline {
             Some(f) => {
-                let p = resolve(f, "skeleton centerline", "centerline")?;
-                Some(read_polyline_file_in(&p, sandbox).map_err(|e| {
-                    at(
-                        literal(f, "centerline"),
-                        format!("skeleton centerline: {e}"),
-                    )
+                let at = "skeleton.centerline";
+                let p = self.resolve(f, "skeleton centerline", at)?;
+                Some(read_polyline_file_in(&p, self.sandbox).map_err(|e| {
+                    self.at(self.spans.value(at), format!("skeleton centerline: {e}"))
                 })?)
             }
             None => None,
         };
         let to_point = |p: (f64, f64, f64)| Point3::new(p.0, p.1, p.2);
-        let rig = RigSettings {
+        Ok(RigSettings {
             skeleton: crate::skeleton::SkeletonSettings {
                 sections: sk.sections,
                 ends: sk.ends.map(|(a, b)| [to_point(a), to_point(b)]),
@@ -131,61 +138,77 @@ impl Scene {
             },
             epsilon_factor: sk.epsilon_factor,
             ..RigSettings::default()
-        };
+        })
+    }
 
-        let mut curve_files: Vec<(PathBuf, ResolvedTarget)> = Vec::new();
-        let mut plain = |t: &RawTarget| -> Result<SceneTarget, SceneError> {
-            Ok(match t {
-                RawTarget::Line() => SceneTarget::Line(),
-                RawTarget::Arc { radius } => SceneTarget::Arc {
-                    radius: radius.clone(),
-                },
-                RawTarget::Helix { radius, pitch } => SceneTarget::Helix {
-                    radius: radius.clone(),
-                    pitch: pitch.clone(),
-                },
-                RawTarget::Sine {
-                    amplitude,
-                    wavelength,
-                } => SceneTarget::Sine {
-                    amplitude: amplitude.clone(),
-                    wavelength: wavelength.clone(),
-                },
-                RawTarget::Spline { points } => {
-                    let target = Target::Spline {
-                        points: points.clone(),
-                    };
-                    target
-                        .load_files_in(&base, sandbox)
-                        .map_err(|e| at(literal("Spline", "Spline"), e))?;
-                    SceneTarget::Spline {
-                        points: points.clone(),
-                    }
+    /// A plain target (not a Morph, Geodesic or Path) at `at` in the scene:
+    /// its files read once into `curve_files`.
+    fn plain(
+        &self,
+        t: &RawTarget,
+        at: &str,
+        curve_files: &mut Vec<(PathBuf, ResolvedTarget)>,
+    ) -> Result<SceneTarget, SceneError> {
+        Ok(match t {
+            RawTarget::Line() => SceneTarget::Line(),
+            RawTarget::Arc { radius } => SceneTarget::Arc {
+                radius: radius.clone(),
+            },
+            RawTarget::Helix { radius, pitch } => SceneTarget::Helix {
+                radius: radius.clone(),
+                pitch: pitch.clone(),
+            },
+            RawTarget::Sine {
+                amplitude,
+                wavelength,
+            } => SceneTarget::Sine {
+                amplitude: amplitude.clone(),
+                wavelength: wavelength.clone(),
+            },
+            RawTarget::Spline { points } => {
+                let target = Target::Spline {
+                    points: points.clone(),
+                };
+                target
+                    .load_files_in(&self.base, self.sandbox)
+                    .map_err(|e| self.at(self.spans.value(at), e))?;
+                SceneTarget::Spline {
+                    points: points.clone(),
                 }
-                RawTarget::Polyline { file } => {
-                    let file = PathBuf::from(file);
-                    let target = Target::Polyline { file: file.clone() };
-                    if !curve_files.iter().any(|(f, _)| *f == file) {
-                        let resolved = target.load_files_in(&base, sandbox).map_err(|e| {
-                            at(
-                                literal(&file.to_string_lossy(), "Polyline"),
+            }
+            RawTarget::Polyline { file } => {
+                let file = PathBuf::from(file);
+                let target = Target::Polyline { file: file.clone() };
+                if !curve_files.iter().any(|(f, _)| *f == file) {
+                    let resolved = target
+                        .load_files_in(&self.base, self.sandbox)
+                        .map_err(|e| {
+                            self.at(
+                                self.spans.value(&format!("{at}.file")),
                                 format!("target polyline: {e}"),
                             )
                         })?;
-                        curve_files.push((file.clone(), resolved));
-                    }
-                    SceneTarget::Polyline { file }
+                    curve_files.push((file.clone(), resolved));
                 }
-                RawTarget::Source => SceneTarget::Source,
-                RawTarget::Morph { .. } | RawTarget::Geodesic { .. } | RawTarget::Path { .. } => {
-                    unreachable!("nested Morph, Geodesic or Path is rejected while parsing")
-                }
-            })
-        };
+                SceneTarget::Polyline { file }
+            }
+            RawTarget::Source => SceneTarget::Source,
+            RawTarget::Morph { .. } | RawTarget::Geodesic { .. } | RawTarget::Path { .. } => {
+                unreachable!("nested Morph, Geodesic or Path is rejected while parsing")
+            }
+        })
+    }
+
+    /// `target:` → the scene's target, and the curve files it reads.
+    fn target(
+        &self,
+        raw: &RawScene,
+    ) -> Result<(SceneTarget, Vec<(PathBuf, ResolvedTarget)>), SceneError> {
+        let mut files = Vec::new();
         let target = match &raw.target {
             RawTarget::Morph { from, to, amount } => SceneTarget::Morph {
-                from: Box::new(plain(from)?),
-                to: Box::new(plain(to)?),
+                from: Box::new(self.plain(from, "target.from", &mut files)?),
+                to: Box::new(self.plain(to, "target.to", &mut files)?),
                 amount: amount.clone(),
             },
             RawTarget::Geodesic {
@@ -195,8 +218,8 @@ impl Scene {
                 method,
                 align,
             } => SceneTarget::Geodesic {
-                from: Box::new(plain(from)?),
-                to: Box::new(plain(to)?),
+                from: Box::new(self.plain(from, "target.from", &mut files)?),
+                to: Box::new(self.plain(to, "target.to", &mut files)?),
                 t: t.clone(),
                 method: *method,
                 align: *align,
@@ -210,29 +233,38 @@ impl Scene {
                 let n = through.len() as f64 - 1.0;
                 let (lo, hi) = t.range();
                 if lo < 0.0 || hi > n {
-                    return Err(at(
-                        raw::find_identifier(text, "Path", None, false).unwrap_or(0),
+                    return Err(self.at(
+                        self.spans.value("target"),
                         format!(
                             "Path t must stay in [0, {n}] (0 is the first target, {n} the last)"
                         ),
                     ));
                 }
+                let mut plain = Vec::with_capacity(through.len());
+                for (k, t) in through.iter().enumerate() {
+                    plain.push(self.plain(t, &format!("target.through[{k}]"), &mut files)?);
+                }
                 SceneTarget::Path {
-                    through: through.iter().map(&mut plain).collect::<Result<_, _>>()?,
+                    through: plain,
                     t: t.clone(),
                     method: *method,
                     align: *align,
                 }
             }
-            other => plain(other)?,
+            other => self.plain(other, "target", &mut files)?,
         };
+        Ok((target, files))
+    }
+
+    /// `unfold:` checked against the target (straight wherever it opens),
+    /// and `view: Unfold` only in an unfolding scene.
+    fn unfold(&self, raw: &RawScene, target: &SceneTarget) -> Result<Option<Unfold>, SceneError> {
         let unfold = match &raw.unfold {
             Some(u) => {
-                let field = |name: &str| raw::find_identifier(text, name, Some(1), true);
-                super::validate::check_straight_when_open(&raw, &target, &u.opening).map_err(
+                super::validate::check_straight_when_open(raw, target, &u.opening).map_err(
                     |(name, message)| {
-                        at(
-                            field(name).or_else(|| field("unfold")).unwrap_or(0),
+                        self.at(
+                            self.spans.key(name).or_else(|| self.spans.key("unfold")),
                             message,
                         )
                     },
@@ -250,29 +282,58 @@ impl Scene {
         if unfold.is_none() {
             if let RawCamera::Auto(a) = &raw.camera {
                 if a.view == raw::RawView::Unfold {
-                    return Err(at(
-                        raw::find_identifier(text, "Unfold", None, false).unwrap_or(0),
+                    return Err(self.at(
+                        self.spans.value("camera.view"),
                         "view: Unfold looks into the opened tube of an unfolding scene; add unfold: (opening: …) or choose another view".into(),
                     ));
                 }
             }
         }
+        Ok(unfold)
+    }
 
-        let m = &raw.material;
-        let material = render::Material {
-            roughness: m.roughness,
-            specular: m.specular,
-            back_face: m.back_face,
-        };
-        let field_at = |name: &str| {
-            raw::find_identifier(text, name, Some(1), true).map_or((0, 0), |o| line_col(text, o))
-        };
-        let locations = SceneLocations {
+    /// Where the fields that frames are checked against sit (`(0, 0)`: absent).
+    fn locations(&self) -> SceneLocations {
+        let field_at = |name: &str| self.spans.key(name).unwrap_or((0, 0));
+        SceneLocations {
             target: field_at("target"),
             camera: field_at("camera"),
             twist: field_at("twist"),
             stretch: field_at("stretch"),
             mesh: field_at("mesh"),
+        }
+    }
+}
+
+impl Scene {
+    /// [`Scene::parse`] with the files it names resolved through `sandbox`.
+    ///
+    /// # Errors
+    /// As [`Scene::parse`]; a file outside the sandbox is an error at its literal.
+    pub fn parse_in(text: &str, path: &Path, sandbox: &Sandbox) -> Result<Scene, SceneError> {
+        let (raw, spans) =
+            Parsing::read(text).map_err(|((line, column), message)| SceneError::At {
+                path: path.to_path_buf(),
+                line,
+                column,
+                message,
+            })?;
+        let p = Parsing {
+            path,
+            sandbox,
+            base: path.parent().unwrap_or(Path::new("")).to_path_buf(),
+            spans,
+        };
+        let name = p.name(&raw)?;
+        let mesh = p.mesh(&raw)?;
+        let rig = p.rig(&raw)?;
+        let (target, curve_files) = p.target(&raw)?;
+        let unfold = p.unfold(&raw, &target)?;
+        let m = &raw.material;
+        let material = render::Material {
+            roughness: m.roughness,
+            specular: m.specular,
+            back_face: m.back_face,
         };
         let scene = Scene {
             name,
@@ -295,7 +356,7 @@ impl Scene {
             outputs: raw.outputs,
             unfold,
             sandbox: sandbox.clone(),
-            locations,
+            locations: p.locations(),
         };
         scene.check_frames().map_err(|(field, message)| {
             let (line, column) = field;
@@ -307,10 +368,8 @@ impl Scene {
             }
         })?;
         scene.render_settings(None).validate().map_err(|e| {
-            at(
-                text.find("image")
-                    .or_else(|| text.find("material"))
-                    .unwrap_or(0),
+            p.at(
+                p.spans.key("image").or_else(|| p.spans.key("material")),
                 e.to_string(),
             )
         })?;
