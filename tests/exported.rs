@@ -296,7 +296,7 @@ fn obj_vt_indices_survive_obj_and_split_for_glb() {
     assert_eq!(loaded.mesh, tube.mesh, "v order and faces are the file's");
     let uv = &loaded.attributes.texcoords[0];
     assert_eq!(uv.values, e.attributes.texcoords[0].values);
-    assert_eq!(uv.corners.as_deref().unwrap(), &e.mesh.triangles()[..]);
+    assert_eq!(uv.corners.as_deref().unwrap(), e.mesh.triangles());
 
     let rig = Rig::build(&loaded.mesh, &RigSettings::default()).unwrap();
     let d = rig
@@ -1086,8 +1086,8 @@ fn a_rig_from_an_extracted_skeleton_is_the_built_rig() {
         b.deform(&line, &|_| 0.0, 1.0).unwrap().positions,
     );
     assert!(pa == pb, "the same rig");
-    assert_eq!(a.rest_positions(), &e.mesh.positions()[..]);
-    assert_eq!(a.triangles(), &e.mesh.triangles()[..]);
+    assert_eq!(a.rest_positions(), e.mesh.positions());
+    assert_eq!(a.triangles(), e.mesh.triangles());
     assert_eq!(a.region_of_vertices().len(), e.mesh.positions().len());
 }
 
