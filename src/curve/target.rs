@@ -624,24 +624,8 @@ impl ResolvedTarget {
         n: usize,
         source: Option<&CanonicalCurve>,
     ) -> Result<CanonicalCurve, CurveError> {
-        let s_at = |i: usize| length * i as f64 / (n - 1) as f64;
         match self {
-            ResolvedTarget::Source => {
-                let src = source.ok_or(CurveError::NoSource)?;
-                let pts = if src.points.len() == n {
-                    src.points.clone()
-                } else {
-                    polyline::resample_uniform(&src.points, n)
-                };
-                let len = polyline::length(&pts);
-                if len.is_nan() || len <= 0.0 {
-                    return Err(CurveError::ZeroLength);
-                }
-                Ok(CanonicalCurve {
-                    points: scaled_about_start(&pts, length / len),
-                    start_normal: src.start_normal,
-                })
-            }
+            ResolvedTarget::Source => source_curve(source.ok_or(CurveError::NoSource)?, length, n),
             ResolvedTarget::Geodesic {
                 from,
                 to,
@@ -651,31 +635,7 @@ impl ResolvedTarget {
             } => {
                 let a = standardized(&from.canonical(length, n, source)?);
                 let b = standardized(&to.canonical(length, n, source)?);
-                let (points, to_rotation) = match method {
-                    GeodesicMethod::Srvf => {
-                        let path = geodesic::srvf_path(&a, &b, *t, *align);
-                        (
-                            geodesic::respace_between(&path.points, &a, &b, *t),
-                            path.to_rotation,
-                        )
-                    }
-                    GeodesicMethod::Bishop => {
-                        let path = geodesic::bishop_path(&a, &b, *t, *align);
-                        (path.points, path.to_rotation)
-                    }
-                };
-                // The ends' sampled (polyline) lengths, interpolated: exactly
-                // `from` at t = 0 and `to` at t = 1 (both `length` up to chord sampling error).
-                let want = (1.0 - t) * polyline::length(&a) + t * polyline::length(&b);
-                let len = polyline::length(&points);
-                if len.is_nan() || len <= 0.0 {
-                    return Err(CurveError::ZeroLength);
-                }
-                Ok(CanonicalCurve {
-                    points: scaled_about_start(&points, want / len),
-                    start_normal: UnitQuaternion::from_rotation_matrix(&to_rotation).powf(*t)
-                        * Vector3::y(),
-                })
+                geodesic_curve(&a, &b, *t, *method, *align)
             }
             ResolvedTarget::Morph { from, to, amount } => {
                 let a = standardized(&from.canonical(length, n, source)?);
@@ -685,104 +645,186 @@ impl ResolvedTarget {
                     start_normal: Vector3::y(),
                 })
             }
-            ResolvedTarget::Line => Ok(CanonicalCurve {
-                points: (0..n).map(|i| Point3::new(s_at(i), 0.0, 0.0)).collect(),
-                start_normal: Vector3::y(),
-            }),
-            ResolvedTarget::Arc { radius } => {
-                let r = *radius;
-                Ok(CanonicalCurve {
-                    points: (0..n)
-                        .map(|i| {
-                            let a = s_at(i) / r;
-                            Point3::new(r * a.sin(), r * (1.0 - a.cos()), 0.0)
-                        })
-                        .collect(),
-                    start_normal: Vector3::y(),
-                })
-            }
-            ResolvedTarget::Helix { radius, pitch } => {
-                // Raw helix (R cos a, R sin a, c a) has start tangent (0, R, c)/w and
-                // start normal (−1, 0, 0); rotate it so those become +x and +y.
-                let (r, c) = (*radius, *pitch / TAU);
-                let w = (r * r + c * c).sqrt();
-                let t0 = Vector3::new(0.0, r, c) / w;
-                let n0 = Vector3::new(-1.0, 0.0, 0.0);
-                let b0 = t0.cross(&n0);
-                let canonical_from_raw =
-                    Matrix3::from_rows(&[t0.transpose(), n0.transpose(), b0.transpose()]);
-                Ok(CanonicalCurve {
-                    points: (0..n)
-                        .map(|i| {
-                            let a = s_at(i) / w;
-                            let raw = Vector3::new(r * a.cos() - r, r * a.sin(), c * a);
-                            Point3::from(canonical_from_raw * raw)
-                        })
-                        .collect(),
-                    start_normal: Vector3::y(),
-                })
-            }
+            ResolvedTarget::Line => Ok(line_curve(length, n)),
+            ResolvedTarget::Arc { radius } => Ok(arc_curve(*radius, length, n)),
+            ResolvedTarget::Helix { radius, pitch } => Ok(helix_curve(*radius, *pitch, length, n)),
             ResolvedTarget::Sine {
                 amplitude,
                 wavelength,
-            } => {
-                let (a, l) = (*amplitude, *wavelength);
-                // Dense sampling in x, then uniform in arc length. Arc length ≥ x,
-                // so x up to `length` always covers it.
-                // At least 64 samples per wavelength (capped), so short wavelengths do not alias.
-                let per_wave = (64.0 * length / l).ceil().min(2.0e6) as usize;
-                let dense = (n * 16).max(1024).max(per_wave);
-                let pts: Vec<Point3<f64>> = (0..=dense)
-                    .map(|k| {
-                        let x = length * k as f64 / dense as f64;
-                        Point3::new(x, a * (TAU * x / l).sin(), 0.0)
-                    })
-                    .collect();
-                let arc = polyline::arc_lengths(&pts);
-                let points = (0..n)
-                    .map(|i| polyline::point_at(&pts, &arc, s_at(i)))
-                    .collect();
-                let slope = a * TAU / l;
-                let t0 = Vector3::new(1.0, slope, 0.0).normalize();
-                Ok(CanonicalCurve {
-                    points,
-                    start_normal: Vector3::z().cross(&t0),
-                })
-            }
-            ResolvedTarget::Points { points, smooth } => {
-                let dense = if *smooth && points.len() >= 3 {
-                    polyline::catmull_rom(points, (4 * n / points.len()).clamp(8, 64))
-                } else {
-                    points.clone()
-                };
-                let raw_len = polyline::length(&dense);
-                if raw_len.is_nan() || raw_len <= 0.0 {
-                    return Err(CurveError::ZeroLength);
-                }
-                let scale = length / raw_len;
-                let origin = dense[0];
-                let scaled: Vec<Point3<f64>> = dense
-                    .iter()
-                    .map(|p| Point3::from((p - origin) * scale))
-                    .collect();
-                let pts = polyline::resample_uniform(&scaled, n);
-                let t = polyline::tangents(&pts);
-                let (k, nrm) = polyline::curvature(&pts);
-                let window = (n / 20).max(2).min(n);
-                let bend: Vector3<f64> = (0..window).map(|i| nrm[i] * k[i]).sum();
-                let bend = bend - t[0] * t[0].dot(&bend);
-                let start_normal = if bend.norm() * length > 1e-6 {
-                    bend.normalize()
-                } else {
-                    super::frames::any_perpendicular(&t[0])
-                };
-                Ok(CanonicalCurve {
-                    points: pts,
-                    start_normal,
-                })
-            }
+            } => Ok(sine_curve(*amplitude, *wavelength, length, n)),
+            ResolvedTarget::Points { points, smooth } => points_curve(points, *smooth, length, n),
         }
     }
+}
+
+/// Arc length of sample `i` of `n` spaced uniformly over `length`.
+fn arc_at(length: f64, n: usize, i: usize) -> f64 {
+    length * i as f64 / (n - 1) as f64
+}
+
+/// `Source`: the source centerline (canonical) scaled to `length`, resampled
+/// uniformly only if it does not have `n` points.
+fn source_curve(src: &CanonicalCurve, length: f64, n: usize) -> Result<CanonicalCurve, CurveError> {
+    let pts = if src.points.len() == n {
+        src.points.clone()
+    } else {
+        polyline::resample_uniform(&src.points, n)
+    };
+    let len = polyline::length(&pts);
+    if len.is_nan() || len <= 0.0 {
+        return Err(CurveError::ZeroLength);
+    }
+    Ok(CanonicalCurve {
+        points: scaled_about_start(&pts, length / len),
+        start_normal: src.start_normal,
+    })
+}
+
+/// `Geodesic` at `t` between the standardized ends `a` and `b`, its length
+/// the ends' sampled lengths interpolated.
+fn geodesic_curve(
+    a: &[Point3<f64>],
+    b: &[Point3<f64>],
+    t: f64,
+    method: GeodesicMethod,
+    align: bool,
+) -> Result<CanonicalCurve, CurveError> {
+    let (points, to_rotation) = match method {
+        GeodesicMethod::Srvf => {
+            let path = geodesic::srvf_path(a, b, t, align);
+            (
+                geodesic::respace_between(&path.points, a, b, t),
+                path.to_rotation,
+            )
+        }
+        GeodesicMethod::Bishop => {
+            let path = geodesic::bishop_path(a, b, t, align);
+            (path.points, path.to_rotation)
+        }
+    };
+    // The ends' sampled (polyline) lengths, interpolated: exactly
+    // `from` at t = 0 and `to` at t = 1 (both `length` up to chord sampling error).
+    let want = (1.0 - t) * polyline::length(a) + t * polyline::length(b);
+    let len = polyline::length(&points);
+    if len.is_nan() || len <= 0.0 {
+        return Err(CurveError::ZeroLength);
+    }
+    Ok(CanonicalCurve {
+        points: scaled_about_start(&points, want / len),
+        start_normal: UnitQuaternion::from_rotation_matrix(&to_rotation).powf(t) * Vector3::y(),
+    })
+}
+
+/// `Line`: along +x.
+fn line_curve(length: f64, n: usize) -> CanonicalCurve {
+    CanonicalCurve {
+        points: (0..n)
+            .map(|i| Point3::new(arc_at(length, n, i), 0.0, 0.0))
+            .collect(),
+        start_normal: Vector3::y(),
+    }
+}
+
+/// `Arc` of radius `r`: from +x bending toward +y.
+fn arc_curve(r: f64, length: f64, n: usize) -> CanonicalCurve {
+    CanonicalCurve {
+        points: (0..n)
+            .map(|i| {
+                let a = arc_at(length, n, i) / r;
+                Point3::new(r * a.sin(), r * (1.0 - a.cos()), 0.0)
+            })
+            .collect(),
+        start_normal: Vector3::y(),
+    }
+}
+
+/// `Helix` of `radius` and `pitch`, turned to start along +x toward +y.
+fn helix_curve(radius: f64, pitch: f64, length: f64, n: usize) -> CanonicalCurve {
+    // Raw helix (R cos a, R sin a, c a) has start tangent (0, R, c)/w and
+    // start normal (−1, 0, 0); rotate it so those become +x and +y.
+    let (r, c) = (radius, pitch / TAU);
+    let w = (r * r + c * c).sqrt();
+    let t0 = Vector3::new(0.0, r, c) / w;
+    let n0 = Vector3::new(-1.0, 0.0, 0.0);
+    let b0 = t0.cross(&n0);
+    let canonical_from_raw = Matrix3::from_rows(&[t0.transpose(), n0.transpose(), b0.transpose()]);
+    CanonicalCurve {
+        points: (0..n)
+            .map(|i| {
+                let a = arc_at(length, n, i) / w;
+                let raw = Vector3::new(r * a.cos() - r, r * a.sin(), c * a);
+                Point3::from(canonical_from_raw * raw)
+            })
+            .collect(),
+        start_normal: Vector3::y(),
+    }
+}
+
+/// `Sine` of `amplitude` and `wavelength` along +x, sampled uniformly in arc length.
+fn sine_curve(amplitude: f64, wavelength: f64, length: f64, n: usize) -> CanonicalCurve {
+    let (a, l) = (amplitude, wavelength);
+    // Dense sampling in x, then uniform in arc length. Arc length ≥ x,
+    // so x up to `length` always covers it.
+    // At least 64 samples per wavelength (capped), so short wavelengths do not alias.
+    let per_wave = (64.0 * length / l).ceil().min(2.0e6) as usize;
+    let dense = (n * 16).max(1024).max(per_wave);
+    let pts: Vec<Point3<f64>> = (0..=dense)
+        .map(|k| {
+            let x = length * k as f64 / dense as f64;
+            Point3::new(x, a * (TAU * x / l).sin(), 0.0)
+        })
+        .collect();
+    let arc = polyline::arc_lengths(&pts);
+    let points = (0..n)
+        .map(|i| polyline::point_at(&pts, &arc, arc_at(length, n, i)))
+        .collect();
+    let slope = a * TAU / l;
+    let t0 = Vector3::new(1.0, slope, 0.0).normalize();
+    CanonicalCurve {
+        points,
+        start_normal: Vector3::z().cross(&t0),
+    }
+}
+
+/// `Spline` / `Polyline` points (Catmull-Rom through them when `smooth`),
+/// scaled to `length` and resampled; the start normal is where the first
+/// twentieth bends (any perpendicular when it is straight).
+fn points_curve(
+    points: &[Point3<f64>],
+    smooth: bool,
+    length: f64,
+    n: usize,
+) -> Result<CanonicalCurve, CurveError> {
+    let dense = if smooth && points.len() >= 3 {
+        polyline::catmull_rom(points, (4 * n / points.len()).clamp(8, 64))
+    } else {
+        points.to_vec()
+    };
+    let raw_len = polyline::length(&dense);
+    if raw_len.is_nan() || raw_len <= 0.0 {
+        return Err(CurveError::ZeroLength);
+    }
+    let scale = length / raw_len;
+    let origin = dense[0];
+    let scaled: Vec<Point3<f64>> = dense
+        .iter()
+        .map(|p| Point3::from((p - origin) * scale))
+        .collect();
+    let pts = polyline::resample_uniform(&scaled, n);
+    let t = polyline::tangents(&pts);
+    let (k, nrm) = polyline::curvature(&pts);
+    let window = (n / 20).max(2).min(n);
+    let bend: Vector3<f64> = (0..window).map(|i| nrm[i] * k[i]).sum();
+    let bend = bend - t[0] * t[0].dot(&bend);
+    let start_normal = if bend.norm() * length > 1e-6 {
+        bend.normalize()
+    } else {
+        super::frames::any_perpendicular(&t[0])
+    };
+    Ok(CanonicalCurve {
+        points: pts,
+        start_normal,
+    })
 }
 
 /// Move canonical points rigidly so the curve starts at `start` with tangent
