@@ -37,4 +37,35 @@ fn main() {
     for (k, v) in &rig.stats.timings_ms {
         println!("  rig {k}: {v:.0} ms");
     }
+    // A frame: onto a helix (median of 5), then the surface audit of the last.
+    let target = tubemorph::curve::Target::parse("Helix(radius: 3.0, pitch: 4.0)")
+        .unwrap()
+        .load_files_in(
+            std::path::Path::new("."),
+            &tubemorph::sandbox::Sandbox::default(),
+        )
+        .unwrap();
+    let mut times = Vec::new();
+    let mut frame = None;
+    let reps: usize = std::env::var("SCALE_FRAMES")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(5);
+    for _ in 0..reps {
+        let t = Instant::now();
+        frame = Some(rig.deform(&target, &|_| 0.0, 1.0).unwrap());
+        times.push(t.elapsed().as_secs_f64() * 1e3);
+    }
+    times.sort_by(f64::total_cmp);
+    let mut frame = frame.unwrap();
+    let t = Instant::now();
+    rig.audit(&mut frame);
+    println!(
+        "  frame (helix) {:.1} ms median of {reps} ({:.1}..{:.1}); audit {:.0} ms, {} new crossing faces",
+        times[reps / 2],
+        times[0],
+        times[reps - 1],
+        t.elapsed().as_secs_f64() * 1e3,
+        frame.safety.new_crossing_faces.unwrap_or(0)
+    );
 }

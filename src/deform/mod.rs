@@ -19,6 +19,7 @@ pub mod bilaplacian;
 pub mod cache;
 pub mod fixed;
 pub mod safety;
+mod slerp;
 pub mod sweep;
 pub mod unfold;
 
@@ -592,6 +593,14 @@ impl Rig {
     fn map_with_motions(&self, centerline: &[Point3<f64>], motions: &[Motion]) -> Vec<Point3<f64>> {
         let mut out = self.rest.clone();
         let n = centerline.len();
+        let turns: Vec<slerp::SegmentSlerp> = (0..n)
+            .map(|i| {
+                slerp::SegmentSlerp::new(
+                    &motions[i].rotation,
+                    &motions[(i + 1).min(n - 1)].rotation,
+                )
+            })
+            .collect();
         let fixed_new: Vec<Point3<f64>> = self
             .fixed
             .par_iter()
@@ -602,10 +611,7 @@ impl Rig {
                 let q = if f.weight == 0.0 || i == j {
                     motions[i].rotation
                 } else {
-                    motions[i]
-                        .rotation
-                        .try_slerp(&motions[j].rotation, f.weight, 1e-12)
-                        .unwrap_or(motions[i].rotation)
+                    turns[i].at(f.weight).unwrap_or(motions[i].rotation)
                 };
                 c + q * f.offset
             })
