@@ -5,6 +5,21 @@ use std::time::Instant;
 use tubemorph::deform::{Rig, RigSettings};
 use tubemorph::mesh::procedural;
 
+/// CPU seconds this process has used (user + system), from /proc/self/stat.
+fn cpu_seconds() -> f64 {
+    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
+    let fields: Vec<&str> = stat
+        .rsplit_once(')')
+        .map_or(vec![], |(_, rest)| rest.split_whitespace().collect());
+    let tick = |i: usize| {
+        fields
+            .get(i)
+            .and_then(|f| f.parse::<f64>().ok())
+            .unwrap_or(0.0)
+    };
+    (tick(11) + tick(12)) / 100.0
+}
+
 fn main() {
     let a: Vec<usize> = std::env::args()
         .skip(1)
@@ -47,6 +62,7 @@ fn main() {
         .unwrap();
     let mut times = Vec::new();
     let mut frame = None;
+    let cpu = cpu_seconds();
     let reps: usize = std::env::var("SCALE_FRAMES")
         .ok()
         .and_then(|s| s.parse().ok())
@@ -56,12 +72,13 @@ fn main() {
         frame = Some(rig.deform(&target, &|_| 0.0, 1.0).unwrap());
         times.push(t.elapsed().as_secs_f64() * 1e3);
     }
+    let cpu_ms = (cpu_seconds() - cpu) * 1e3 / reps as f64;
     times.sort_by(f64::total_cmp);
     let mut frame = frame.unwrap();
     let t = Instant::now();
     rig.audit(&mut frame);
     println!(
-        "  frame (helix) {:.1} ms median of {reps} ({:.1}..{:.1}); audit {:.0} ms, {} new crossing faces",
+        "  frame (helix) {:.1} ms median of {reps} ({:.1}..{:.1}; {cpu_ms:.1} ms CPU each); audit {:.0} ms, {} new crossing faces",
         times[reps / 2],
         times[0],
         times[reps - 1],

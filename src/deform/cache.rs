@@ -308,6 +308,9 @@ fn check(d: &Loaded, vertices: usize) -> Result<(), String> {
     if d.crossing_pairs.iter().any(|&(i, j)| i >= n || j >= n) {
         return Err("a crossing pair out of range".into());
     }
+    if d.fixed.windows(2).any(|w| w[0].vertex >= w[1].vertex) {
+        return Err("fixed vertices out of order".into());
+    }
     for f in &d.fixed {
         if f.vertex as usize >= vertices
             || f.segment as usize + 1 >= n

@@ -14,6 +14,7 @@ use std::sync::atomic::{AtomicUsize, Ordering::Relaxed};
 /// A vertex whose displacement the skeleton fixes.
 #[derive(Clone, Copy, Debug, serde::Serialize, serde::Deserialize)]
 pub struct FixedVertex {
+    /// The welded vertex; a rig's fixed vertices are in strictly increasing vertex order.
     pub vertex: u32,
     /// The centerline interval `[segment, segment + 1]` holding its parameter.
     pub segment: u32,
@@ -49,7 +50,9 @@ pub enum Fixing {
     Sweep,
 }
 
-/// Choose the fixed vertices among `candidates` (the tube's vertices).
+/// Choose the fixed vertices among `candidates` (the tube's vertices, in
+/// increasing order; the fixed vertices keep that order, which the frame's
+/// in-place sweep relies on).
 ///
 /// With [`Fixing::Band`], `epsilon` is the distance to a loop below which a
 /// vertex is fixed. Sections whose plane was interpolated count as sound
@@ -64,6 +67,7 @@ pub fn select_fixed(
     epsilon: f64,
     fixing: Fixing,
 ) -> (Vec<FixedVertex>, FixingStats) {
+    debug_assert!(candidates.windows(2).all(|w| w[0] < w[1]));
     let mut loop_points = Vec::new();
     let mut owner: Vec<(u32, u32)> = Vec::new();
     for (i, s) in skeleton.sections.iter().enumerate() {

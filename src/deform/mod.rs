@@ -522,7 +522,7 @@ impl Rig {
             .weld
             .expand_owned(self.map_with_motions(&centerline, &motions));
         safety.non_finite_vertices = positions
-            .iter()
+            .par_iter()
             .filter(|p| !p.coords.iter().all(|c| c.is_finite()))
             .count();
         Deformed {
@@ -601,24 +601,31 @@ impl Rig {
                 )
             })
             .collect();
-        let fixed_new: Vec<Point3<f64>> = self
-            .fixed
-            .par_iter()
-            .map(|f| {
-                let i = f.segment as usize;
-                let j = (i + 1).min(n - 1);
-                let c = centerline[i] + (centerline[j] - centerline[i]) * f.weight;
-                let q = if f.weight == 0.0 || i == j {
-                    motions[i].rotation
-                } else {
-                    turns[i].at(f.weight).unwrap_or(motions[i].rotation)
-                };
-                c + q * f.offset
-            })
-            .collect();
-        for (f, p) in self.fixed.iter().zip(fixed_new) {
-            out[f.vertex as usize] = p;
-        }
+        let sweep = |f: &FixedVertex| -> Point3<f64> {
+            let i = f.segment as usize;
+            let j = (i + 1).min(n - 1);
+            let c = centerline[i] + (centerline[j] - centerline[i]) * f.weight;
+            let q = if f.weight == 0.0 || i == j {
+                motions[i].rotation
+            } else {
+                turns[i].at(f.weight).unwrap_or(motions[i].rotation)
+            };
+            c + q * f.offset
+        };
+        // Written in place, block by block: the fixed vertices are in
+        // increasing vertex order, so each block's are one run of them.
+        const BLOCK: usize = 8192;
+        let fixed = &self.fixed[..];
+        out.par_chunks_mut(BLOCK)
+            .enumerate()
+            .for_each(|(b, block)| {
+                let lo = b * BLOCK;
+                let start = fixed.partition_point(|f| (f.vertex as usize) < lo);
+                let end = fixed.partition_point(|f| (f.vertex as usize) < lo + block.len());
+                for f in &fixed[start..end] {
+                    block[f.vertex as usize - lo] = sweep(f);
+                }
+            });
         let rigid_motions: Vec<Rigid> = motions.iter().map(Motion::rigid).collect();
         for g in &self.rigid {
             let m = &rigid_motions[g.section];

@@ -8,7 +8,7 @@
 
 use crate::curve::polyline;
 use crate::deform::Motion;
-use crate::skeleton::rcc::{loops_intersect, relative_curvature};
+use crate::skeleton::rcc::loops_intersect;
 use crate::skeleton::{section_ranges, Skeleton};
 use nalgebra::Point3;
 use rayon::prelude::*;
@@ -111,26 +111,31 @@ pub fn check(
     let n = centerline.len();
     let (kappa, normals) = polyline::curvature(centerline);
     let h = polyline::length(centerline) / (n - 1).max(1) as f64;
-    let mapped: Vec<Vec<Point3<f64>>> = (0..n)
-        .into_par_iter()
-        .map(|i| {
-            skeleton.sections[i]
-                .loop_points
-                .iter()
-                .map(|x| motions[i].apply(x))
-                .collect()
-        })
-        .collect();
+    // κ·(m(x) − c)·n over a section's loop with m(x) = to + R(x − from):
+    // (x − from)·(Rᵀn) + (to − c)·n, so the loop need not be moved.
     let values: Vec<f64> = (0..n)
         .into_par_iter()
         .map(|i| {
             let s = &skeleton.sections[i];
-            if s.interpolated {
+            if s.interpolated || kappa[i] == 0.0 {
                 return 0.0;
             }
-            relative_curvature(&mapped[i], &centerline[i], kappa[i], &normals[i])
+            let m = &motions[i];
+            let back = m.rotation.inverse_transform_vector(&normals[i]);
+            let shift = (m.to - centerline[i]).dot(&normals[i]);
+            s.loop_points
+                .iter()
+                .map(|x| kappa[i] * ((x - m.from).dot(&back) + shift))
+                .fold(0.0, f64::max)
         })
         .collect();
+    let mapped = |i: usize| -> Vec<Point3<f64>> {
+        skeleton.sections[i]
+            .loop_points
+            .iter()
+            .map(|x| motions[i].apply(x))
+            .collect()
+    };
     // Worse than the source's own condition, and beyond the RCC.
     let mut bad: Vec<usize> = (0..n)
         .filter(|&i| values[i] >= 1.0 && values[i] > skeleton.sections[i].rcc + 1e-9)
@@ -149,10 +154,10 @@ pub fn check(
             motions[i + 1].rotation * b.normal,
         );
         if loops_intersect(
-            &mapped[i],
+            &mapped(i),
             &centerline[i],
             &na,
-            &mapped[i + 1],
+            &mapped(i + 1),
             &centerline[i + 1],
             &nb,
         ) {

@@ -1,15 +1,16 @@
 //! One centerline segment's slerp between its end sections' rotations,
 //! for the many swept vertices that lie in it: the rotation at a parameter
-//! in [0, 1], bit for bit what nalgebra's `try_slerp` gives.
+//! in [0, 1], what nalgebra's `try_slerp` gives to within a few units in
+//! the last place.
 
 use nalgebra::{Quaternion, UnitQuaternion, Vector4};
 
 /// The slerp between two sections' rotations with what does not depend on
-/// the parameter computed once: `at(t)` is, bit for bit,
-/// `a.try_slerp(b, t, 1e-12)` (nalgebra's shortest-path slerp: the half
-/// angle's cosine, arc cosine and sine are the same for every vertex of a
-/// segment, so each vertex pays two sines instead of a dot product, an arc
-/// cosine, a square root and two sines).
+/// the parameter computed once: `at(t)` is `a.try_slerp(b, t, 1e-12)`
+/// (nalgebra's shortest-path slerp, the same formula: the half angle's
+/// cosine, arc cosine and sine are the same for every vertex of a segment;
+/// adjacent sections turn by small angles, where the two sines that remain
+/// are a short odd polynomial, [`sin_small`]).
 pub(super) struct SegmentSlerp {
     from: Vector4<f64>,
     to: Vector4<f64>,
@@ -54,12 +55,32 @@ impl SegmentSlerp {
         if self.undefined {
             return None;
         }
-        let ta = ((1.0 - t) * hang).sin() / s_hang;
-        let tb = (t * hang).sin() / s_hang;
+        let (a, b) = ((1.0 - t) * hang, t * hang);
+        let (sa, sb) = if hang <= SMALL {
+            (sin_small(a), sin_small(b))
+        } else {
+            (a.sin(), b.sin())
+        };
+        let (ta, tb) = (sa / s_hang, sb / s_hang);
         let mut res = self.from.scale(ta);
         res.axpy(tb, &self.to, 1.0);
         Some(UnitQuaternion::new_unchecked(Quaternion::from(res)))
     }
+}
+
+/// Where [`sin_small`] holds to double precision.
+const SMALL: f64 = 0.25;
+
+/// sin x for |x| ≤ [`SMALL`]: the Taylor series to x¹¹ (the first term
+/// left out, x¹³/13!, is below 1e-17·|x| there), a few times cheaper than
+/// the library's sine, which reduces the argument first.
+#[inline]
+fn sin_small(x: f64) -> f64 {
+    let x2 = x * x;
+    x * (1.0
+        + x2 * (-1.0 / 6.0
+            + x2 * (1.0 / 120.0
+                + x2 * (-1.0 / 5040.0 + x2 * (1.0 / 362_880.0 + x2 * (-1.0 / 39_916_800.0))))))
 }
 
 #[cfg(test)]
@@ -73,7 +94,20 @@ mod tests {
     }
 
     #[test]
-    fn equals_nalgebra_slerp_bit_for_bit() {
+    fn small_sine_is_the_sine() {
+        for k in 0..=100_000 {
+            let x = SMALL * k as f64 / 100_000.0;
+            let (got, want) = (sin_small(x), x.sin());
+            assert!(
+                (got - want).abs() <= 2.0 * f64::EPSILON * want,
+                "{x}: {got} vs {want}"
+            );
+            assert_eq!(sin_small(-x), -got);
+        }
+    }
+
+    #[test]
+    fn equals_nalgebra_slerp() {
         let mut rng = SplitMix64::new(7);
         let mut pairs = Vec::new();
         for _ in 0..2000 {
@@ -99,11 +133,13 @@ mod tests {
             for t in [0.0, 1e-9, 0.25, 0.5, 0.7310, 1.0 - 1e-9, 1.0] {
                 let want = a.try_slerp(&b, t, 1e-12).map(|q| q.coords);
                 let got = s.at(t).map(|q| q.coords);
-                assert_eq!(
-                    want.map(|v| v.map(f64::to_bits)),
-                    got.map(|v| v.map(f64::to_bits)),
-                    "{a:?} {b:?} at {t}"
-                );
+                assert_eq!(want.is_some(), got.is_some(), "{a:?} {b:?} at {t}");
+                if let (Some(w), Some(g)) = (want, got) {
+                    assert!(
+                        (w - g).amax() <= 4.0 * f64::EPSILON,
+                        "{a:?} {b:?} at {t}: {w} vs {g}"
+                    );
+                }
             }
         }
     }

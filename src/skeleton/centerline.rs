@@ -108,6 +108,44 @@ pub fn geodesic_distances(
     .0
 }
 
+/// Geodesic distance fields already computed, by source vertex: the end
+/// search sweeps from both extremities, and the coarse axis and the surface
+/// length between the ends sweep from the vertex nearest the first end —
+/// for a closed end that is an extremity itself, so one sweep serves all
+/// three. Each field is `#V` distances (8 bytes a vertex).
+#[derive(Default)]
+pub struct GeodesicFields {
+    fields: Vec<(usize, Vec<f64>)>,
+}
+
+impl GeodesicFields {
+    /// The distances from `source`, computed on first use.
+    pub fn from_source(
+        &mut self,
+        positions: &[Point3<f64>],
+        adj: &Adjacency,
+        source: usize,
+    ) -> &[f64] {
+        let k = match self.fields.iter().position(|(s, _)| *s == source) {
+            Some(k) => k,
+            None => {
+                let d = geodesic_distances(positions, adj, &[source]);
+                self.fields.push((source, d));
+                self.fields.len() - 1
+            }
+        };
+        &self.fields[k].1
+    }
+
+    /// The distances from `source`: empty unless computed.
+    pub fn get(&self, source: usize) -> &[f64] {
+        self.fields
+            .iter()
+            .find(|(s, _)| *s == source)
+            .map_or(&[], |(_, d)| d)
+    }
+}
+
 fn farthest(dist: &[f64], members: &[usize]) -> Option<usize> {
     members
         .iter()
@@ -129,6 +167,7 @@ pub fn find_ends(
     adj: &Adjacency,
     members: &[usize],
     loops: &[Vec<u32>],
+    fields: &mut GeodesicFields,
 ) -> Result<[TubeEnd; 2], SkeletonError> {
     let perimeter = |l: &Vec<u32>| -> f64 {
         (0..l.len())
@@ -153,14 +192,15 @@ pub fn find_ends(
         .ok_or_else(|| SkeletonError::NotATube("the mesh has no vertices".into()))?;
     let d0 = geodesic_distances(positions, adj, &[start]);
     let a = farthest(&d0, members).unwrap_or(start);
-    let da = geodesic_distances(positions, adj, &[a]);
-    let b = farthest(&da, members).unwrap_or(a);
+    drop(d0);
+    let b = farthest(fields.from_source(positions, adj, a), members).unwrap_or(a);
     if a == b {
         return Err(SkeletonError::NotATube(
             "the surface has no two distinct extremities".into(),
         ));
     }
-    let db = geodesic_distances(positions, adj, &[b]);
+    fields.from_source(positions, adj, b);
+    let (da, db) = (fields.get(a), fields.get(b));
     // The big loop at an extremity, if any (the nearest along the surface).
     let loop_at = |dist: &[f64]| -> Option<&Vec<u32>> {
         big.iter()
@@ -185,7 +225,7 @@ pub fn find_ends(
             open: false,
         },
     };
-    let (ea, eb) = (end_at(a, &da), end_at(b, &db));
+    let (ea, eb) = (end_at(a, da), end_at(b, db));
     if std::env::var_os("TUBEMORPH_DEBUG").is_some() {
         eprintln!(
             "ends: {a} {:?} open {} and {b} {:?} open {}, geodesic {:.3}, {} big loops",
@@ -212,31 +252,20 @@ pub fn find_ends(
             v
         }
     };
-    Ok(if key(&ea, a, &da) <= key(&eb, b, &db) {
+    Ok(if key(&ea, a, da) <= key(&eb, b, db) {
         [ea, eb]
     } else {
         [eb, ea]
     })
 }
 
-/// Coarse axis: centroids of vertex bins along geodesic distance from the vertex nearest `end`.
+/// Coarse axis: centroids of vertex bins along the geodesic distances `d` (from the vertex nearest an end).
 fn coarse_axis(
     positions: &[Point3<f64>],
-    adj: &Adjacency,
     members: &[usize],
-    end: &Point3<f64>,
+    d: &[f64],
     bins: usize,
 ) -> Vec<Point3<f64>> {
-    let source = members
-        .iter()
-        .copied()
-        .min_by(|&a, &b| {
-            (positions[a] - end)
-                .norm()
-                .total_cmp(&(positions[b] - end).norm())
-        })
-        .unwrap_or(0);
-    let d = geodesic_distances(positions, adj, &[source]);
     let dmax = members
         .iter()
         .map(|&v| d[v])
@@ -434,8 +463,28 @@ pub fn initial_centerline(
     adj: &Adjacency,
     members: &[usize],
     ends: [TubeEnd; 2],
+    fields: &mut GeodesicFields,
 ) -> Result<InitialCenterline, SkeletonError> {
-    let axis = coarse_axis(positions, adj, members, &ends[0].point, 64);
+    let nearest_member = |p: &Point3<f64>| {
+        members
+            .iter()
+            .copied()
+            .min_by(|&a, &b| {
+                (positions[a] - p)
+                    .norm()
+                    .total_cmp(&(positions[b] - p).norm())
+            })
+            .unwrap_or(0)
+    };
+    // One sweep from the vertex nearest the first end: the coarse axis's
+    // bins and the surface length between the ends.
+    let (first, last) = (
+        nearest_member(&ends[0].point),
+        nearest_member(&ends[1].point),
+    );
+    let from_first = fields.from_source(positions, adj, first);
+    let along_surface = from_first[last];
+    let axis = coarse_axis(positions, members, from_first, 64);
     let inward = inward_normals(positions, normals, members, &axis);
     let axis_index = PointIndex::new(&axis);
     // The balls shrink against at most MAX_BALL_SURFACE surface points (a
@@ -534,21 +583,6 @@ pub fn initial_centerline(
     // thin tail whose sparse balls did not connect): let balls thinner than
     // the clustering grid link to the clusters a cell or so away, and keep
     // the longer path.
-    let along_surface = {
-        let nearest = |p: &Point3<f64>| {
-            members
-                .iter()
-                .copied()
-                .min_by(|&a, &b| {
-                    (positions[a] - p)
-                        .norm()
-                        .total_cmp(&(positions[b] - p).norm())
-                })
-                .unwrap_or(0)
-        };
-        let (a, b) = (nearest(&ends[0].point), nearest(&ends[1].point));
-        geodesic_distances(positions, adj, &[a])[b]
-    };
     let short = |f: &Option<Route>| {
         f.as_ref()
             .is_none_or(|(c, _, p)| length_of(c, p) < 0.7 * along_surface)

@@ -246,6 +246,7 @@ pub fn extract_skeleton_of_welded(
             }
         }
         (None, ends) => {
+            let mut fields = centerline::GeodesicFields::default();
             let ends = match ends {
                 Some([a, b]) => {
                     let ends = [
@@ -260,7 +261,13 @@ pub fn extract_skeleton_of_welded(
                     }
                     ends
                 }
-                None => centerline::find_ends(&tube.positions, &adjacency, &members, &loops)?,
+                None => centerline::find_ends(
+                    &tube.positions,
+                    &adjacency,
+                    &members,
+                    &loops,
+                    &mut fields,
+                )?,
             };
             let normals = tube.vertex_normals();
             centerline::initial_centerline(
@@ -270,6 +277,7 @@ pub fn extract_skeleton_of_welded(
                 &adjacency,
                 &members,
                 ends,
+                &mut fields,
             )?
         }
     };
