@@ -450,24 +450,32 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("rig.bin");
         let settings = RigSettings::default();
-        // A fixed vertex pointing past the mesh, with a correct header and checksum.
-        let mut fixed = rig.fixed.clone();
-        fixed[0].vertex = u32::MAX;
-        let stored = Stored {
-            skeleton: &rig.skeleton,
-            crossing_pairs: &[],
-            fixed: &fixed,
-            regions: rig.regions.iter().map(|r| r.parts()).collect(),
-            region_sections: &rig.region_sections,
-            rigid: &rig.rigid,
-            reference_normal: &rig.reference_normal,
-            stats: &rig.stats,
-        };
-        let payload = postcard::to_stdvec(&stored).unwrap();
-        std::fs::write(&path, encode(&payload, &rig_key(&mesh, &settings))).unwrap();
-        match load(&path, &mesh, &settings) {
-            Err(CacheError::Corrupt(why)) => assert!(why.contains("fixed vertex"), "{why}"),
-            other => panic!("expected a damaged cache, got {:?}", other.err()),
+        // A fixed vertex pointing past the mesh (the last, so the order
+        // holds), then two out of order, each with a correct header and checksum.
+        let mut past = rig.fixed.clone();
+        past.last_mut().unwrap().vertex = u32::MAX;
+        let mut swapped = rig.fixed.clone();
+        swapped.swap(0, 1);
+        for (fixed, why_expected) in [
+            (past, "fixed vertex out of range"),
+            (swapped, "out of order"),
+        ] {
+            let stored = Stored {
+                skeleton: &rig.skeleton,
+                crossing_pairs: &[],
+                fixed: &fixed,
+                regions: rig.regions.iter().map(|r| r.parts()).collect(),
+                region_sections: &rig.region_sections,
+                rigid: &rig.rigid,
+                reference_normal: &rig.reference_normal,
+                stats: &rig.stats,
+            };
+            let payload = postcard::to_stdvec(&stored).unwrap();
+            std::fs::write(&path, encode(&payload, &rig_key(&mesh, &settings))).unwrap();
+            match load(&path, &mesh, &settings) {
+                Err(CacheError::Corrupt(why)) => assert!(why.contains(why_expected), "{why}"),
+                other => panic!("expected a damaged cache, got {:?}", other.err()),
+            }
         }
     }
 }
