@@ -141,22 +141,57 @@ fn main() {
     if let Some(p) = std::env::var_os("RENDER_BENCH_PNG") {
         tubemorph::output::image::write_png(std::path::Path::new(&p), &img).unwrap();
     }
+    // Each EXR compression, on this thread (as a sequence's frames are
+    // written) and on the exr crate's own threads; then the PNG levels.
+    use tubemorph::output::image::{
+        encode_exr_with, to_rgba8, write_rgba8_png_with, ExrCompression, ImageEncoding,
+        PngCompression,
+    };
     let path = std::path::Path::new("bench.exr");
-    time("encode EXR (ZIP, 8 channels)", 5, || {
-        std::hint::black_box(tubemorph::output::image::encode_exr(&img, path).unwrap());
+    for exr in [
+        ExrCompression::None,
+        ExrCompression::Rle,
+        ExrCompression::Zips,
+        ExrCompression::Zip,
+        ExrCompression::Piz,
+    ] {
+        for exr_threads in [false, true] {
+            let encoding = ImageEncoding {
+                exr,
+                exr_threads,
+                ..ImageEncoding::default()
+            };
+            let size = encode_exr_with(&img, path, &encoding).unwrap().len();
+            let label = format!(
+                "EXR {exr:?}{}: {:.2} MB",
+                if exr_threads { ", own threads" } else { "" },
+                size as f64 / 1e6
+            );
+            time(&label, 5, || {
+                std::hint::black_box(encode_exr_with(&img, path, &encoding).unwrap());
+            });
+        }
+    }
+    time("preview (tone map + sRGB, 8 bits)", 5, || {
+        std::hint::black_box(to_rgba8(&img));
     });
-    time("tone map + encode PNG", 5, || {
-        use image::ImageEncoder;
-        let rgba = tubemorph::output::image::to_rgba8(&img);
-        let mut bytes = Vec::new();
-        image::codecs::png::PngEncoder::new(&mut bytes)
-            .write_image(
-                rgba.as_raw(),
-                rgba.width(),
-                rgba.height(),
-                image::ExtendedColorType::Rgba8,
-            )
-            .unwrap();
-        std::hint::black_box(bytes);
-    });
+    let rgba = to_rgba8(&img);
+    let dir = std::env::temp_dir();
+    for png in [
+        PngCompression::Fast,
+        PngCompression::Balanced,
+        PngCompression::Best,
+    ] {
+        let file = dir.join(format!("tubemorph-bench-{}.png", std::process::id()));
+        write_rgba8_png_with(&file, &rgba, png).unwrap();
+        let size = std::fs::metadata(&file).map_or(0, |m| m.len());
+        time(
+            &format!("PNG {png:?} (file): {:.2} MB", size as f64 / 1e6),
+            5,
+            || {
+                write_rgba8_png_with(&file, &rgba, png).unwrap();
+            },
+        );
+        let _ = std::fs::remove_file(&file);
+    }
 }

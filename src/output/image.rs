@@ -4,13 +4,13 @@
 //! - EXR ([`write_exr`]): channels `R`, `G`, `B`, `A` (half float, linear,
 //!   premultiplied by coverage over a transparent background: A is 0 where
 //!   no surface is), `Z` (float, camera-space distance, +∞ for background) and
-//!   `N.X`, `N.Y`, `N.Z` (float, world-space normal), ZIP-compressed scan
-//!   lines; the header carries the camera as `worldToCamera` and
-//!   `worldToNDC`.
+//!   `N.X`, `N.Y`, `N.Z` (float, world-space normal), compressed losslessly
+//!   as [`ExrCompression`] says (run lengths by default); the header carries the
+//!   camera as `worldToCamera` and `worldToNDC`.
 //! - The background colour goes into the PNG previews and contact sheets only.
 //! - PNG ([`write_png`]): 8-bit sRGB with straight alpha after a tone map
 //!   that leaves values below 0.8 unchanged and rolls off highlights
-//!   smoothly towards 1 ([`tone_map`]).
+//!   smoothly towards 1 ([`tone_map`]), deflated as [`PngCompression`] says.
 //!
 //! Every file is written completely or not at all (a temporary file beside
 //! it, then renamed). Frames of a sequence are named
@@ -35,11 +35,73 @@ fn output_error(path: &Path, detail: impl std::fmt::Display) -> OutputError {
     }
 }
 
-/// Encode `image` as an EXR file in memory (see the module docs for channels).
+/// How EXR files are compressed; every choice is lossless. Measured on a
+/// 1280×720 frame of a 100k-triangle tube (`cargo bench --bench render`,
+/// the README's benchmark table): run lengths write about three times
+/// faster than deflate for 1.75× the size (a fifth of uncompressed); this
+/// exr crate's PIZ is the slowest of all here.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+pub enum ExrCompression {
+    /// No compression: the fastest to write, the largest.
+    None,
+    /// Run lengths: fast, a fifth of uncompressed on a rendered frame.
+    #[default]
+    Rle,
+    /// Deflate per scan line.
+    Zips,
+    /// Deflate per 16 scan lines: the smallest, about three times slower than `Rle`.
+    Zip,
+    /// Wavelet + Huffman (smaller than `Rle`, the slowest to write here).
+    Piz,
+}
+
+/// How PNG previews are deflated (the pixels are the same).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+pub enum PngCompression {
+    /// The fastest deflate, a little larger.
+    #[default]
+    Fast,
+    /// The encoder's balanced level.
+    Balanced,
+    /// The smallest files, several times slower.
+    Best,
+}
+
+/// How image files are encoded, and whether an EXR is compressed on
+/// threads of its own (off for the frames of a sequence, which run on
+/// worker threads already).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct ImageEncoding {
+    pub exr: ExrCompression,
+    pub png: PngCompression,
+    pub exr_threads: bool,
+}
+
+/// Encode `image` as an EXR file in memory (see the module docs for
+/// channels), with the default compression, on threads of its own.
 ///
 /// # Errors
 /// [`OutputError::File`] if the exr crate refuses the image (names `path`).
 pub fn encode_exr(image: &Image, path: &Path) -> Result<Vec<u8>, OutputError> {
+    encode_exr_with(
+        image,
+        path,
+        &ImageEncoding {
+            exr_threads: true,
+            ..ImageEncoding::default()
+        },
+    )
+}
+
+/// Encode `image` as an EXR file in memory as `encoding` says.
+///
+/// # Errors
+/// [`OutputError::File`] if the exr crate refuses the image (names `path`).
+pub fn encode_exr_with(
+    image: &Image,
+    path: &Path,
+    encoding: &ImageEncoding,
+) -> Result<Vec<u8>, OutputError> {
     use exr::prelude::*;
     let size = (image.width as usize, image.height as usize);
     let half = |k: usize| -> FlatSamples {
@@ -77,17 +139,27 @@ pub fn encode_exr(image: &Image, path: &Path) -> Result<Vec<u8>, OutputError> {
         ),
         ..LayerAttributes::default()
     };
-    let layer = Layer::new(
-        size,
-        attributes,
-        Encoding::SMALL_LOSSLESS,
-        AnyChannels::sort(channels),
-    );
+    let compression = match encoding.exr {
+        ExrCompression::None => Compression::Uncompressed,
+        ExrCompression::Rle => Compression::RLE,
+        ExrCompression::Zips => Compression::ZIP1,
+        ExrCompression::Zip => Compression::ZIP16,
+        ExrCompression::Piz => Compression::PIZ,
+    };
+    let blocks = Encoding {
+        compression,
+        blocks: Blocks::ScanLines,
+        line_order: LineOrder::Increasing,
+    };
+    let layer = Layer::new(size, attributes, blocks, AnyChannels::sort(channels));
     let mut bytes = std::io::Cursor::new(Vec::new());
-    exr::image::Image::from_layer(layer)
-        .write()
-        .to_buffered(&mut bytes)
-        .map_err(|e| output_error(path, format!("encoding EXR: {e}")))?;
+    let image = exr::image::Image::from_layer(layer);
+    let written = if encoding.exr_threads {
+        image.write().to_buffered(&mut bytes)
+    } else {
+        image.write().non_parallel().to_buffered(&mut bytes)
+    };
+    written.map_err(|e| output_error(path, format!("encoding EXR: {e}")))?;
     Ok(bytes.into_inner())
 }
 
@@ -97,6 +169,19 @@ pub fn encode_exr(image: &Image, path: &Path) -> Result<Vec<u8>, OutputError> {
 /// [`OutputError::File`] naming `path` on any encoding or I/O failure.
 pub fn write_exr(path: &Path, image: &Image) -> Result<(), OutputError> {
     let bytes = encode_exr(image, path)?;
+    write_atomic(path, &bytes).map_err(|e| output_error(path, e))
+}
+
+/// Write `image` to `path` as EXR, encoded as `encoding` says.
+///
+/// # Errors
+/// [`OutputError::File`] naming `path` on any encoding or I/O failure.
+pub fn write_exr_with(
+    path: &Path,
+    image: &Image,
+    encoding: &ImageEncoding,
+) -> Result<(), OutputError> {
+    let bytes = encode_exr_with(image, path, encoding)?;
     write_atomic(path, &bytes).map_err(|e| output_error(path, e))
 }
 
@@ -133,17 +218,84 @@ pub fn tone_map(x: f32) -> f32 {
     }
 }
 
+/// A straight linear value's 8-bit preview code: tone-mapped, sRGB-encoded,
+/// rounded — `(srgb(tone_map(x)) · 255 + 0.5)` clamped to 0..=255.
+pub fn preview_code(x: f32) -> u8 {
+    (linear_to_srgb(tone_map(x)) * 255.0 + 0.5).clamp(0.0, 255.0) as u8
+}
+
+/// For each code `n` in 1..=255 the smallest non-negative `f32` whose
+/// [`preview_code`] is at least `n` (found by bisection over the floats'
+/// bit patterns, which order non-negative floats). The code is
+/// non-decreasing in its argument (checked over every float in [0, 2] once,
+/// and in the tests around every threshold), so a value's code is the
+/// number of thresholds at or below it: a table walk instead of a power
+/// and an exponential per channel.
+fn preview_thresholds() -> &'static [f32; 255] {
+    static TABLE: std::sync::OnceLock<[f32; 255]> = std::sync::OnceLock::new();
+    TABLE.get_or_init(|| {
+        let mut t = [0.0f32; 255];
+        for (k, slot) in t.iter_mut().enumerate() {
+            let n = k as u8 + 1;
+            // preview_code(0) = 0 < n ≤ 255 = preview_code(2).
+            let (mut lo, mut hi) = (0u32, 2.0f32.to_bits());
+            while hi - lo > 1 {
+                let mid = lo + (hi - lo) / 2;
+                if preview_code(f32::from_bits(mid)) >= n {
+                    hi = mid;
+                } else {
+                    lo = mid;
+                }
+            }
+            *slot = f32::from_bits(hi);
+        }
+        t
+    })
+}
+
+/// The code at the start of each bucket of 2¹⁶ consecutive floats in [0, 2)
+/// (bucket `b` starts at the float with bits `b << 16`); a bucket holds
+/// at most a few thresholds, so a value's code is its bucket's plus a short scan.
+fn preview_buckets() -> &'static [u8] {
+    static BUCKETS: std::sync::OnceLock<Vec<u8>> = std::sync::OnceLock::new();
+    BUCKETS.get_or_init(|| {
+        (0..=(2.0f32.to_bits() >> 16))
+            .map(|b| preview_code(f32::from_bits(b << 16)))
+            .collect()
+    })
+}
+
+/// [`preview_code`] by [`preview_thresholds`] and [`preview_buckets`]
+/// (NaN and values ≤ 0 give 0, values ≥ 2 give 255, as computed).
+fn preview_code_fast(table: &[f32; 255], buckets: &[u8], x: f32) -> u8 {
+    if !(x > 0.0) {
+        return 0;
+    }
+    if x >= 2.0 {
+        return 255;
+    }
+    let mut code = buckets[(x.to_bits() >> 16) as usize];
+    while code < 255 && table[code as usize] <= x {
+        code += 1;
+    }
+    code
+}
+
 /// The preview of `image`: tone-mapped, sRGB-encoded, straight alpha, 8 bits.
 pub fn to_rgba8(image: &Image) -> RgbaImage {
+    use rayon::prelude::*;
+    let (table, buckets) = (preview_thresholds(), preview_buckets());
     let mut out = RgbaImage::new(image.width, image.height);
-    for (dst, p) in out.pixels_mut().zip(&image.rgba) {
-        let a = p[3].clamp(0.0, 1.0);
-        let q = |v: f32| -> u8 {
-            let straight = if a > 0.0 { v / a } else { 0.0 };
-            (linear_to_srgb(tone_map(straight)) * 255.0 + 0.5).clamp(0.0, 255.0) as u8
-        };
-        dst.0 = [q(p[0]), q(p[1]), q(p[2]), (a * 255.0 + 0.5) as u8];
-    }
+    out.par_chunks_mut(4)
+        .zip(image.rgba.par_iter())
+        .for_each(|(dst, p)| {
+            let a = p[3].clamp(0.0, 1.0);
+            let q = |v: f32| -> u8 {
+                let straight = if a > 0.0 { v / a } else { 0.0 };
+                preview_code_fast(table, buckets, straight)
+            };
+            dst.copy_from_slice(&[q(p[0]), q(p[1]), q(p[2]), (a * 255.0 + 0.5) as u8]);
+        });
     out
 }
 
@@ -152,8 +304,26 @@ pub fn to_rgba8(image: &Image) -> RgbaImage {
 /// # Errors
 /// [`OutputError::File`] naming the file.
 pub fn write_rgba8_png(path: &Path, img: &RgbaImage) -> Result<(), OutputError> {
+    write_rgba8_png_with(path, img, PngCompression::Fast)
+}
+
+/// Write an 8-bit sRGB RGBA image as PNG deflated as `compression` says, atomically.
+///
+/// # Errors
+/// [`OutputError::File`] naming the file.
+pub fn write_rgba8_png_with(
+    path: &Path,
+    img: &RgbaImage,
+    compression: PngCompression,
+) -> Result<(), OutputError> {
+    use image::codecs::png::{CompressionType, FilterType, PngEncoder};
+    let level = match compression {
+        PngCompression::Fast => CompressionType::Fast,
+        PngCompression::Balanced => CompressionType::Default,
+        PngCompression::Best => CompressionType::Best,
+    };
     write_atomic_with(path, |w| {
-        image::codecs::png::PngEncoder::new(w)
+        PngEncoder::new_with_quality(w, level, FilterType::Adaptive)
             .write_image(
                 img.as_raw(),
                 img.width(),
@@ -482,6 +652,7 @@ pub fn decode_rgba8(path: &Path, bytes: &[u8], exr: bool) -> Result<(u32, u32, V
 #[cfg(test)]
 mod tests {
     use super::*;
+    use rayon::prelude::*;
 
     #[test]
     fn tone_map_is_continuous_and_bounded() {
@@ -489,6 +660,59 @@ mod tests {
         assert!((tone_map(0.8 + 1e-4) - (0.8 + 1e-4)).abs() < 1e-6);
         assert!(tone_map(100.0) <= 1.0);
         assert!(tone_map(2.0) > tone_map(1.5));
+    }
+
+    #[test]
+    fn preview_codes_by_table_are_the_computed_codes() {
+        let (table, buckets) = (preview_thresholds(), preview_buckets());
+        assert!(table.windows(2).all(|w| w[0] < w[1]));
+        let check = |x: f32| {
+            assert_eq!(
+                preview_code_fast(table, buckets, x),
+                preview_code(x),
+                "{x:e}"
+            )
+        };
+        // Around every threshold, 64 floats each side.
+        for &t in table.iter() {
+            let b = t.to_bits();
+            for k in b.saturating_sub(64)..=b + 64 {
+                check(f32::from_bits(k));
+            }
+        }
+        // A dense sweep, beyond the knee and the saturation, and the odd values.
+        for k in 0..=400_000 {
+            check(k as f32 * 1e-5);
+        }
+        for x in [
+            -1.0,
+            -0.0,
+            0.0,
+            1e-30,
+            3.0,
+            1e9,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::NAN,
+        ] {
+            check(x);
+        }
+    }
+
+    /// Every float in [0, 2] (about 10⁹; run once, `--ignored`, ~1 min).
+    #[test]
+    #[ignore]
+    fn preview_codes_by_table_exhaustively() {
+        let (table, buckets) = (preview_thresholds(), preview_buckets());
+        let top = 2.0f32.to_bits();
+        let bad = (0..=top)
+            .into_par_iter()
+            .filter(|&b| {
+                let x = f32::from_bits(b);
+                preview_code_fast(table, buckets, x) != preview_code(x)
+            })
+            .count();
+        assert_eq!(bad, 0);
     }
 
     #[test]

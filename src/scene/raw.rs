@@ -559,6 +559,10 @@ pub struct RawOutputs {
     pub images: bool,
     pub exr: bool,
     pub png: bool,
+    /// How the EXR frames are compressed (lossless): `None`, `Rle`, `Zips`, `Zip`, `Piz` (default).
+    pub exr_compression: crate::output::image::ExrCompression,
+    /// How the PNG previews are deflated: `Fast` (default), `Balanced`, `Best`.
+    pub png_compression: crate::output::image::PngCompression,
     /// `<scene>_contact.png`.
     pub contact_sheet: bool,
     /// Audit every frame for faces that cross in it but not at rest; a frame
@@ -583,6 +587,8 @@ impl Default for RawOutputs {
             images: true,
             exr: true,
             png: true,
+            exr_compression: Default::default(),
+            png_compression: Default::default(),
             contact_sheet: true,
             self_intersections: true,
             shape_space: false,

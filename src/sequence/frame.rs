@@ -153,21 +153,29 @@ impl Prepared {
                 let write = |r: Result<(), OutputError>| {
                     r.map_err(|error| SequenceError::Output { frame: k, error })
                 };
+                // On this worker thread: frames are written in parallel already.
+                let encoding = ImageEncoding {
+                    exr: scene.outputs.exr_compression,
+                    png: scene.outputs.png_compression,
+                    exr_threads: false,
+                };
                 if scene.outputs.exr {
                     guard(job, &exr_path)?;
-                    write(write_exr(&exr_path, &image))?;
+                    write(write_exr_with(&exr_path, &image, &encoding))?;
                     wrote(job, &exr_path);
                 }
-                if scene.outputs.png {
+                let thumb_width = job
+                    .thumb_width
+                    .filter(|_| (k - 1).is_multiple_of(job.thumb_every));
+                // The 8-bit preview once, for the PNG and the thumbnail.
+                let preview =
+                    (scene.outputs.png || thumb_width.is_some()).then(|| to_rgba8(&image));
+                if let (true, Some(rgba)) = (scene.outputs.png, &preview) {
                     guard(job, &png_path)?;
-                    write(write_png(&png_path, &image))?;
+                    write(write_rgba8_png_with(&png_path, rgba, encoding.png))?;
                     wrote(job, &png_path);
                 }
-                if let Some(tw) = job
-                    .thumb_width
-                    .filter(|_| (k - 1).is_multiple_of(job.thumb_every))
-                {
-                    let rgba = to_rgba8(&image);
+                if let (Some(tw), Some(rgba)) = (thumb_width, preview) {
                     let th = ((u64::from(rgba.height()) * u64::from(tw))
                         / u64::from(rgba.width().max(1)))
                     .max(1) as u32;

@@ -125,7 +125,9 @@ use crate::deform::{DeformError, Deformed, Rig};
 use crate::mesh::{intersect, MeshError, Surface, TriMesh};
 use crate::output::atomic::write_atomic;
 use crate::output::gltf::{surface_glb_bytes, write_external_images};
-use crate::output::image::{frame_file_name, to_rgba8, write_exr, write_png};
+use crate::output::image::{
+    frame_file_name, to_rgba8, write_exr_with, write_rgba8_png_with, ImageEncoding,
+};
 use crate::output::lock::{remove_stale_temporaries, FolderLock};
 use crate::output::OutputError;
 use crate::render::{self, overlay::Polyline, RenderError};
