@@ -288,27 +288,33 @@ pub fn intersecting_pairs(positions: &[Point3<f64>], triangles: &[[u32; 3]]) -> 
             let f = f as usize;
             let (a, z) = cell_range(&boxes[f]);
             let cells: i64 = (0..3).map(|k| z[k] - a[k] + 1).product();
+            let faces = &faces;
+            let hits = |near: &mut dyn Iterator<Item = usize>| -> Vec<(u32, u32)> {
+                near.filter(|&g| g != f && faces[g].n != Vector3::zeros() && overlap(f, g))
+                    .filter(|&g| test(f.min(g), f.max(g)))
+                    .map(|g| (f.min(g) as u32, f.max(g) as u32))
+                    .collect()
+            };
+            // A cell costs two binary searches (~40 steps), a face one box
+            // test: a face spanning more cells than a fiftieth of the faces
+            // (cap fans, long slivers) is tested against every face's box —
+            // the same candidates, since a box overlapping its box shares a
+            // cell with it or is large.
+            if cells > (faces.len() as i64 / 50).max(64) {
+                return hits(&mut (0..faces.len()));
+            }
             let mut near: Vec<usize> = Vec::new();
-            if cells <= 100_000 {
-                for x in a[0]..=z[0] {
-                    for y in a[1]..=z[1] {
-                        for w in a[2]..=z[2] {
-                            near.extend(listed_in(key([x, y, w])).iter().map(|e| e.1 as usize));
-                        }
+            for x in a[0]..=z[0] {
+                for y in a[1]..=z[1] {
+                    for w in a[2]..=z[2] {
+                        near.extend(listed_in(key([x, y, w])).iter().map(|e| e.1 as usize));
                     }
                 }
-                near.extend(large.iter().map(|&g| g as usize));
-            } else {
-                near.extend(0..faces.len());
             }
+            near.extend(large.iter().map(|&g| g as usize));
             near.sort_unstable();
             near.dedup();
-            let faces = &faces;
-            near.into_iter()
-                .filter(|&g| g != f && faces[g].n != Vector3::zeros() && overlap(f, g))
-                .filter(|&g| test(f.min(g), f.max(g)))
-                .map(|g| (f.min(g) as u32, f.max(g) as u32))
-                .collect::<Vec<_>>()
+            hits(&mut near.into_iter())
         })
         .collect();
     pairs.extend(large_hits);

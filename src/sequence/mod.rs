@@ -714,47 +714,48 @@ impl Prepared {
 
         let t_frames = Instant::now();
         let frames: Vec<usize> = range.clone().collect();
-        let batch = (2 * rayon::current_num_threads()).max(2);
         let mut records = Vec::with_capacity(frames.len());
         let mut shard_thumbs = Vec::new();
-        for chunk in frames.chunks(batch) {
-            let outs: Vec<Result<FrameOut, SequenceError>> =
-                chunk.par_iter().map(|&k| self.frame(k, &job)).collect();
-            for r in outs {
-                let f = r?;
-                let k = f.record.frame;
-                if let Some(p) = &f.positions {
-                    if let Some(s) = &mut singles {
-                        s.add(&sink, k, p)?;
-                    }
-                    if let Some((file, path)) = &mut spool {
-                        use std::io::Write;
-                        let stored = singles::as_stored(p);
-                        let bytes = f32_bytes(&self.surface.layout(&stored));
-                        file.as_file_mut().write_all(&bytes).map_err(io_err(path))?;
-                    }
+        // Frames are deformed, rendered and written on the worker threads, a
+        // window of a few ahead of the one this thread takes next; this
+        // thread takes them in order and feeds the single-file outputs while
+        // the workers go on (no batch waits for its slowest frame).
+        let mut take = |f: FrameOut| -> Result<(), SequenceError> {
+            let k = f.record.frame;
+            if let Some(p) = &f.positions {
+                if let Some(s) = &mut singles {
+                    s.add(&sink, k, p)?;
                 }
-                if let Some(t) = f.thumbnail {
-                    match &mut singles {
-                        Some(s) => s.add_thumbnail(t),
-                        None => {
-                            let file = shard::thumbnail_name(name, k);
-                            let path = out.join(&file);
-                            guard(&job, &path)?;
-                            write_png_rgba8(&path, &t)?;
-                            wrote(&job, &path);
-                            shard_thumbs.push(json!({
-                                "frame": k,
-                                "file": file,
-                                "checksum": format!("fnv1a64:{:016x}", fnv1a64(FNV_OFFSET, t.as_raw())),
-                            }));
-                        }
-                    }
+                if let Some((file, path)) = &mut spool {
+                    use std::io::Write;
+                    let stored = singles::as_stored(p);
+                    let bytes = f32_bytes(&self.surface.layout(&stored));
+                    file.as_file_mut().write_all(&bytes).map_err(io_err(path))?;
                 }
-                progress(&f.record);
-                records.push(f.record);
             }
-        }
+            if let Some(t) = f.thumbnail {
+                match &mut singles {
+                    Some(s) => s.add_thumbnail(t),
+                    None => {
+                        let file = shard::thumbnail_name(name, k);
+                        let path = out.join(&file);
+                        guard(&job, &path)?;
+                        write_png_rgba8(&path, &t)?;
+                        wrote(&job, &path);
+                        shard_thumbs.push(json!({
+                            "frame": k,
+                            "file": file,
+                            "checksum": format!("fnv1a64:{:016x}", fnv1a64(FNV_OFFSET, t.as_raw())),
+                        }));
+                    }
+                }
+            }
+            progress(&f.record);
+            records.push(f.record);
+            Ok(())
+        };
+        let window = (2 * rayon::current_num_threads()).max(2);
+        in_order_on_workers(&frames, window, |k| self.frame(k, &job), &mut take)?;
         let frames_ms = ms(t_frames);
 
         let refused: Vec<usize> = records
@@ -913,5 +914,63 @@ pub fn index_map_json(slit: &Slit) -> Value {
         "duplicated_vertices": slit.duplicated_vertices(),
         "index_map": slit.index_map(),
         "duplicates": duplicates,
+    })
+}
+
+/// The next result from the workers. On a rayon worker thread (a render
+/// run inside a pool) this thread runs queued work while it waits, so a
+/// one-thread pool cannot wait on itself.
+fn next_result<T>(results: &std::sync::mpsc::Receiver<T>) -> Option<T> {
+    if rayon::current_thread_index().is_none() {
+        return results.recv().ok();
+    }
+    loop {
+        match results.try_recv() {
+            Ok(r) => return Some(r),
+            Err(std::sync::mpsc::TryRecvError::Disconnected) => return None,
+            Err(std::sync::mpsc::TryRecvError::Empty) => {
+                if !matches!(rayon::yield_now(), Some(rayon::Yield::Executed)) {
+                    std::thread::yield_now();
+                }
+            }
+        }
+    }
+}
+
+/// `work(k)` for every `k` of `frames` on rayon's workers, at most `window`
+/// ahead of the next one in order, each result handed to `take` in the
+/// order of `frames` on the calling thread. The first error (from `work`
+/// in order, or from `take`) stops it: no further frame is started, the
+/// ones under way finish, and the error is returned.
+fn in_order_on_workers<T: Send>(
+    frames: &[usize],
+    window: usize,
+    work: impl Fn(usize) -> Result<T, SequenceError> + Sync,
+    take: &mut dyn FnMut(T) -> Result<(), SequenceError>,
+) -> Result<(), SequenceError> {
+    let (sender, results) = std::sync::mpsc::channel();
+    rayon::in_place_scope(|scope| {
+        let work = &work;
+        let mut pending = std::collections::BTreeMap::new();
+        let (mut started, mut next) = (0, 0);
+        while next < frames.len() {
+            while started < frames.len() && started < next + window.max(1) {
+                let (i, k, sender) = (started, frames[started], sender.clone());
+                scope.spawn(move |_| {
+                    // The receiver outlives the scope; a send fails only if it stopped early.
+                    let _ = sender.send((i, work(k)));
+                });
+                started += 1;
+            }
+            let Some((i, r)) = next_result(&results) else {
+                break;
+            };
+            pending.insert(i, r);
+            while let Some(r) = pending.remove(&next) {
+                next += 1;
+                take(r?)?;
+            }
+        }
+        Ok(())
     })
 }
