@@ -24,7 +24,7 @@ pub enum Error {
     #[error(transparent)]
     Output(#[from] OutputError),
     #[error(transparent)]
-    Unfold(#[from] crate::deform::unfold::UnfoldError),
+    Unfold(#[from] crate::unfold::UnfoldError),
     #[error("{path}: {error}")]
     Io {
         path: std::path::PathBuf,

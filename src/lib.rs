@@ -17,6 +17,9 @@
 //! carry the input's texture coordinates, colours and glTF materials
 //! (`mesh::attributes`, `mesh::Surface`).
 //!
+//! `unfold` slits a straightened tube open and unrolls it onto a
+//! half-cylinder (colon unfolding), after `deform`.
+//!
 //! `curve` holds the target curves and rotation minimizing frames; `scene`
 //! reads RON scenes with keyframed parameters; `output` writes mesh files,
 //! glTF, PC2, EXR and PNG; `render` is a CPU rasterizer that knows nothing
@@ -37,6 +40,7 @@ pub mod sandbox;
 pub mod scene;
 pub mod sequence;
 pub mod skeleton;
+pub mod unfold;
 pub mod util;
 
 pub use error::Error;

@@ -12,13 +12,13 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use tubemorph::curve::target::ResolvedTarget;
 use tubemorph::curve::Target;
-use tubemorph::deform::unfold::{unfold_positions, Slit, SlitChoice};
 use tubemorph::deform::{Rig, RigSettings};
 use tubemorph::mesh::attributes::{Attributes, ImageSource};
 use tubemorph::mesh::exported::{exported_tube, ExportedTube};
 use tubemorph::mesh::{intersect, load_mesh, procedural, Surface, TriMesh};
 use tubemorph::output::write_surface;
 use tubemorph::skeleton::{extract_skeleton, SkeletonSettings};
+use tubemorph::unfold::{unfold_positions, Slit, SlitChoice};
 
 fn check_dir() -> PathBuf {
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("out/exported_check");

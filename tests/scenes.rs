@@ -1048,7 +1048,7 @@ fn issue_6_unfolding_scene_writes_one_vertex_count_everywhere() {
 
 #[test]
 fn issue_6_opening_0_is_the_straightened_tube_and_1_the_half_cylinder() {
-    use tubemorph::deform::unfold::unfold_positions;
+    use tubemorph::unfold::unfold_positions;
     let p = unfold_prepared();
     let slit = p.slit.as_ref().unwrap();
     let line = tubemorph::curve::Target::Line()

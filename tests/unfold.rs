@@ -7,10 +7,10 @@ use std::path::Path;
 use std::process::Command;
 use std::sync::OnceLock;
 use tubemorph::curve::Target;
-use tubemorph::deform::unfold::{unfold_positions, Slit, SlitChoice};
 use tubemorph::deform::{Deformed, Rig, RigSettings};
 use tubemorph::mesh::{intersect, load_mesh, procedural, topology, TriMesh};
 use tubemorph::output::write_mesh;
+use tubemorph::unfold::{unfold_positions, Slit, SlitChoice};
 
 /// A tube straightened onto `Line()`, with its slit.
 struct Opened {

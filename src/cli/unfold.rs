@@ -17,12 +17,12 @@ use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
-use tubemorph::deform::unfold::{unfold_positions, Slit, SlitChoice};
 use tubemorph::deform::{Rig, RigSettings};
 use tubemorph::mesh::{intersect, Surface};
 use tubemorph::output::write_surface;
 use tubemorph::render::{self, Camera, ColorMode, RenderSettings};
 use tubemorph::sandbox::Sandbox;
+use tubemorph::unfold::{unfold_positions, Slit, SlitChoice};
 use tubemorph::util::timing::ms;
 
 /// How to choose the slit line when no angle is given.

@@ -20,7 +20,6 @@ pub mod cache;
 pub mod fixed;
 pub mod safety;
 pub mod sweep;
-pub mod unfold;
 
 use crate::curve::frames::{rotation_minimizing_frames, Frame};
 use crate::curve::kabsch::{fit_rigid, Rigid};

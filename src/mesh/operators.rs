@@ -7,8 +7,12 @@
 //! Convention: `L_ij = ½ (cot α_ij + cot β_ij)` for an edge (i, j),
 //! `L_ii = −Σ_j L_ij`, so `L` is negative semi-definite and `L·1 = 0`; the
 //! Laplace–Beltrami operator of the paper's eq. 3 is `Δ = M⁻¹ L`.
+//!
+//! Also the signed mean curvature per vertex ([`mean_curvature`]), from
+//! the same terms: the one the renderer colours by and unfolding chooses
+//! its slit by.
 
-use nalgebra::Point3;
+use nalgebra::{Point3, Vector3};
 use std::borrow::Borrow;
 
 /// Cotangent half-weights and mixed Voronoi areas of one triangle.
@@ -143,6 +147,63 @@ pub fn mass_diagonal<T: Borrow<TriangleTerms>>(
     m
 }
 
+/// Signed mean curvature per vertex, with the vertex areas and boundary
+/// flags it was computed with; each `#V`.
+#[derive(Clone, Debug, Default)]
+pub struct MeanCurvature {
+    /// H (1 / length units): 1/r on a sphere of radius r with outward
+    /// normals, 1/(2r) on a cylinder; NaN where it is not defined (a
+    /// boundary vertex, or no area: unreferenced or in degenerate faces only).
+    pub h: Vec<f64>,
+    /// The lumped mixed Voronoi area of each vertex ([`mass_diagonal`]).
+    pub area: Vec<f64>,
+    /// Whether the vertex lies on a boundary edge
+    /// ([`super::topology::boundary_vertices`]).
+    pub boundary: Vec<bool>,
+}
+
+/// Signed mean curvature per vertex (Meyer, Desbrun, Schröder, Barr 2003):
+/// the mean curvature normal at vertex i is
+/// `K(xᵢ) = (1 / 2Aᵢ) Σⱼ (cot αᵢⱼ + cot βᵢⱼ)(xᵢ − xⱼ) = 2 H n`, with Aᵢ
+/// the mixed Voronoi area and the cotangents of [`triangle_terms`]
+/// (clamped to ±10⁴). `H = |K| / 2`, positive when `K` points along the
+/// area-weighted vertex normal (so it follows the triangles' orientation:
+/// counter-clockwise seen from outside → convex parts positive; a `K`
+/// exactly perpendicular to the normal takes the sign of that zero). The
+/// formula does not hold at boundary vertices: they get NaN, as do
+/// vertices without area.
+///
+/// # Panics
+/// If a triangle refers to a vertex outside `positions`.
+pub fn mean_curvature(positions: &[Point3<f64>], triangles: &[[u32; 3]]) -> MeanCurvature {
+    let n = positions.len();
+    let terms = triangle_terms(positions, triangles);
+    let area = mass_diagonal(n, triangles, &terms);
+    let normals = super::vertex_normals(positions, triangles);
+    // Σ ½ (cot α + cot β)(xᵢ − xⱼ) per vertex: A·K.
+    let mut k = vec![Vector3::<f64>::zeros(); n];
+    for (tri, term) in triangles.iter().zip(&terms) {
+        for c in 0..3 {
+            let i = tri[(c + 1) % 3] as usize;
+            let j = tri[(c + 2) % 3] as usize;
+            let dx = (positions[i] - positions[j]) * term.half_cot[c];
+            k[i] += dx;
+            k[j] -= dx;
+        }
+    }
+    let boundary = super::topology::boundary_vertices(n, triangles);
+    let h = (0..n)
+        .map(|v| {
+            if boundary[v] || area[v] <= 0.0 {
+                return f64::NAN;
+            }
+            let kv = k[v] / area[v];
+            0.5 * kv.norm() * kv.dot(&normals[v]).signum()
+        })
+        .collect();
+    MeanCurvature { h, area, boundary }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -213,6 +274,26 @@ mod tests {
                     assert!((a.half_cot[k] - b.half_cot[k]).abs() < 1e-9);
                 }
             }
+        }
+    }
+
+    #[test]
+    fn mean_curvature_of_an_open_tube_is_half_over_r_inside_and_nan_on_its_rims() {
+        let mesh = procedural::straight_tube(2.0, 10.0, 48, 40, false);
+        let m = mean_curvature(&mesh.positions, &mesh.triangles);
+        let rims = m.boundary.iter().filter(|&&b| b).count();
+        assert_eq!(rims, 2 * 48);
+        for (v, (&h, &b)) in m.h.iter().zip(&m.boundary).enumerate() {
+            if b {
+                assert!(h.is_nan(), "rim vertex {v}: {h}");
+            } else {
+                assert!((h.abs() - 0.25).abs() < 0.01, "vertex {v}: {h}");
+            }
+        }
+        let flipped: Vec<[u32; 3]> = mesh.triangles.iter().map(|&[a, b, c]| [a, c, b]).collect();
+        let f = mean_curvature(&mesh.positions, &flipped);
+        for (a, b) in m.h.iter().zip(&f.h).filter(|(a, _)| a.is_finite()) {
+            assert!((a + b).abs() < 1e-12, "flipping flips the sign: {a}, {b}");
         }
     }
 }

@@ -250,10 +250,14 @@ struct EdgeUse {
 /// All edges of the triangles without a repeated index, ordered by
 /// `(lo, hi)`. Built with a counting sort on `lo` and small per-row sorts.
 fn edge_uses(mesh: &TriMesh) -> Vec<EdgeUse> {
-    let n = mesh.positions.len();
+    edge_uses_of(mesh.positions.len(), &mesh.triangles)
+}
+
+/// [`edge_uses`] of `triangles` over `n` vertices.
+fn edge_uses_of(n: usize, triangles: &[[u32; 3]]) -> Vec<EdgeUse> {
     let proper = |t: &[u32; 3]| t[0] != t[1] && t[1] != t[2] && t[0] != t[2];
     let mut offsets = vec![0usize; n + 1];
-    for t in mesh.triangles.iter().filter(|t| proper(t)) {
+    for t in triangles.iter().filter(|t| proper(t)) {
         for k in 0..3 {
             let lo = t[k].min(t[(k + 1) % 3]);
             offsets[lo as usize + 1] += 1;
@@ -265,7 +269,7 @@ fn edge_uses(mesh: &TriMesh) -> Vec<EdgeUse> {
     let mut cursor = offsets.clone();
     // Entries (hi << 32 | face), bucketed by lo.
     let mut entries = vec![0u64; offsets[n]];
-    for (f, t) in mesh.triangles.iter().enumerate() {
+    for (f, t) in triangles.iter().enumerate() {
         if !proper(t) {
             continue;
         }
@@ -326,6 +330,25 @@ fn directed_boundary(mesh: &TriMesh, edges: &[EdgeUse]) -> Vec<[u32; 2]> {
 /// If a triangle index is `≥ #V`.
 pub fn boundary_edges(mesh: &TriMesh) -> Vec<[u32; 2]> {
     directed_boundary(mesh, &edge_uses(mesh))
+}
+
+/// Which vertices lie on a boundary edge (an edge used by exactly one
+/// triangle), `#V = vertex_count` flags, for any positions sharing
+/// `triangles`: the boundary the renderer's curvature colours fill in and
+/// the one unfolding finds open ends by. Triangles with a repeated index are
+/// left out, as in [`boundary_edges`].
+///
+/// # Panics
+/// If a triangle index is `≥ vertex_count`.
+pub fn boundary_vertices(vertex_count: usize, triangles: &[[u32; 3]]) -> Vec<bool> {
+    let mut boundary = vec![false; vertex_count];
+    for e in edge_uses_of(vertex_count, triangles) {
+        if e.faces == 1 {
+            boundary[e.lo as usize] = true;
+            boundary[e.hi as usize] = true;
+        }
+    }
+    boundary
 }
 
 /// Non-manifold edges: edges used by more than two triangles, as

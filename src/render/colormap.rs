@@ -1,23 +1,22 @@
 //! Colour modes that derive per-vertex colours from the geometry: signed mean
-//! curvature from the cotangent Laplacian, mapped through viridis.
+//! curvature, mapped through viridis. Takes positions and triangles, gives
+//! per-vertex values and linear RGB colours.
 //!
-//! Mean curvature (Meyer, Desbrun, Schröder, Barr 2003, "Discrete
-//! differential-geometry operators for triangulated 2-manifolds"): the mean
-//! curvature normal at vertex i is
-//! `K(xᵢ) = (1 / 2Aᵢ) Σⱼ (cot αᵢⱼ + cot βᵢⱼ)(xᵢ − xⱼ) = 2 H n`,
-//! with Aᵢ the mixed Voronoi area. `H = |K| / 2`, positive when `K` points
-//! along the area-weighted vertex normal: 1/r on a sphere of radius r with
-//! outward normals, 1/(2r) on a cylinder. Boundary vertices, where the
-//! formula does not hold, take the mean of their interior neighbours.
+//! The curvature is [`crate::mesh::operators::mean_curvature`] (cotangent
+//! Laplacian, mixed Voronoi areas; 1/r on a sphere of radius r with outward
+//! normals, 1/(2r) on a cylinder), the one unfolding chooses its slit by.
+//! For colouring, boundary vertices (where the formula does not hold, see
+//! [`crate::mesh::topology::boundary_vertices`]) take the mean of their
+//! interior neighbours.
 
-use nalgebra::{Point3, Vector3};
+use crate::mesh::operators::{self, MeanCurvature};
+use nalgebra::Point3;
 
-/// Largest |cot| used: sliver triangles would otherwise dominate.
-const COT_LIMIT: f64 = 1e4;
-
-/// Signed mean curvature per vertex, `#V` (1 / length units).
+/// Signed mean curvature per vertex for colouring, `#V` (1 / length units):
+/// [`operators::mean_curvature`], with each boundary vertex given the mean
+/// of its interior neighbours (0 without one).
 ///
-/// Vertices referenced by no triangle get 0. The sign follows the
+/// Vertices referenced by no triangle (or without area) get 0. The sign follows the
 /// triangles' orientation (counter-clockwise seen from outside → convex
 /// parts positive).
 ///
@@ -26,69 +25,17 @@ const COT_LIMIT: f64 = 1e4;
 /// this before calling).
 pub fn mean_curvature(positions: &[Point3<f64>], triangles: &[[u32; 3]]) -> Vec<f64> {
     let n = positions.len();
-    let mut k = vec![Vector3::<f64>::zeros(); n];
-    let mut normal = vec![Vector3::<f64>::zeros(); n];
-    let mut area = vec![0.0f64; n];
-    // Boundary detection without a hash map: for a consistently oriented
-    // manifold fan, the targets of a vertex's outgoing half-edges and the
-    // sources of its incoming ones are the same set. Compare hashed sums.
-    let mut ring = vec![0u64; n];
-    let hash = |v: u32| crate::util::splitmix::hash(u64::from(v));
-    for t in triangles {
-        let p = t.map(|i| positions[i as usize]);
-        let face = (p[1] - p[0]).cross(&(p[2] - p[0]));
-        let twice_area = face.norm();
-        let mut cot = [0.0; 3];
-        let mut dots = [0.0; 3];
-        for c in 0..3 {
-            let a = p[(c + 1) % 3] - p[c];
-            let b = p[(c + 2) % 3] - p[c];
-            dots[c] = a.dot(&b);
-            cot[c] = if twice_area > 0.0 {
-                (dots[c] / twice_area).clamp(-COT_LIMIT, COT_LIMIT)
-            } else {
-                0.0
-            };
-        }
-        let tri_area = 0.5 * twice_area;
-        let obtuse = (0..3).find(|&c| dots[c] < 0.0);
-        for c in 0..3 {
-            let i = t[c] as usize;
-            let j = t[(c + 1) % 3] as usize;
-            let l = t[(c + 2) % 3] as usize;
-            // Edge (i, j) is opposite corner c+2; edge (i, l) opposite corner c+1.
-            k[i] += (positions[i] - positions[j]) * cot[(c + 2) % 3]
-                + (positions[i] - positions[l]) * cot[(c + 1) % 3];
-            normal[i] += face;
-            area[i] += match obtuse {
-                None => {
-                    0.125
-                        * ((positions[j] - positions[i]).norm_squared() * cot[(c + 2) % 3]
-                            + (positions[l] - positions[i]).norm_squared() * cot[(c + 1) % 3])
-                }
-                Some(o) if o == c => 0.5 * tri_area,
-                Some(_) => 0.25 * tri_area,
-            };
-            ring[i] = ring[i].wrapping_add(hash(t[(c + 1) % 3]));
-            ring[i] = ring[i].wrapping_sub(hash(t[(c + 2) % 3]));
+    let MeanCurvature {
+        mut h,
+        area,
+        boundary,
+    } = operators::mean_curvature(positions, triangles);
+    for (x, &a) in h.iter_mut().zip(&area) {
+        if a <= 0.0 {
+            *x = 0.0;
         }
     }
-    let mut h: Vec<f64> = (0..n)
-        .map(|i| {
-            if area[i] <= 0.0 {
-                return 0.0;
-            }
-            let kv = k[i] / (2.0 * area[i]);
-            let m = 0.5 * kv.norm();
-            if kv.dot(&normal[i]) < 0.0 {
-                -m
-            } else {
-                m
-            }
-        })
-        .collect();
     // Boundary vertices: mean of interior neighbours.
-    let boundary: Vec<bool> = ring.iter().map(|&r| r != 0).collect();
     if boundary.iter().any(|&b| b) {
         let mut sum = vec![0.0f64; n];
         let mut count = vec![0u32; n];

@@ -15,8 +15,8 @@ impl Scene {
     /// `derived` is the `(view direction, up)` of a view that depends on the
     /// render: for [`raw::RawView::Plane`] from [`plane_view`] over the
     /// sequence's centerlines, for [`raw::RawView::Unfold`] the slit's
-    /// [`view_direction`](crate::deform::unfold::Slit::view_direction) and
-    /// [`across_direction`](crate::deform::unfold::Slit::across_direction)
+    /// [`view_direction`](crate::unfold::Slit::view_direction) and
+    /// [`across_direction`](crate::unfold::Slit::across_direction)
     /// (ignored by other views; `None` falls back to `Iso`).
     pub fn camera(
         &self,

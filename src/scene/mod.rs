@@ -56,7 +56,7 @@
 //! ## Unfolding
 //!
 //! `unfold: (opening: Keys([(18, 0.0), (36, 1.0)]), slit: LeastCurvature)`
-//! opens the tube as in a virtual dissection of a colon ([`crate::deform::unfold`]):
+//! opens the tube as in a virtual dissection of a colon ([`crate::unfold`]):
 //!
 //! - The slit is cut once, in the tube straightened onto `Line()` (no
 //!   twist, stretch 1): along the longitudinal line that crosses the least
@@ -104,11 +104,11 @@ pub use camera::{plane_view, point_moments};
 use crate::curve::frames::Frame;
 use crate::curve::target::{read_polyline_file_in, ResolvedTarget, TargetSpec};
 use crate::curve::Target;
-use crate::deform::unfold::SlitChoice;
 use crate::deform::{DeformError, Deformed, Rig, RigSettings};
 use crate::mesh::{LoadedMesh, MeshError};
 use crate::render::{self, Camera, ColorMode, LightRig, RenderSettings};
 use crate::sandbox::Sandbox;
+use crate::unfold::SlitChoice;
 use builtin::Builtin;
 use nalgebra::{Point3, Rotation3, Unit, Vector3};
 use raw::{RawCamera, RawColor, RawImage, RawLights, RawOutputs, RawOverlay, RawScene, RawTarget};

@@ -59,7 +59,7 @@ pub struct RawScene {
 }
 
 /// `unfold: (opening: T, slit: LeastCurvature | Degrees(a))`: colon
-/// unfolding (see [`crate::deform::unfold`]). `opening` 0 is the tube as the
+/// unfolding (see [`crate::unfold`]). `opening` 0 is the tube as the
 /// frame deforms it, 1 the half-cylinder.
 #[derive(Clone, Debug, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -70,7 +70,7 @@ pub struct RawUnfold {
     pub slit: RawSlit,
 }
 
-/// Where the tube is slit (see [`crate::deform::unfold::SlitChoice`]).
+/// Where the tube is slit (see [`crate::unfold::SlitChoice`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 pub enum RawSlit {

@@ -120,7 +120,6 @@ pub use shard::{Shard, ShardError, SHARD_DIR};
 use singles::{Singles, Sink};
 
 use crate::curve::target::ResolvedTarget;
-use crate::deform::unfold::{unfold_positions, Slit, SlitChoice, UnfoldError};
 use crate::deform::{DeformError, Deformed, Rig};
 use crate::mesh::{intersect, MeshError, Surface, TriMesh};
 use crate::output::atomic::write_atomic;
@@ -131,6 +130,7 @@ use crate::output::OutputError;
 use crate::render::{self, overlay::Polyline, RenderError};
 use crate::sandbox::FileId;
 use crate::scene::{FrameParams, Scene, SceneError};
+use crate::unfold::{unfold_positions, Slit, SlitChoice, UnfoldError};
 use crate::util::timing::ms_rounded as ms;
 use image::RgbaImage;
 use nalgebra::{Point3, Vector3};
