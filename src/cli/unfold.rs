@@ -20,7 +20,7 @@ use std::time::Instant;
 use tubemorph::deform::{Rig, RigSettings};
 use tubemorph::mesh::{intersect, Surface};
 use tubemorph::output::write_surface;
-use tubemorph::render::{self, Camera, ColorMode, RenderSettings};
+use tubemorph::render::{self, framing, Camera, ColorMode, RenderSettings};
 use tubemorph::sandbox::Sandbox;
 use tubemorph::unfold::{unfold_positions, Slit, SlitChoice};
 use tubemorph::util::timing::ms;
@@ -376,30 +376,13 @@ fn curvature_window(positions: &[Point3<f64>], triangles: &[[u32; 3]]) -> (f32, 
 
 /// An orthographic camera looking along `slit.view_direction()` with the
 /// axis to the right, framing `positions` with a 4 % margin, and the image
-/// height for `width` pixels.
+/// height for `width` pixels ([`framing::orthographic_along`]).
 pub fn inside_camera(slit: &Slit, positions: &[Point3<f64>], width: u32) -> (Camera, u32) {
-    let (d, up, t) = (
-        slit.view_direction(),
-        slit.across_direction(),
+    framing::orthographic_along(
+        positions,
         slit.axis_direction(),
-    );
-    let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
-    for p in positions {
-        let q = [p.coords.dot(&t), p.coords.dot(&up), p.coords.dot(&d)];
-        for k in 0..3 {
-            lo[k] = lo[k].min(q[k]);
-            hi[k] = hi[k].max(q[k]);
-        }
-    }
-    let margin = 1.08;
-    let span_x = (hi[0] - lo[0]).max(1e-12) * margin;
-    let span_y = (hi[1] - lo[1]).max(1e-12) * margin;
-    let height = ((f64::from(width) * span_y / span_x).round() as u32).clamp(64, width.max(64));
-    let frame_height = span_y.max(span_x * f64::from(height) / f64::from(width));
-    let depth = (hi[2] - lo[2]).max(1e-12);
-    let centre = Point3::from(
-        t * (0.5 * (lo[0] + hi[0])) + up * (0.5 * (lo[1] + hi[1])) + d * (0.5 * (lo[2] + hi[2])),
-    );
-    let eye = centre - d * depth * 2.0;
-    (Camera::orthographic(eye, centre, up, frame_height), height)
+        slit.across_direction(),
+        slit.view_direction(),
+        width,
+    )
 }

@@ -32,12 +32,14 @@
 
 pub mod camera;
 pub mod colormap;
+pub mod framing;
 pub mod overlay;
 mod raster;
 pub mod shade;
 
-pub use camera::{bounds, union_bounds, Camera, Projection, View};
+pub use camera::{Camera, Projection, View};
 pub use colormap::{curvature_range, mean_curvature, viridis};
+pub use framing::{bounds, union_bounds};
 pub use overlay::{OverlayStyle, Polyline};
 pub use shade::{HemisphereAmbient, Light, LightRig, LightSpace, Material};
 

@@ -99,8 +99,6 @@ pub mod raw;
 pub mod track;
 mod validate;
 
-pub use camera::{plane_view, point_moments};
-
 use crate::curve::frames::Frame;
 use crate::curve::target::{read_polyline_file_in, ResolvedTarget, TargetSpec};
 use crate::curve::Target;
@@ -110,7 +108,7 @@ use crate::render::{self, Camera, ColorMode, LightRig, RenderSettings};
 use crate::sandbox::Sandbox;
 use crate::unfold::SlitChoice;
 use builtin::Builtin;
-use nalgebra::{Point3, Rotation3, Unit, Vector3};
+use nalgebra::{Point3, Vector3};
 use raw::{RawCamera, RawColor, RawImage, RawLights, RawOutputs, RawOverlay, RawScene, RawTarget};
 use std::path::{Path, PathBuf};
 use track::Track;

@@ -1,40 +1,28 @@
-//! What the camera frames: bounding spheres of a frame's surface (per
-//! section about the deformed centerline, or per group of an opened sheet)
-//! and of the whole sequence, so that every frame and every shard frames
-//! alike.
+//! What the camera frames in a render: a frame's deformed centerline or
+//! opened sheet → its bounding spheres, and every frame of the scene → the
+//! whole sequence's spheres and plane view, so that every frame and every
+//! shard frames alike. The geometry is [`crate::render::framing`]'s; this
+//! file chooses the frames and what of them to pass.
 
 use super::*;
+use crate::render::framing;
 
 impl Prepared {
     /// Bounding spheres of one frame's surface: one per section around the
     /// deformed centerline, or one per `step` sections (radii grown to cover
-    /// the sections skipped).
+    /// the sections skipped; [`framing::section_spheres`]).
     pub(super) fn frame_spheres(
         &self,
         centerline: &[Point3<f64>],
         step: usize,
     ) -> Vec<(Point3<f64>, f64)> {
-        let step = step.max(1);
-        let n = centerline.len();
-        (0..n)
-            .step_by(step)
-            .map(|i| {
-                let end = (i + step).min(n);
-                let r = (i..end)
-                    .map(|j| self.section_radii[j] + (centerline[j] - centerline[i]).norm())
-                    .fold(0.0, f64::max);
-                (centerline[i], r * 1.02)
-            })
-            .collect()
+        framing::section_spheres(centerline, &self.section_radii, step)
     }
 
     /// Bounding spheres of an opened frame (`positions` in the output
-    /// topology, `opening > 0`): the vertices are grouped by `step`
-    /// sections of the straight centerline (by arc length) and by twelfths
-    /// of the angle about the half-cylinder's axis, and each group gets the
-    /// sphere about its bounding box's centre that holds it. Tight, so
-    /// that the open sheet fills the frame (a sphere per section about the
-    /// axis would also bound the empty half in front of it).
+    /// topology, `opening > 0`): the vertices grouped by `step` sections of
+    /// the straight centerline (by arc length) and by twelfths of the angle
+    /// about the half-cylinder's axis ([`framing::sheet_spheres`]).
     pub(super) fn unfolded_spheres(
         &self,
         slit: &Slit,
@@ -42,47 +30,21 @@ impl Prepared {
         opening: f64,
         step: usize,
     ) -> Vec<(Point3<f64>, f64)> {
-        const BINS: usize = 12;
-        let step = step.max(1);
-        let n = self.rig.skeleton.centerline.len();
         let (c0, _) = slit.half_cylinder(opening);
-        let (d, e) = (slit.view_direction(), slit.across_direction());
-        let groups = n.div_ceil(step) * BINS;
-        let group = |p: &Point3<f64>, sec: usize| {
-            let r = p - c0;
-            let a = r.dot(&e).atan2(r.dot(&d)); // (−π, π]
-            let bin = (((a + std::f64::consts::PI) / std::f64::consts::TAU * BINS as f64) as usize)
-                .min(BINS - 1);
-            (sec / step) * BINS + bin
-        };
-        let mut lo = vec![Point3::from(Vector3::repeat(f64::INFINITY)); groups];
-        let mut hi = vec![Point3::from(Vector3::repeat(f64::NEG_INFINITY)); groups];
-        for (p, &sec) in positions.iter().zip(&self.unfold_sections) {
-            let g = group(p, sec);
-            lo[g] = lo[g].inf(p);
-            hi[g] = hi[g].sup(p);
-        }
-        let centre: Vec<Point3<f64>> = lo
-            .iter()
-            .zip(&hi)
-            .map(|(a, b)| nalgebra::center(a, b))
-            .collect();
-        let mut radius = vec![f64::NEG_INFINITY; groups];
-        for (p, &sec) in positions.iter().zip(&self.unfold_sections) {
-            let g = group(p, sec);
-            radius[g] = radius[g].max((p - centre[g]).norm());
-        }
-        radius
-            .iter()
-            .zip(&centre)
-            .filter(|(r, _)| r.is_finite())
-            .map(|(r, c)| (*c, r * 1.02))
-            .collect()
+        framing::sheet_spheres(
+            positions,
+            &self.unfold_sections,
+            self.rig.skeleton.centerline.len(),
+            step,
+            c0,
+            slit.view_direction(),
+            slit.across_direction(),
+        )
     }
 
     /// Bounding spheres over every frame of the scene (all of them, whatever
     /// range is rendered, so shards frame alike; at most 64 per frame), and
-    /// the plane view of all their centerlines (see [`crate::scene::plane_view`]).
+    /// the plane view of all their centerlines (see [`framing::plane_view`]).
     /// A scene of more than [`crate::limits::MAX_FRAMING_FRAMES`] frames is
     /// framed from that many frames evenly spread over it (the first and
     /// last included), so memory does not grow with the frame count.
@@ -124,12 +86,7 @@ impl Prepared {
                     }
                     None => self.frame_spheres(&c, step),
                 };
-                Ok((
-                    spheres,
-                    crate::scene::point_moments(&c),
-                    c[0],
-                    c[c.len() - 1],
-                ))
+                Ok((spheres, framing::point_moments(&c), c[0], c[c.len() - 1]))
             })
             .collect::<Result<_, SequenceError>>()?;
         let mut it = per_frame.into_iter();
@@ -138,6 +95,34 @@ impl Prepared {
             spheres.extend(s);
             m = (m.0 + mk.0, m.1 + mk.1, m.2 + mk.2);
         }
-        Ok((spheres, crate::scene::plane_view(&m, &first, &last)))
+        Ok((spheres, framing::plane_view(&m, &first, &last)))
+    }
+
+    /// What every frame's camera frames: the whole sequence's spheres
+    /// (`None` when the scene re-frames each frame) and the view derived
+    /// from the render (the slit's for a `view: Unfold` camera, else the
+    /// plane of the centerlines), for [`Scene::camera`](crate::scene::Scene::camera).
+    ///
+    /// # Errors
+    /// A frame whose target cannot be sampled.
+    #[allow(clippy::type_complexity)]
+    pub(super) fn camera_framing(
+        &self,
+    ) -> Result<
+        (
+            Option<Vec<(Point3<f64>, f64)>>,
+            Option<(Vector3<f64>, Vector3<f64>)>,
+        ),
+        SequenceError,
+    > {
+        let scene = &self.scene;
+        let (s, plane) = self.sequence_framing()?;
+        let unfold_view = matches!(&scene.camera,
+            crate::scene::raw::RawCamera::Auto(a) if a.view == crate::scene::raw::RawView::Unfold);
+        let view = match &self.slit {
+            Some(slit) if unfold_view => Some((slit.view_direction(), slit.across_direction())),
+            _ => plane,
+        };
+        Ok(((!scene.frames_each_frame()).then_some(s), view))
     }
 }

@@ -689,14 +689,7 @@ impl Prepared {
         let thumb_width = contact.then_some(thumb_w);
 
         let (sequence_spheres, view) = if images {
-            let (s, plane) = self.sequence_framing()?;
-            let unfold_view = matches!(&scene.camera,
-                crate::scene::raw::RawCamera::Auto(a) if a.view == crate::scene::raw::RawView::Unfold);
-            let view = match &self.slit {
-                Some(slit) if unfold_view => Some((slit.view_direction(), slit.across_direction())),
-                _ => plane,
-            };
-            ((!scene.frames_each_frame()).then_some(s), view)
+            self.camera_framing()?
         } else {
             (None, None)
         };
