@@ -24,6 +24,7 @@
 //! reads RON scenes with keyframed parameters; `output` writes mesh files,
 //! glTF, PC2, EXR and PNG; `render` is a CPU rasterizer that knows nothing
 //! about skeletons.
+//! `report` is the JSON report model the command line and `render` share.
 //! `sandbox` reads the files inputs name (only inside their own folders,
 //! only regular files, size-capped), `limits` holds every size limit, and
 //! `util` the few helpers every layer shares (message text, timings,
@@ -36,6 +37,7 @@ pub mod limits;
 pub mod mesh;
 pub mod output;
 pub mod render;
+pub mod report;
 pub mod sandbox;
 pub mod scene;
 pub mod sequence;

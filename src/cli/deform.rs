@@ -3,19 +3,20 @@
 //! in the same order and the same faces, bent onto the target curve.
 
 use super::report::{
-    check_outputs, load_with_warnings, skeleton_report, timings, warn_sections, write_report,
-    SkeletonOpts,
+    check_outputs, load_with_warnings, warn_sections, write_report, SkeletonOpts, SkeletonPart,
 };
 use super::EXIT_REFUSED;
 use anyhow::Context;
-use serde_json::{json, Value};
+use serde_json::{Map, Value};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 use tubemorph::curve::Target;
+use tubemorph::deform::fixed::FixingStats;
 use tubemorph::deform::{Rig, RigSettings};
 use tubemorph::mesh::Surface;
 use tubemorph::output::write_surface;
+use tubemorph::report::{timings, RccFacts, RigFacts};
 use tubemorph::sandbox::Sandbox;
 use tubemorph::util::timing::ms;
 
@@ -47,6 +48,32 @@ pub struct DeformArgs {
     pub allow_folding: bool,
     #[command(flatten)]
     pub skeleton: SkeletonOpts,
+}
+
+/// `--report`: the mesh, the skeleton and the rig, the deformation's
+/// safety (its `crossing_ranges` are the surface audit's, not the
+/// skeleton's), the arguments and the timings.
+#[derive(serde::Serialize)]
+struct DeformReport {
+    #[serde(flatten)]
+    base: SkeletonPart,
+    #[serde(flatten)]
+    rig: RigFacts,
+    free_vertices: FixingStats,
+    refused: bool,
+    folding_allowed: bool,
+    flagged: bool,
+    refusal: Option<String>,
+    crossing_ranges: Vec<(f64, f64)>,
+    non_finite_vertices: usize,
+    #[serde(flatten)]
+    rcc: RccFacts,
+    new_self_intersecting_faces: usize,
+    target: String,
+    twist_degrees: f64,
+    stretch: f64,
+    output_written: bool,
+    timings_ms: Map<String, Value>,
 }
 
 pub fn run(args: &DeformArgs, sandbox: &Sandbox) -> anyhow::Result<ExitCode> {
@@ -110,46 +137,6 @@ pub fn run(args: &DeformArgs, sandbox: &Sandbox) -> anyhow::Result<ExitCode> {
         write_ms = ms(t);
     }
     if let Some(path) = &args.report {
-        let mut report = skeleton_report(&mesh_report, &rig.skeleton);
-        report.insert("fixed_vertices".into(), json!(rig.stats.fixed_vertices));
-        report.insert("regions".into(), json!(rig.stats.regions));
-        report.insert("largest_region".into(), json!(rig.stats.largest_region));
-        report.insert("rigid_vertices".into(), json!(rig.stats.rigid_vertices));
-        report.insert("epsilon".into(), json!(rig.stats.epsilon));
-        report.insert("free_vertices".into(), json!(rig.stats.free_vertices));
-        report.insert("refused".into(), json!(refused && !args.allow_folding));
-        report.insert("folding_allowed".into(), json!(args.allow_folding));
-        // Written although it folds (--allow-folding): flagged.
-        report.insert("flagged".into(), json!(refused && args.allow_folding));
-        report.insert(
-            "refusal".into(),
-            json!(refused.then(|| frame.safety.describe())),
-        );
-        report.insert(
-            "crossing_ranges".into(),
-            json!(frame.safety.crossing_ranges),
-        );
-        report.insert(
-            "non_finite_vertices".into(),
-            json!(frame.safety.non_finite_vertices),
-        );
-        report.insert("worst_rcc".into(), json!(frame.safety.worst_rcc));
-        report.insert("worst_rcc_at".into(), json!(frame.safety.worst_at));
-        report.insert(
-            "violating_ranges".into(),
-            json!(frame.safety.violating_ranges),
-        );
-        report.insert(
-            "new_self_intersecting_faces".into(),
-            json!(new_intersections),
-        );
-        report.insert("target".into(), json!(args.target));
-        report.insert("twist_degrees".into(), json!(args.twist));
-        report.insert("stretch".into(), json!(args.stretch));
-        report.insert(
-            "output_written".into(),
-            json!(!refused || args.allow_folding),
-        );
         let mut stages = vec![("load".to_string(), load_ms)];
         stages.extend(
             rig.stats
@@ -163,8 +150,26 @@ pub fn run(args: &DeformArgs, sandbox: &Sandbox) -> anyhow::Result<ExitCode> {
         stages.push(("self_intersection_audit".into(), audit_ms));
         stages.push(("write".into(), write_ms));
         stages.push(("total".into(), ms(t_all)));
-        report.insert("timings_ms".into(), timings(&stages));
-        write_report(path, &Value::Object(report))?;
+        let report = DeformReport {
+            base: SkeletonPart::of(&mesh_report, &rig.skeleton),
+            rig: RigFacts::of(&rig.stats),
+            free_vertices: rig.stats.free_vertices,
+            refused: refused && !args.allow_folding,
+            folding_allowed: args.allow_folding,
+            // Written although it folds (--allow-folding): flagged.
+            flagged: refused && args.allow_folding,
+            refusal: refused.then(|| frame.safety.describe()),
+            crossing_ranges: frame.safety.crossing_ranges.clone(),
+            non_finite_vertices: frame.safety.non_finite_vertices,
+            rcc: RccFacts::of(&frame.safety),
+            new_self_intersecting_faces: new_intersections,
+            target: args.target.clone(),
+            twist_degrees: args.twist,
+            stretch: args.stretch,
+            output_written: !refused || args.allow_folding,
+            timings_ms: timings(&stages),
+        };
+        write_report(path, &report)?;
     }
     super::flush_notes();
     if refused {

@@ -1,12 +1,13 @@
-//! Shared pieces of the `skeleton` and `deform` commands: loading the mesh
-//! with its warnings, the skeleton options, and the JSON report.
+//! Shared pieces of the `skeleton`, `deform` and `unfold` commands: loading
+//! the mesh with its warnings, the skeleton options, and the JSON report's
+//! common part (the mesh and the skeleton, from [`tubemorph::report`]).
 
 use anyhow::Context;
 use nalgebra::Point3;
-use serde_json::{json, Map, Value};
 use std::path::{Path, PathBuf};
 use tubemorph::curve::target::read_polyline_file_in;
 use tubemorph::mesh::{analyze_welded, load_mesh_in, LoadedMesh, MeshReport, Weld};
+use tubemorph::report::{MeshFacts, SkeletonDetails};
 use tubemorph::sandbox::Sandbox;
 use tubemorph::skeleton::{Skeleton, SkeletonSettings};
 
@@ -131,52 +132,23 @@ pub fn load_with_warnings(
     Ok((loaded, report, weld))
 }
 
-/// The report keys shared by `skeleton` and `deform`.
-pub fn skeleton_report(mesh: &MeshReport, skeleton: &Skeleton) -> Map<String, Value> {
-    let s = &skeleton.stats;
-    let mut m = Map::new();
-    m.insert("vertices".into(), json!(mesh.vertices));
-    m.insert("faces".into(), json!(mesh.faces));
-    m.insert("components".into(), json!(mesh.component_sizes.len()));
-    m.insert("component_sizes".into(), json!(mesh.component_sizes));
-    m.insert("boundary_loops".into(), json!(mesh.boundary_loops));
-    m.insert("non_manifold_edges".into(), json!(mesh.non_manifold_edges));
-    m.insert("degenerate_faces".into(), json!(mesh.degenerate_faces));
-    m.insert("duplicate_faces".into(), json!(mesh.duplicate_faces));
-    m.insert("welded_vertices".into(), json!(mesh.welded_vertices));
-    m.insert("weld_tolerance".into(), json!(mesh.weld_tolerance));
-    m.insert("sections".into(), json!(skeleton.sections.len()));
-    m.insert(
-        "violating_sections_before".into(),
-        json!(s.violating_sections_before),
-    );
-    m.insert(
-        "violating_sections_after".into(),
-        json!(s.violating_sections_after),
-    );
-    m.insert("smoothing_iterations".into(), json!(s.smoothing_iterations));
-    m.insert(
-        "interpolated_sections".into(),
-        json!(s.interpolated_sections),
-    );
-    m.insert(
-        "intersecting_neighbour_pairs".into(),
-        json!(s.intersecting_neighbour_pairs),
-    );
-    m.insert(
-        "crossing_section_pairs".into(),
-        json!(s.crossing_section_pairs),
-    );
-    m.insert("crossing_ranges".into(), json!(s.crossing_ranges));
-    m.insert("recentre_iterations".into(), json!(s.recentre_iterations));
-    m.insert("empty_sections".into(), json!(s.empty_sections));
-    m.insert("missing_sections".into(), json!(s.missing_sections));
-    m.insert("recovered_sections".into(), json!(s.recovered_sections));
-    m.insert("open_ends".into(), json!(s.open_ends));
-    m.insert("centerline_length".into(), json!(skeleton.length()));
-    m.insert("section_spacing".into(), json!(skeleton.spacing));
-    m.insert("typical_radius".into(), json!(s.typical_radius));
-    m
+/// The report keys shared by `skeleton`, `deform` and `unfold`: the mesh
+/// and the skeleton, flat ([`tubemorph::report`]'s records).
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct SkeletonPart {
+    #[serde(flatten)]
+    pub mesh: MeshFacts,
+    #[serde(flatten)]
+    pub skeleton: SkeletonDetails,
+}
+
+impl SkeletonPart {
+    pub fn of(mesh: &MeshReport, skeleton: &Skeleton) -> SkeletonPart {
+        SkeletonPart {
+            mesh: MeshFacts::of(mesh),
+            skeleton: SkeletonDetails::of(skeleton),
+        }
+    }
 }
 
 /// Warn about the sections the skeleton's verdict let pass (near the ends,
@@ -194,15 +166,6 @@ pub fn warn_sections(path: &Path, skeleton: &Skeleton) {
     }
 }
 
-/// Timings as a JSON object, one entry per stage (later entries with the same name win).
-pub fn timings(stages: &[(String, f64)]) -> Value {
-    let mut m = Map::new();
-    for (k, v) in stages {
-        m.insert(k.clone(), json!((v * 1000.0).round() / 1000.0));
-    }
-    Value::Object(m)
-}
-
 /// Refuse to run when an output would overwrite one of the files read so
 /// far (by identity) or another output, or is not a regular file.
 pub fn check_outputs(sandbox: &Sandbox, outputs: &[(&str, Option<&Path>)]) -> anyhow::Result<()> {
@@ -214,9 +177,9 @@ pub fn check_outputs(sandbox: &Sandbox, outputs: &[(&str, Option<&Path>)]) -> an
         .map_err(anyhow::Error::msg)
 }
 
-/// Write a JSON report atomically.
-pub fn write_report(path: &Path, report: &Value) -> anyhow::Result<()> {
-    let text = serde_json::to_string_pretty(report)?;
+/// Write a JSON report atomically (through [`serde_json::Value`], keys sorted).
+pub fn write_report<T: serde::Serialize>(path: &Path, report: &T) -> anyhow::Result<()> {
+    let text = serde_json::to_string_pretty(&tubemorph::report::to_json(report))?;
     tubemorph::output::atomic::write_atomic(path, text.as_bytes())
         .with_context(|| format!("writing report {}", path.display()))
 }

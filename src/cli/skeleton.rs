@@ -4,15 +4,15 @@
 //! when it still violates) in one glTF.
 
 use super::report::{
-    check_outputs, load_with_warnings, skeleton_report, timings, warn_sections, write_report,
-    SkeletonOpts,
+    check_outputs, load_with_warnings, warn_sections, write_report, SkeletonOpts, SkeletonPart,
 };
 use anyhow::Context;
-use serde_json::Value;
+use serde_json::{Map, Value};
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 use tubemorph::output::gltf::{skeleton_glb_bytes, DebugPolyline};
+use tubemorph::report::timings;
 use tubemorph::sandbox::Sandbox;
 use tubemorph::skeleton::{extract_skeleton_of_welded, Skeleton};
 use tubemorph::util::timing::ms;
@@ -29,6 +29,15 @@ pub struct SkeletonArgs {
     /// Write a JSON report here.
     #[arg(long)]
     pub report: Option<PathBuf>,
+}
+
+/// `--report`: the mesh and the skeleton (with its crossing ranges) and the timings.
+#[derive(serde::Serialize)]
+struct SkeletonReport {
+    #[serde(flatten)]
+    base: SkeletonPart,
+    crossing_ranges: Vec<(f64, f64)>,
+    timings_ms: Map<String, Value>,
 }
 
 /// Colours of the debug polylines.
@@ -91,7 +100,6 @@ pub fn run(args: &SkeletonArgs, sandbox: &Sandbox) -> anyhow::Result<ExitCode> {
         .with_context(|| format!("writing {}", args.out.display()))?;
     let write_ms = ms(t);
     if let Some(path) = &args.report {
-        let mut report = skeleton_report(&mesh_report, &skeleton);
         let mut stages = vec![("load".to_string(), load_ms)];
         stages.extend(
             skeleton
@@ -112,8 +120,12 @@ pub fn run(args: &SkeletonArgs, sandbox: &Sandbox) -> anyhow::Result<ExitCode> {
         ));
         stages.push(("write".into(), write_ms));
         stages.push(("total".into(), ms(t_all)));
-        report.insert("timings_ms".into(), timings(&stages));
-        write_report(path, &Value::Object(report))?;
+        let report = SkeletonReport {
+            base: SkeletonPart::of(&mesh_report, &skeleton),
+            crossing_ranges: skeleton.stats.crossing_ranges.clone(),
+            timings_ms: timings(&stages),
+        };
+        write_report(path, &report)?;
     }
     let s = &skeleton.stats;
     super::flush_notes();

@@ -7,13 +7,12 @@
 //! the input's own, and `--index-map` says which is which.
 
 use super::report::{
-    check_outputs, load_with_warnings, skeleton_report, timings, warn_sections, write_report,
-    SkeletonOpts,
+    check_outputs, load_with_warnings, warn_sections, write_report, SkeletonOpts, SkeletonPart,
 };
 use super::EXIT_REFUSED;
 use anyhow::{bail, Context};
 use nalgebra::Point3;
-use serde_json::{json, Value};
+use serde_json::{Map, Value};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
@@ -21,6 +20,7 @@ use tubemorph::deform::{Rig, RigSettings};
 use tubemorph::mesh::{intersect, Surface};
 use tubemorph::output::write_surface;
 use tubemorph::render::{self, framing, Camera, ColorMode, RenderSettings};
+use tubemorph::report::{timings, SlitFacts};
 use tubemorph::sandbox::Sandbox;
 use tubemorph::unfold::{unfold_positions, Slit, SlitChoice};
 use tubemorph::util::timing::ms;
@@ -30,6 +30,36 @@ use tubemorph::util::timing::ms;
 pub enum SlitArg {
     /// The longitudinal line that crosses the least mean curvature (avoids folds).
     LeastCurvature,
+}
+
+/// `--report`: the mesh and the skeleton, the slit and how the opened wall
+/// lies on its half-cylinder, the new self-intersections, the timings.
+#[derive(serde::Serialize)]
+struct UnfoldReport {
+    #[serde(flatten)]
+    base: SkeletonPart,
+    crossing_ranges: Vec<(f64, f64)>,
+    #[serde(flatten)]
+    slit: SlitFacts,
+    opening: f64,
+    half_cylinder_radius: f64,
+    wall_relief: WallRelief,
+    axis: AxisFacts,
+    half_cylinder_deviation: Deviation,
+    new_self_intersecting_faces: usize,
+    new_self_intersecting_slit_faces: usize,
+    straightened_new_self_intersecting_faces: usize,
+    folding_allowed: bool,
+    flagged: bool,
+    timings_ms: Map<String, Value>,
+}
+
+/// The straight axis the tube was unrolled about.
+#[derive(serde::Serialize)]
+struct AxisFacts {
+    origin: [f64; 3],
+    direction: [f64; 3],
+    length: f64,
 }
 
 #[derive(clap::Args, Debug)]
@@ -190,69 +220,31 @@ pub fn run(args: &UnfoldArgs, sandbox: &Sandbox) -> anyhow::Result<ExitCode> {
     }
 
     if let Some(path) = &args.report {
-        let mut report = skeleton_report(&mesh_report, &rig.skeleton);
         let relief = slit.relief();
         let (wall_relief, deviation) = wall_deviation(&slit, &unfolded, args.opening, &relief);
-        report.insert("vertices_in".into(), json!(slit.input_vertex_count()));
-        report.insert("vertices_out".into(), json!(slit.output_vertex_count()));
-        report.insert(
-            "duplicated_vertices".into(),
-            json!(slit.duplicated_vertices()),
-        );
-        report.insert(
-            "slit_faces".into(),
-            json!(slit.slit_faces().iter().filter(|&&s| s).count()),
-        );
-        report.insert(
-            "slit_angle_degrees".into(),
-            json!(round3(slit.slit_angle_degrees())),
-        );
-        report.insert(
-            "slit_choice".into(),
-            json!(match choice {
-                SlitChoice::Degrees(_) => "angle",
-                _ => "least-curvature",
-            }),
-        );
-        report.insert("opening".into(), json!(args.opening));
-        report.insert("mean_radius".into(), json!(slit.mean_radius()));
-        report.insert(
-            "half_cylinder_radius".into(),
-            json!(slit.half_cylinder(args.opening).1),
-        );
-        report.insert("wall_relief".into(), wall_relief);
         let (origin, length) = slit.axis_span();
-        report.insert(
-            "axis".into(),
-            json!({
-                "origin": [origin.x, origin.y, origin.z],
-                "direction": slit.axis_direction().as_slice(),
-                "length": length,
-            }),
-        );
-        report.insert(
-            "view_direction".into(),
-            json!(slit.view_direction().as_slice()),
-        );
-        report.insert(
-            "across_direction".into(),
-            json!(slit.across_direction().as_slice()),
-        );
-        report.insert("half_cylinder_deviation".into(), deviation);
-        report.insert("new_self_intersecting_faces".into(), json!(new_off_slit));
-        report.insert(
-            "new_self_intersecting_slit_faces".into(),
-            json!(new_on_slit),
-        );
-        report.insert(
-            "straightened_new_self_intersecting_faces".into(),
-            json!(straightening_new),
-        );
-        report.insert("folding_allowed".into(), json!(args.allow_folding));
-        report.insert("flagged".into(), json!(flagged));
         stages.push(("total".into(), ms(t_all)));
-        report.insert("timings_ms".into(), timings(&stages));
-        write_report(path, &Value::Object(report))?;
+        let report = UnfoldReport {
+            base: SkeletonPart::of(&mesh_report, &rig.skeleton),
+            crossing_ranges: rig.skeleton.stats.crossing_ranges.clone(),
+            slit: SlitFacts::of(&slit, choice),
+            opening: args.opening,
+            half_cylinder_radius: slit.half_cylinder(args.opening).1,
+            wall_relief,
+            axis: AxisFacts {
+                origin: origin.coords.into(),
+                direction: slit.axis_direction().into(),
+                length,
+            },
+            half_cylinder_deviation: deviation,
+            new_self_intersecting_faces: new_off_slit,
+            new_self_intersecting_slit_faces: new_on_slit,
+            straightened_new_self_intersecting_faces: straightening_new,
+            folding_allowed: args.allow_folding,
+            flagged,
+            timings_ms: timings(&stages),
+        };
+        write_report(path, &report)?;
     }
     super::flush_notes();
     eprintln!(
@@ -273,8 +265,20 @@ pub fn run(args: &UnfoldArgs, sandbox: &Sandbox) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-fn round3(x: f64) -> f64 {
-    (x * 1000.0).round() / 1000.0
+/// Percentiles of |relief| on the wall's vertices, and how many.
+#[derive(serde::Serialize)]
+struct WallRelief {
+    p50: f64,
+    p95: f64,
+    max: f64,
+    vertices: usize,
+}
+
+/// How far the opened wall lies from its half-cylinder.
+#[derive(serde::Serialize)]
+struct Deviation {
+    max_abs: f64,
+    max_excess_over_relief: f64,
 }
 
 /// Percentiles of |relief| on the wall (the vertices whose relief the map
@@ -285,7 +289,7 @@ fn wall_deviation(
     unfolded: &[Point3<f64>],
     opening: f64,
     relief: &[f64],
-) -> (Value, Value) {
+) -> (WallRelief, Deviation) {
     let (c0, radius) = slit.half_cylinder(opening);
     let t = slit.axis_direction();
     let (_, length) = slit.axis_span();
@@ -311,8 +315,16 @@ fn wall_deviation(
             .unwrap_or(0.0)
     };
     (
-        json!({ "p50": pct(0.5), "p95": pct(0.95), "max": pct(1.0), "vertices": rel.len() }),
-        json!({ "max_abs": max_dev, "max_excess_over_relief": if rel.is_empty() { 0.0 } else { max_excess } }),
+        WallRelief {
+            p50: pct(0.5),
+            p95: pct(0.95),
+            max: pct(1.0),
+            vertices: rel.len(),
+        },
+        Deviation {
+            max_abs: max_dev,
+            max_excess_over_relief: if rel.is_empty() { 0.0 } else { max_excess },
+        },
     )
 }
 

@@ -190,10 +190,8 @@ impl Prepared {
             path_t: scene.path_t(k),
             opening: params.opening,
             rcc: if violates { "violated" } else { "ok" },
-            worst_rcc: s.worst_rcc,
-            worst_rcc_at: s.worst_at,
+            rcc_facts: crate::report::RccFacts::of(s),
             violating_sections: s.violating_sections.len(),
-            violating_ranges: s.violating_ranges.clone(),
             refused,
             new_self_intersecting_faces: new_faces,
             checksum: format!(

@@ -270,10 +270,10 @@ pub struct FrameRecord {
     pub opening: Option<f64>,
     /// `"ok"` or `"violated"`: the relative curvature condition on the deformed skeleton.
     pub rcc: &'static str,
-    pub worst_rcc: f64,
-    pub worst_rcc_at: f64,
+    /// The worst RCC value, where it is, and the ranges that violate it.
+    #[serde(flatten)]
+    pub rcc_facts: crate::report::RccFacts,
     pub violating_sections: usize,
-    pub violating_ranges: Vec<(f64, f64)>,
     /// The frame violates the RCC and folding is not allowed: nothing was written for it.
     pub refused: bool,
     /// Faces that intersect in this frame but not at rest (`null` unless audited).

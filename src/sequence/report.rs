@@ -6,11 +6,52 @@
 
 use super::*;
 use crate::output::atomic::write_atomic;
+use crate::report::{RigFacts, SkeletonFacts, SlitFacts};
 use crate::scene::Scene;
 use nalgebra::Point3;
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
+
+/// The head of `report.json`: what does not depend on the frames rendered.
+#[derive(serde::Serialize)]
+struct Head {
+    scene: String,
+    scene_file: String,
+    mesh: String,
+    vertices: usize,
+    faces: usize,
+    welded_vertices: usize,
+    duplicate_faces: usize,
+    weld_tolerance: f64,
+    layout_vertices: usize,
+    output_vertices: usize,
+    /// The slit (unfolding scenes; `null` otherwise).
+    unfold: Option<UnfoldHead>,
+    frame_count: usize,
+    fps: f64,
+    images: bool,
+    allow_folding: bool,
+    keyframes: Vec<usize>,
+    skeleton: SkeletonFacts,
+    rig: RigHead,
+}
+
+/// The slit of an unfolding scene and where its index map is written.
+#[derive(serde::Serialize)]
+struct UnfoldHead {
+    #[serde(flatten)]
+    slit: SlitFacts,
+    index_map: String,
+}
+
+/// The rig, with the timings of its build stages.
+#[derive(serde::Serialize)]
+struct RigHead {
+    #[serde(flatten)]
+    facts: RigFacts,
+    timings_ms: std::collections::BTreeMap<String, f64>,
+}
 
 /// The pages written beside `report.json` by a full render.
 pub(super) struct Pages {
@@ -149,65 +190,40 @@ pub(super) fn write(job: &Job, report: &mut Value, f: &Finish) -> Result<(), Seq
 
 impl super::Prepared {
     /// The report's parts that do not depend on which frames were rendered
-    /// (nor on timings): the scene, mesh, skeleton and rig.
+    /// (nor on timings): the scene, mesh, skeleton and rig ([`Head`]).
     pub(super) fn report_head(&self, images: bool) -> Value {
         let scene = &self.scene;
-        let sk = &self.rig.skeleton;
-        let st = &sk.stats;
-        let rig = &self.rig.stats;
-        json!({
-            "scene": scene.name,
-            "scene_file": scene.path.display().to_string(),
-            "mesh": self.mesh_name,
-            "vertices": self.mesh.positions.len(),
-            "faces": self.mesh.triangles.len(),
-            "welded_vertices": self.rig.weld().welded_vertices(),
-            "duplicate_faces": self.rig.weld().duplicate_faces,
-            "weld_tolerance": self.rig.weld().tolerance,
-            "layout_vertices": self.surface.layout_vertex_count(),
-            "output_vertices": self.out_rest.len(),
-            "unfold": self.slit.as_ref().map(|slit| json!({
-                "vertices_in": slit.input_vertex_count(),
-                "vertices_out": slit.output_vertex_count(),
-                "duplicated_vertices": slit.duplicated_vertices(),
-                "slit_faces": slit.slit_faces().iter().filter(|&&f| f).count(),
-                "slit_choice": match scene.unfold.as_ref().map(|u| u.slit) {
-                    Some(SlitChoice::Degrees(_)) => "angle",
-                    _ => "least-curvature",
-                },
-                "slit_angle_degrees": (slit.slit_angle_degrees() * 1e3).round() / 1e3,
-                "mean_radius": slit.mean_radius(),
-                "view_direction": slit.view_direction().as_slice(),
-                "across_direction": slit.across_direction().as_slice(),
-                "index_map": format!("{}_index_map.json", scene.name),
-            })),
-            "frame_count": scene.frames,
-            "fps": scene.fps,
-            "images": images,
-            "allow_folding": scene.allow_folding,
-            "keyframes": scene.keyframes(),
-            "skeleton": {
-                "sections": sk.sections.len(),
-                "centerline_length": sk.length(),
-                "violating_sections_before": st.violating_sections_before,
-                "violating_sections_after": st.violating_sections_after,
-                "smoothing_iterations": st.smoothing_iterations,
-                "interpolated_sections": st.interpolated_sections,
-                "typical_radius": st.typical_radius,
-                "empty_sections": st.empty_sections,
-                "missing_sections": st.missing_sections,
-            },
-            "rig": {
-                "fixed_vertices": rig.fixed_vertices,
-                "regions": rig.regions,
-                "largest_region": rig.largest_region,
-                "rigid_vertices": rig.rigid_vertices,
-                "epsilon": rig.epsilon,
-                "timings_ms": rig
-                    .timings_ms
-                    .iter()
-                    .map(|(k, v)| (k.clone(), json!(v)))
-                    .collect::<serde_json::Map<String, Value>>(),
+        let weld = self.rig.weld();
+        crate::report::to_json(&Head {
+            scene: scene.name.clone(),
+            scene_file: scene.path.display().to_string(),
+            mesh: self.mesh_name.clone(),
+            vertices: self.mesh.positions.len(),
+            faces: self.mesh.triangles.len(),
+            welded_vertices: weld.welded_vertices(),
+            duplicate_faces: weld.duplicate_faces,
+            weld_tolerance: weld.tolerance,
+            layout_vertices: self.surface.layout_vertex_count(),
+            output_vertices: self.out_rest.len(),
+            unfold: self.slit.as_ref().map(|slit| UnfoldHead {
+                slit: SlitFacts::of(
+                    slit,
+                    scene
+                        .unfold
+                        .as_ref()
+                        .map_or(SlitChoice::LeastCurvature, |u| u.slit),
+                ),
+                index_map: format!("{}_index_map.json", scene.name),
+            }),
+            frame_count: scene.frames,
+            fps: scene.fps,
+            images,
+            allow_folding: scene.allow_folding,
+            keyframes: scene.keyframes(),
+            skeleton: SkeletonFacts::of(&self.rig.skeleton),
+            rig: RigHead {
+                facts: RigFacts::of(&self.rig.stats),
+                timings_ms: self.rig.stats.timings_ms.iter().cloned().collect(),
             },
         })
     }

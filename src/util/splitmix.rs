@@ -1,8 +1,7 @@
 //! SplitMix64 (Steele, Lea & Flood 2014): a tiny, portable, seeded
 //! generator, and its 64-bit finalizer as a hash. The built-in meshes draw
 //! from it (the same seed gives the same mesh, bit for bit, on every
-//! machine), the weld's hasher and the curvature colour map's boundary test
-//! mix with it.
+//! machine), and the weld's hasher mixes with it.
 //!
 //! ```
 //! use tubemorph::util::splitmix::{hash, SplitMix64};
