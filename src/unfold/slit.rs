@@ -66,6 +66,12 @@ impl Slit {
             "a triangle refers to a vertex outside the {} positions",
             positions.len()
         );
+        if let SlitChoice::Degrees(d) = choice {
+            if !d.is_finite() {
+                return Err(UnfoldError::SlitAngle(d));
+            }
+        }
+        let axis = Axis::of(centerline, frame)?;
         let weld = Weld::new(
             &TriMesh {
                 positions: positions.to_vec(),
@@ -74,32 +80,21 @@ impl Slit {
             0.0,
         );
         if weld.is_identity() {
-            return Self::new_on_surface(positions, triangles, centerline, frame, choice);
+            return Self::new_on_surface(positions, triangles, axis, choice);
         }
-        let welded = Self::new_on_surface(
-            &weld.mesh.positions,
-            &weld.mesh.triangles,
-            centerline,
-            frame,
-            choice,
-        )?;
+        let welded =
+            Self::new_on_surface(&weld.mesh.positions, &weld.mesh.triangles, axis, choice)?;
         Ok(welded.in_input_numbering(&weld))
     }
 
-    /// [`Slit::new`] on a surface used as it is (no welding).
+    /// [`Slit::new`] on a surface used as it is (no welding), about the
+    /// checked `axis`, with a finite angle if one is given.
     fn new_on_surface(
         positions: &[Point3<f64>],
         triangles: &[[u32; 3]],
-        centerline: &[Point3<f64>],
-        frame: &Frame,
+        axis: Axis,
         choice: SlitChoice,
     ) -> Result<Slit, UnfoldError> {
-        if let SlitChoice::Degrees(d) = choice {
-            if !d.is_finite() {
-                return Err(UnfoldError::SlitAngle(d));
-            }
-        }
-        let axis = Axis::of(centerline, frame)?;
         let length = axis.length;
         let axial = axis.coordinates(positions, None);
         let nv = positions.len();
