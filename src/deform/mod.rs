@@ -21,7 +21,6 @@ pub mod fixed;
 pub mod safety;
 mod slerp;
 pub mod sweep;
-pub mod unfold;
 
 use crate::curve::frames::{rotation_minimizing_frames, Frame};
 use crate::curve::kabsch::{fit_rigid, Rigid};

@@ -110,6 +110,7 @@ mod framing;
 pub mod merge;
 mod prepare;
 mod report;
+mod run;
 pub mod shard;
 mod singles;
 
@@ -120,7 +121,6 @@ pub use shard::{Shard, ShardError, SHARD_DIR};
 use singles::{Singles, Sink};
 
 use crate::curve::target::ResolvedTarget;
-use crate::deform::unfold::{unfold_positions, Slit, SlitChoice, UnfoldError};
 use crate::deform::{DeformError, Deformed, Rig};
 use crate::mesh::{intersect, MeshError, Surface, TriMesh};
 use crate::output::atomic::write_atomic;
@@ -133,6 +133,7 @@ use crate::output::OutputError;
 use crate::render::{self, overlay::Polyline, RenderError};
 use crate::sandbox::FileId;
 use crate::scene::{FrameParams, Scene, SceneError};
+use crate::unfold::{unfold_positions, Slit, SlitChoice, UnfoldError};
 use crate::util::timing::ms_rounded as ms;
 use image::RgbaImage;
 use nalgebra::{Point3, Vector3};
@@ -272,10 +273,10 @@ pub struct FrameRecord {
     pub opening: Option<f64>,
     /// `"ok"` or `"violated"`: the relative curvature condition on the deformed skeleton.
     pub rcc: &'static str,
-    pub worst_rcc: f64,
-    pub worst_rcc_at: f64,
+    /// The worst RCC value, where it is, and the ranges that violate it.
+    #[serde(flatten)]
+    pub rcc_facts: crate::report::RccFacts,
     pub violating_sections: usize,
-    pub violating_ranges: Vec<(f64, f64)>,
     /// The frame violates the RCC and folding is not allowed: nothing was written for it.
     pub refused: bool,
     /// Faces that intersect in this frame but not at rest (`null` unless audited).
@@ -554,315 +555,6 @@ impl Prepared {
             }
         })
     }
-
-    fn render_locked(
-        &self,
-        options: &RenderOptions,
-        progress: &mut dyn FnMut(&FrameRecord),
-        written: &Mutex<Vec<PathBuf>>,
-    ) -> Result<Summary, SequenceError> {
-        let t_all = Instant::now();
-        let scene = &self.scene;
-        let n = scene.frames;
-        let range = match options.shard {
-            Some(shard) => shard
-                .frames(n)
-                .map_err(|error| SequenceError::Shard { shard, error })?,
-            None => options.range.clone().unwrap_or(1..=n),
-        };
-        if range.is_empty() || *range.start() < 1 || *range.end() > n {
-            return Err(SequenceError::Range {
-                start: *range.start(),
-                end: *range.end(),
-                frames: n,
-            });
-        }
-        // A shard is never the full render, even 1/1: merge finishes it.
-        let full = *range.start() == 1 && *range.end() == n && options.shard.is_none();
-        let out = &options.out_dir;
-        let images = options.images
-            && scene.outputs.images
-            && (scene.outputs.exr || scene.outputs.png || scene.outputs.contact_sheet);
-        let mut dirs = Vec::new();
-        if scene.outputs.frame_meshes {
-            dirs.push(out.join("mesh"));
-        }
-        if images {
-            dirs.push(out.join("frames"));
-        }
-        dirs.push(out.clone());
-        if options.shard.is_some() {
-            dirs.push(out.join(SHARD_DIR));
-        }
-        for d in &dirs {
-            std::fs::create_dir_all(d).map_err(io_err(d))?;
-        }
-        // Other shards, maybe on other machines, write into the folder at
-        // the same time: their temporaries are not stale (merge cleans up).
-        if options.shard.is_none() {
-            remove_stale_temporaries(&dirs);
-        }
-        let inputs = self.input_ids();
-        let name = &scene.name;
-        let o = &scene.outputs;
-        let rest = self.output_rest();
-        let triangles = self.output_triangles();
-        let morph_vertices = self.surface.layout_vertex_count();
-        if full && o.morph {
-            crate::limits::check_morph_glb(morph_vertices, triangles.len(), n, o.morph_normals)
-                .map_err(|e| SequenceError::Limit(format!("{}: {e}", scene.path.display())))?;
-        }
-        let shard = options.shard;
-        let shard_dir = out.join(SHARD_DIR);
-        let report_path = match shard {
-            Some(s) => shard_dir.join(s.record_name()),
-            None if full => out.join("report.json"),
-            None => out.join(format!(
-                "report.{:04}-{:04}.json",
-                range.start(),
-                range.end()
-            )),
-        };
-        let paths = singles::Paths::of(out, name);
-        let pages = report::Pages::of(out);
-        let positions_path = shard.map(|s| shard_dir.join(s.positions_name()));
-        let job = Job::new(out, images, written, &inputs);
-        // Every frame's target first: a bad parameter fails before anything
-        // in the folder changes.
-        self.check_targets(&range)?;
-        // A report from an earlier render would describe other frames: it
-        // goes first, and comes back only when this render completes. So do
-        // a full render's single-file outputs, and a shard's record.
-        let mut stale = vec![report_path.clone()];
-        if full {
-            stale.extend([
-                paths.morph.clone(),
-                paths.pc2.clone(),
-                paths.usd.clone(),
-                paths.rest.clone(),
-                paths.sheet.clone(),
-            ]);
-            stale.extend(pages.all());
-        }
-        stale.extend(positions_path.clone());
-        for p in &stale {
-            if std::fs::symlink_metadata(p).is_ok_and(|m| m.is_file()) {
-                guard(&job, p)?;
-                std::fs::remove_file(p).map_err(io_err(p))?;
-            }
-        }
-
-        if let Some(slit) = &self.slit {
-            let path = out.join(format!("{name}_index_map.json"));
-            let text = serde_json::to_string(&index_map_json(slit)).expect("plain JSON");
-            guard(&job, &path)?;
-            write_atomic(&path, text.as_bytes()).map_err(io_err(&path))?;
-            wrote(&job, &path);
-        }
-        // External textures beside the frame GLBs (the single-file writers
-        // put them beside theirs).
-        if let (Some(m), true) = (&self.surface.attributes.materials, o.frame_meshes) {
-            write_external_images(m, &out.join("mesh"), name)
-                .map_err(|(path, error)| SequenceError::Io { path, error })?;
-        }
-        let contact = images && o.contact_sheet && (full || shard.is_some());
-        let sink = Sink {
-            scene,
-            surface: &self.surface,
-            rest,
-        };
-        let mut singles = if full {
-            Some(Singles::open(&sink, &job, contact)?)
-        } else {
-            None
-        };
-        // A shard keeps its frames' positions for merge when no frame GLB holds them.
-        let mut spool = match &positions_path {
-            Some(p) if !o.frame_meshes && (o.morph || o.pc2 || o.usd) => {
-                guard(&job, p)?;
-                Some((
-                    crate::output::atomic::TempFile::beside(p).map_err(io_err(p))?,
-                    p.clone(),
-                ))
-            }
-            _ => None,
-        };
-        let (thumb_w, thumb_every) = singles::thumbnails(n);
-        let thumb_width = contact.then_some(thumb_w);
-
-        let (sequence_spheres, view) = if images {
-            let (s, plane) = self.sequence_framing()?;
-            let unfold_view = matches!(&scene.camera,
-                crate::scene::raw::RawCamera::Auto(a) if a.view == crate::scene::raw::RawView::Unfold);
-            let view = match &self.slit {
-                Some(slit) if unfold_view => Some((slit.view_direction(), slit.across_direction())),
-                _ => plane,
-            };
-            ((!scene.frames_each_frame()).then_some(s), view)
-        } else {
-            (None, None)
-        };
-        let job = Job {
-            keep_positions: singles.as_ref().is_some_and(|s| s.wants_positions())
-                || spool.is_some(),
-            thumb_width,
-            thumb_every,
-            sequence_spheres,
-            view,
-            ..job
-        };
-
-        let t_frames = Instant::now();
-        let frames: Vec<usize> = range.clone().collect();
-        let mut records = Vec::with_capacity(frames.len());
-        let mut shard_thumbs = Vec::new();
-        // Frames are deformed, rendered and written on the worker threads, a
-        // window of a few ahead of the one this thread takes next; this
-        // thread takes them in order and feeds the single-file outputs while
-        // the workers go on (no batch waits for its slowest frame).
-        let mut take = |f: FrameOut| -> Result<(), SequenceError> {
-            let k = f.record.frame;
-            if let Some(p) = &f.positions {
-                if let Some(s) = &mut singles {
-                    s.add(&sink, k, p)?;
-                }
-                if let Some((file, path)) = &mut spool {
-                    use std::io::Write;
-                    let stored = singles::as_stored(p);
-                    let bytes = f32_bytes(&self.surface.layout(&stored));
-                    file.as_file_mut().write_all(&bytes).map_err(io_err(path))?;
-                }
-            }
-            if let Some(t) = f.thumbnail {
-                match &mut singles {
-                    Some(s) => s.add_thumbnail(t),
-                    None => {
-                        let file = shard::thumbnail_name(name, k);
-                        let path = out.join(&file);
-                        guard(&job, &path)?;
-                        write_png_rgba8(&path, &t)?;
-                        wrote(&job, &path);
-                        shard_thumbs.push(json!({
-                            "frame": k,
-                            "file": file,
-                            "checksum": format!("fnv1a64:{:016x}", fnv1a64(FNV_OFFSET, t.as_raw())),
-                        }));
-                    }
-                }
-            }
-            progress(&f.record);
-            records.push(f.record);
-            Ok(())
-        };
-        let window = (2 * rayon::current_num_threads()).max(2);
-        in_order_on_workers(&frames, window, |k| self.frame(k, &job), &mut take)?;
-        let frames_ms = ms(t_frames);
-
-        let refused: Vec<usize> = records
-            .iter()
-            .filter(|r| r.refused)
-            .map(|r| r.frame)
-            .collect();
-        let flagged: Vec<usize> = records
-            .iter()
-            .filter(|r| r.rcc != "ok" && !r.refused)
-            .map(|r| r.frame)
-            .collect();
-        let t_finish = Instant::now();
-        let mut sheet_layout = None;
-        let mut sequence_files = Vec::new();
-        if let Some(s) = singles.take() {
-            if refused.is_empty() {
-                (sequence_files, sheet_layout) = s.finish(&sink, &job)?;
-            }
-        }
-        let positions_file = match spool.take() {
-            Some((file, path)) => {
-                file.persist().map_err(io_err(&path))?;
-                wrote(&job, &path);
-                Some(path)
-            }
-            None => None,
-        };
-        let finish_ms = ms(t_finish);
-
-        let total_ms = ms(t_all);
-        let summary = Summary {
-            records,
-            refused,
-            flagged,
-            full,
-            report_path: report_path.clone(),
-            sequence_files,
-            frames_ms,
-            finish_ms,
-            total_ms,
-        };
-        let head = self.report_head(images);
-        if let Some(s) = shard {
-            // The shard's record: what merge needs to finish the sequence.
-            let centerlines = (scene.wants_shape_space()
-                && n <= crate::limits::MAX_SHAPE_SPACE_FRAMES)
-                .then(|| self.target_centerlines_of(range.clone()))
-                .transpose()?;
-            let record = merge::ShardRecord {
-                shard: s,
-                frames: range.clone(),
-                scene: scene_identity(scene)?,
-                mesh_key: hex(&crate::deform::cache::rig_key(&self.mesh, &scene.rig)),
-                images,
-                allow_folding: scene.allow_folding,
-                rig_cache: self.rig_cache.as_ref().map(|c| c.path.clone()),
-                head,
-                records: serde_json::to_value(&summary.records).expect("plain JSON"),
-                thumbnails: shard_thumbs,
-                positions: positions_file.map(|p| {
-                    json!({
-                        "file": format!("{SHARD_DIR}/{}", p.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default()),
-                        "layout_vertices": self.surface.layout_vertex_count(),
-                    })
-                }),
-                centerlines,
-                timings: self.timings_json(&summary),
-            };
-            let text = serde_json::to_string_pretty(&record.to_json()).expect("plain JSON");
-            guard(&job, &report_path)?;
-            write_atomic(&report_path, text.as_bytes()).map_err(io_err(&report_path))?;
-            return Ok(summary);
-        }
-        let tail = report::Tail {
-            range: (*range.start(), *range.end()),
-            full,
-            refused: &summary.refused,
-            flagged: &summary.flagged,
-            sequence_files: &summary.sequence_files,
-            frames: serde_json::to_value(&summary.records).expect("plain JSON"),
-            timings: self.timings_json(&summary),
-            contact_sheet: sheet_layout,
-        };
-        let mut report = report::assemble(head, tail);
-        // The shape-space panel: every frame's target centerline and the
-        // distances between them (full renders).
-        let curves =
-            if full && scene.wants_shape_space() && n <= crate::limits::MAX_SHAPE_SPACE_FRAMES {
-                Some(self.target_centerlines()?)
-            } else {
-                None
-            };
-        report::write(
-            &job,
-            &mut report,
-            &report::Finish {
-                scene,
-                full,
-                curves,
-                report_path: &report_path,
-                pages: &pages,
-                page_pngs: images && o.png,
-            },
-        )?;
-        Ok(summary)
-    }
 }
 
 /// Refuse to replace or remove one of the render's inputs.
@@ -914,63 +606,5 @@ pub fn index_map_json(slit: &Slit) -> Value {
         "duplicated_vertices": slit.duplicated_vertices(),
         "index_map": slit.index_map(),
         "duplicates": duplicates,
-    })
-}
-
-/// The next result from the workers. On a rayon worker thread (a render
-/// run inside a pool) this thread runs queued work while it waits, so a
-/// one-thread pool cannot wait on itself.
-fn next_result<T>(results: &std::sync::mpsc::Receiver<T>) -> Option<T> {
-    if rayon::current_thread_index().is_none() {
-        return results.recv().ok();
-    }
-    loop {
-        match results.try_recv() {
-            Ok(r) => return Some(r),
-            Err(std::sync::mpsc::TryRecvError::Disconnected) => return None,
-            Err(std::sync::mpsc::TryRecvError::Empty) => {
-                if !matches!(rayon::yield_now(), Some(rayon::Yield::Executed)) {
-                    std::thread::yield_now();
-                }
-            }
-        }
-    }
-}
-
-/// `work(k)` for every `k` of `frames` on rayon's workers, at most `window`
-/// ahead of the next one in order, each result handed to `take` in the
-/// order of `frames` on the calling thread. The first error (from `work`
-/// in order, or from `take`) stops it: no further frame is started, the
-/// ones under way finish, and the error is returned.
-fn in_order_on_workers<T: Send>(
-    frames: &[usize],
-    window: usize,
-    work: impl Fn(usize) -> Result<T, SequenceError> + Sync,
-    take: &mut dyn FnMut(T) -> Result<(), SequenceError>,
-) -> Result<(), SequenceError> {
-    let (sender, results) = std::sync::mpsc::channel();
-    rayon::in_place_scope(|scope| {
-        let work = &work;
-        let mut pending = std::collections::BTreeMap::new();
-        let (mut started, mut next) = (0, 0);
-        while next < frames.len() {
-            while started < frames.len() && started < next + window.max(1) {
-                let (i, k, sender) = (started, frames[started], sender.clone());
-                scope.spawn(move |_| {
-                    // The receiver outlives the scope; a send fails only if it stopped early.
-                    let _ = sender.send((i, work(k)));
-                });
-                started += 1;
-            }
-            let Some((i, r)) = next_result(&results) else {
-                break;
-            };
-            pending.insert(i, r);
-            while let Some(r) = pending.remove(&next) {
-                next += 1;
-                take(r?)?;
-            }
-        }
-        Ok(())
     })
 }
