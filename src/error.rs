@@ -29,7 +29,7 @@
 
 pub use crate::curve::target::{CurveError, TargetError};
 pub use crate::deform::cache::CacheError;
-pub use crate::deform::unfold::UnfoldError;
+pub use crate::unfold::UnfoldError;
 pub use crate::deform::DeformError;
 pub use crate::mesh::MeshError;
 pub use crate::output::pc2::Pc2ReadError;

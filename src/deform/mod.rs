@@ -19,8 +19,8 @@ pub mod bilaplacian;
 pub mod cache;
 pub mod fixed;
 pub mod safety;
+mod slerp;
 pub mod sweep;
-pub mod unfold;
 
 use crate::curve::frames::{rotation_minimizing_frames, Frame};
 use crate::curve::kabsch::{fit_rigid, Rigid};
@@ -521,7 +521,7 @@ impl Rig {
             .weld
             .expand_owned(self.map_with_motions(&centerline, &motions));
         safety.non_finite_vertices = positions
-            .iter()
+            .par_iter()
             .filter(|p| !p.coords.iter().all(|c| c.is_finite()))
             .count();
         Deformed {
@@ -592,27 +592,39 @@ impl Rig {
     fn map_with_motions(&self, centerline: &[Point3<f64>], motions: &[Motion]) -> Vec<Point3<f64>> {
         let mut out = self.rest.clone();
         let n = centerline.len();
-        let fixed_new: Vec<Point3<f64>> = self
-            .fixed
-            .par_iter()
-            .map(|f| {
-                let i = f.segment as usize;
-                let j = (i + 1).min(n - 1);
-                let c = centerline[i] + (centerline[j] - centerline[i]) * f.weight;
-                let q = if f.weight == 0.0 || i == j {
-                    motions[i].rotation
-                } else {
-                    motions[i]
-                        .rotation
-                        .try_slerp(&motions[j].rotation, f.weight, 1e-12)
-                        .unwrap_or(motions[i].rotation)
-                };
-                c + q * f.offset
+        let turns: Vec<slerp::SegmentSlerp> = (0..n)
+            .map(|i| {
+                slerp::SegmentSlerp::new(
+                    &motions[i].rotation,
+                    &motions[(i + 1).min(n - 1)].rotation,
+                )
             })
             .collect();
-        for (f, p) in self.fixed.iter().zip(fixed_new) {
-            out[f.vertex as usize] = p;
-        }
+        let sweep = |f: &FixedVertex| -> Point3<f64> {
+            let i = f.segment as usize;
+            let j = (i + 1).min(n - 1);
+            let c = centerline[i] + (centerline[j] - centerline[i]) * f.weight;
+            let q = if f.weight == 0.0 || i == j {
+                motions[i].rotation
+            } else {
+                turns[i].at(f.weight).unwrap_or(motions[i].rotation)
+            };
+            c + q * f.offset
+        };
+        // Written in place, block by block: the fixed vertices are in
+        // increasing vertex order, so each block's are one run of them.
+        const BLOCK: usize = 8192;
+        let fixed = &self.fixed[..];
+        out.par_chunks_mut(BLOCK)
+            .enumerate()
+            .for_each(|(b, block)| {
+                let lo = b * BLOCK;
+                let start = fixed.partition_point(|f| (f.vertex as usize) < lo);
+                let end = fixed.partition_point(|f| (f.vertex as usize) < lo + block.len());
+                for f in &fixed[start..end] {
+                    block[f.vertex as usize - lo] = sweep(f);
+                }
+            });
         let rigid_motions: Vec<Rigid> = motions.iter().map(Motion::rigid).collect();
         for g in &self.rigid {
             let m = &rigid_motions[g.section];

@@ -59,7 +59,7 @@ pub struct RawScene {
 }
 
 /// `unfold: (opening: T, slit: LeastCurvature | Degrees(a))`: colon
-/// unfolding (see [`crate::deform::unfold`]). `opening` 0 is the tube as the
+/// unfolding (see [`crate::unfold`]). `opening` 0 is the tube as the
 /// frame deforms it, 1 the half-cylinder.
 #[derive(Clone, Debug, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -70,7 +70,7 @@ pub struct RawUnfold {
     pub slit: RawSlit,
 }
 
-/// Where the tube is slit (see [`crate::deform::unfold::SlitChoice`]).
+/// Where the tube is slit (see [`crate::unfold::SlitChoice`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 pub enum RawSlit {
@@ -559,6 +559,10 @@ pub struct RawOutputs {
     pub images: bool,
     pub exr: bool,
     pub png: bool,
+    /// How the EXR frames are compressed (lossless): `None`, `Rle`, `Zips`, `Zip`, `Piz` (default).
+    pub exr_compression: crate::output::image::ExrCompression,
+    /// How the PNG previews are deflated: `Fast` (default), `Balanced`, `Best`.
+    pub png_compression: crate::output::image::PngCompression,
     /// `<scene>_contact.png`.
     pub contact_sheet: bool,
     /// Audit every frame for faces that cross in it but not at rest; a frame
@@ -583,6 +587,8 @@ impl Default for RawOutputs {
             images: true,
             exr: true,
             png: true,
+            exr_compression: Default::default(),
+            png_compression: Default::default(),
             contact_sheet: true,
             self_intersections: true,
             shape_space: false,
