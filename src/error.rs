@@ -29,7 +29,6 @@
 
 pub use crate::curve::target::{CurveError, TargetError};
 pub use crate::deform::cache::CacheError;
-pub use crate::unfold::UnfoldError;
 pub use crate::deform::DeformError;
 pub use crate::mesh::MeshError;
 pub use crate::output::pc2::Pc2ReadError;
@@ -40,6 +39,7 @@ pub use crate::scene::track::TrackError;
 pub use crate::scene::SceneError;
 pub use crate::sequence::{SequenceError, ShardError};
 pub use crate::skeleton::SkeletonError;
+pub use crate::unfold::UnfoldError;
 
 /// Any error tubemorph reports. Each stage has its own enum.
 #[derive(Debug, thiserror::Error)]

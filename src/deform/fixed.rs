@@ -81,9 +81,10 @@ pub fn select_fixed(
     }
     // The loop points in space: every vertex's nearest loop for `Band`; for
     // `Sweep` only the rare vertex no loop reaches along the surface needs
-    // it, so it is built on first use.
-    let index = std::sync::OnceLock::new();
-    let index = || index.get_or_init(|| PointIndex::new(&loop_points));
+    // it. It is built before the parallel pass that uses it, or between two
+    // passes when the first finds such a vertex — never lazily inside the
+    // pass (the tree's construction runs on rayon too, and a worker waiting
+    // on its own lazy initialization would deadlock).
     let locator = SweepLocator::new(skeleton);
     let usable: Vec<bool> = skeleton
         .sections
@@ -101,46 +102,72 @@ pub fn select_fixed(
                 &skeleton.normals[sec],
             )
     };
-    // (distance to the nearest loop of a section near the hint, that section, located interval).
-    let located: Vec<Option<(f64, usize, usize, f64)>> = candidates
-        .par_iter()
-        .map(|&v| {
-            let x = positions[v];
-            // The section along the surface; failing that (a surface that no
-            // loop crosses, such as an inner wall), the nearest loop in space.
-            let spatial = || index().nearest(&x).map(|(q, _)| owner[q].0 as usize);
-            let hint = match hints[v] {
-                NO_SECTION => spatial()?,
-                h => h as usize,
-            };
-            let mut best: Option<(f64, usize)> = None;
-            // The distance to the nearest loop decides only `Band`.
-            let near = match fixing {
-                Fixing::Band => index().nearest_n(&x, 8),
-                Fixing::Sweep => Vec::new(),
-            };
-            for (q, _) in near {
-                let (sec, k) = owner[q];
-                if (sec as usize).abs_diff(hint) > 3 {
-                    continue;
-                }
-                let pts = &skeleton.sections[sec as usize].loop_points;
-                let m = pts.len();
-                let k = k as usize;
-                for (a, b) in [(pts[(k + m - 1) % m], pts[k]), (pts[k], pts[(k + 1) % m])] {
-                    let d = crate::curve::polyline::point_segment_distance(&x, &a, &b);
-                    if best.is_none_or(|(bd, _)| d < bd) {
-                        best = Some((d, sec as usize));
-                    }
+    let needs_index = matches!(fixing, Fixing::Band) || hints.iter().any(|&h| h == NO_SECTION);
+    let mut index = needs_index.then(|| PointIndex::new(&loop_points));
+    // (distance to the nearest loop of a section near the hint, that section,
+    // located interval), or `NeedsIndex` where the pass needs the loop points in space.
+    struct NeedsIndex;
+    type Located = Option<(f64, usize, usize, f64)>;
+    let locate = |v: usize, index: Option<&PointIndex>| -> Result<Located, NeedsIndex> {
+        let x = positions[v];
+        // The section along the surface; failing that (a surface that no
+        // loop crosses, such as an inner wall), the nearest loop in space.
+        let spatial = || -> Result<Option<usize>, NeedsIndex> {
+            let index = index.ok_or(NeedsIndex)?;
+            Ok(index.nearest(&x).map(|(q, _)| owner[q].0 as usize))
+        };
+        let hint = match hints[v] {
+            NO_SECTION => match spatial()? {
+                Some(h) => h,
+                None => return Ok(None),
+            },
+            h => h as usize,
+        };
+        let mut best: Option<(f64, usize)> = None;
+        // The distance to the nearest loop decides only `Band`.
+        let near = match fixing {
+            Fixing::Band => index.ok_or(NeedsIndex)?.nearest_n(&x, 8),
+            Fixing::Sweep => Vec::new(),
+        };
+        for (q, _) in near {
+            let (sec, k) = owner[q];
+            if (sec as usize).abs_diff(hint) > 3 {
+                continue;
+            }
+            let pts = &skeleton.sections[sec as usize].loop_points;
+            let m = pts.len();
+            let k = k as usize;
+            for (a, b) in [(pts[(k + m - 1) % m], pts[k]), (pts[k], pts[(k + 1) % m])] {
+                let d = crate::curve::polyline::point_segment_distance(&x, &a, &b);
+                if best.is_none_or(|(bd, _)| d < bd) {
+                    best = Some((d, sec as usize));
                 }
             }
-            let (d, sec) = best.unwrap_or((f64::INFINITY, hint));
-            let (segment, weight) = locator
-                .locate(&x, hint)
-                .or_else(|| spatial().and_then(|h| locator.locate(&x, h)))?;
-            Some((d, sec, segment, weight))
-        })
+        }
+        let (d, sec) = best.unwrap_or((f64::INFINITY, hint));
+        let (segment, weight) = match locator.locate(&x, hint) {
+            Some(found) => found,
+            None => match spatial()?.and_then(|h| locator.locate(&x, h)) {
+                Some(found) => found,
+                None => return Ok(None),
+            },
+        };
+        Ok(Some((d, sec, segment, weight)))
+    };
+    let mut first: Vec<Result<Located, NeedsIndex>> = candidates
+        .par_iter()
+        .map(|&v| locate(v, index.as_ref()))
         .collect();
+    if first.iter().any(|l| l.is_err()) {
+        let built = index.insert(PointIndex::new(&loop_points));
+        let built = &*built;
+        first = first
+            .into_par_iter()
+            .zip(candidates.par_iter())
+            .map(|(l, &v)| l.or_else(|_| locate(v, Some(built))))
+            .collect();
+    }
+    let located: Vec<Located> = first.into_iter().map(|l| l.unwrap_or(None)).collect();
     let not_located = located.iter().filter(|l| l.is_none()).count();
     let (rejected_rcc, rejected_neighbours) = (AtomicUsize::new(0), AtomicUsize::new(0));
     let mut where_of = vec![u32::MAX; positions.len()];

@@ -349,9 +349,7 @@ impl Rig {
     /// crossings are found once and kept) and where they lie along the target,
     /// into `frame.safety` (whose [`Safety::refused`] then accounts for them).
     pub fn audit(&self, frame: &mut Deformed) {
-        let rest = self.rest_crossings.get_or_init(|| {
-            intersect::self_intersecting_faces(&self.weld.mesh.positions, &self.weld.mesh.triangles)
-        });
+        let rest = self.rest_crossings();
         // On the welded surface: seam copies are one vertex there.
         let welded = self.weld.compress(&frame.positions);
         let now = intersect::self_intersecting_faces(&welded, &self.weld.mesh.triangles);
@@ -369,6 +367,24 @@ impl Rig {
             .collect();
         frame.safety.new_crossing_faces = Some(new.len());
         frame.safety.crossing_ranges = crate::skeleton::section_ranges(spans, h, n);
+    }
+
+    /// The rest mesh's crossing faces, found on first use and kept.
+    fn rest_crossings(&self) -> &[bool] {
+        self.rest_crossings.get_or_init(|| {
+            intersect::self_intersecting_faces(&self.weld.mesh.positions, &self.weld.mesh.triangles)
+        })
+    }
+
+    /// What [`Rig::audit`] finds once and keeps (the rest mesh's crossings,
+    /// the centerline's index), found now. Call it before auditing frames on
+    /// rayon's workers: both run on rayon themselves, and a worker that
+    /// waited on a lazy initialization it had started further up its own
+    /// stack would wait for ever.
+    pub fn prepare_audit(&self) {
+        self.rest_crossings();
+        self.centre_index
+            .get_or_init(|| PointIndex::new(&self.skeleton.centerline));
     }
 
     /// The section nearest to a face's rest centroid (through its vertices' sweep parameters where fixed).

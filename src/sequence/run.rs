@@ -373,6 +373,10 @@ impl Prepared {
             records.push(f.record);
             Ok(())
         };
+        if self.rest_intersections.is_some() && self.slit.is_none() {
+            // Before the frames run on the workers (see `Rig::prepare_audit`).
+            self.rig.prepare_audit();
+        }
         let window = (2 * rayon::current_num_threads()).max(2);
         in_order_on_workers(&frames, window, |k| self.frame(k, job), &mut take)?;
         Ok(FramesDone {
