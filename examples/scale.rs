@@ -1,6 +1,7 @@
 //! Skeleton and rig stage timings of a bumpy S-bend tube at a given size:
 //! `cargo run --release --example scale -- AROUND RINGS [SECTIONS]`
-//! (200 500 ≈ 100k vertices; 1000 1000 ≈ 1M).
+//! (200 500 ≈ 100k vertices; 1000 1000 ≈ 1M). `SCALE_FRAMES=N` times N
+//! frames onto a helix (default 5); `SCALE_OBJ=tube.obj` also writes the tube.
 use std::time::Instant;
 use tubemorph::deform::{Rig, RigSettings};
 use tubemorph::mesh::procedural;
@@ -28,6 +29,15 @@ fn main() {
     let (around, rings) = (a[0], a[1]);
     let tube = procedural::s_bend_bumpy(1.0, 12.0, around, rings, true);
     let n = tube.mesh.positions.len();
+    // SCALE_OBJ=path: also write the tube (for `tubemorph deform --report` on it).
+    if let Some(path) = std::env::var_os("SCALE_OBJ") {
+        tubemorph::output::mesh_files::write_mesh(
+            std::path::Path::new(&path),
+            &tube.mesh,
+            &tube.mesh.positions,
+        )
+        .unwrap();
+    }
     let mut settings = RigSettings::default();
     settings.skeleton.sections = a.get(2).copied();
     let t = Instant::now();
