@@ -1362,3 +1362,71 @@ fn issue_6_geodesic_path_targets_in_scenes() {
         assert!(e.starts_with("bad.ron:1:") && e.contains(needle), "{e}");
     }
 }
+
+/// Every EXR compression holds the same pixels (lossless), the scene names
+/// it in `outputs`, and a misspelt one is an error at its place.
+#[test]
+fn exr_compression_is_a_lossless_scene_setting() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = |compression: &str| {
+        format!(
+            "Scene(name: \"c\", mesh: Snake(length: 8.0, radius: 0.5, around: 12, rings: 60, seed: 1), \
+             frames: 1, target: Arc(radius: 6.0), image: (width: 96, height: 54, samples: 1), \
+             outputs: (exr_compression: {compression}, png_compression: Best, frame_meshes: false, \
+             morph: false, pc2: false, contact_sheet: false))"
+        )
+    };
+    let mut pixels = Vec::new();
+    let mut sizes = Vec::new();
+    for c in ["None", "Rle", "Zips", "Zip", "Piz"] {
+        let file = dir.path().join(format!("{c}.ron"));
+        std::fs::write(&file, scene(c)).unwrap();
+        let out = dir.path().join(c);
+        let o = tubemorph(
+            &[
+                "render",
+                file.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+                "--quiet",
+            ],
+            dir.path(),
+            &[],
+        );
+        assert!(o.status.success(), "{c}: {}", stderr(&o));
+        let exr = out.join("frames").join("c.0001.exr");
+        sizes.push(std::fs::metadata(&exr).unwrap().len());
+        let image = exr::prelude::read_all_flat_layers_from_file(&exr).unwrap();
+        let channels: Vec<(String, Vec<f32>)> = image.layer_data[0]
+            .channel_data
+            .list
+            .iter()
+            .map(|ch| {
+                (
+                    ch.name.to_string(),
+                    ch.sample_data.values_as_f32().collect(),
+                )
+            })
+            .collect();
+        pixels.push(channels);
+    }
+    assert!(
+        pixels.windows(2).all(|w| w[0] == w[1]),
+        "the codecs decode alike"
+    );
+    assert!(sizes[1] < sizes[0] && sizes[3] < sizes[1], "{sizes:?}");
+    let file = dir.path().join("typo.ron");
+    std::fs::write(&file, scene("Zipp")).unwrap();
+    let o = tubemorph(
+        &[
+            "render",
+            file.to_str().unwrap(),
+            "--out",
+            dir.path().join("t").to_str().unwrap(),
+        ],
+        dir.path(),
+        &[],
+    );
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("typo.ron:1:"), "{}", stderr(&o));
+}

@@ -102,7 +102,7 @@ pub fn select_fixed(
                 &skeleton.normals[sec],
             )
     };
-    let needs_index = matches!(fixing, Fixing::Band) || hints.iter().any(|&h| h == NO_SECTION);
+    let needs_index = matches!(fixing, Fixing::Band) || hints.contains(&NO_SECTION);
     let mut index = needs_index.then(|| PointIndex::new(&loop_points));
     // (distance to the nearest loop of a section near the hint, that section,
     // located interval), or `NeedsIndex` where the pass needs the loop points in space.

@@ -268,7 +268,7 @@ fn preview_buckets() -> &'static [u8] {
 /// [`preview_code`] by [`preview_thresholds`] and [`preview_buckets`]
 /// (NaN and values ≤ 0 give 0, values ≥ 2 give 255, as computed).
 fn preview_code_fast(table: &[f32; 255], buckets: &[u8], x: f32) -> u8 {
-    if !(x > 0.0) {
+    if x.is_nan() || x <= 0.0 {
         return 0;
     }
     if x >= 2.0 {

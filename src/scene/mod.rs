@@ -30,7 +30,7 @@
 //! | `material` | `(roughness: 0.45, specular: 0.04, back_face: 0.7)` |
 //! | `image` | `(width: 640, height: 360, samples: 4, filter: Box \| Tent, background: (r,g,b,a), two_sided: true)` |
 //! | `overlay` | `(centerline: false, sections: 0, width: 1.5)`: draw the deformed centerline / every n-th section loop |
-//! | `outputs` | `(frame_meshes, morph, morph_normals, pc2, skeleton, images, exr, png, contact_sheet, self_intersections: true, usd: false, shape_space: false)` (the audit refuses a frame whose faces newly cross, unless `allow_folding: true`; `shape_space` adds the shape-space panel to `report.html` for any target, always there for `Geodesic`, `Path` and `Morph`) |
+//! | `outputs` | `(frame_meshes, morph, morph_normals, pc2, skeleton, images, exr, png, contact_sheet, self_intersections: true, usd: false, shape_space: false)`, `exr_compression: Rle` (`None`, `Rle`, `Zips`, `Zip`, `Piz`, all lossless), `png_compression: Fast` (`Fast`, `Balanced`, `Best`) (the audit refuses a frame whose faces newly cross, unless `allow_folding: true`; `shape_space` adds the shape-space panel to `report.html` for any target, always there for `Geodesic`, `Path` and `Morph`) |
 //! | `unfold` | `(opening: T, slit: LeastCurvature \| Degrees(a))`: slit the straightened tube open and unroll it (below; off) |
 //!
 //! A track is a number or `Keys([(frame, value), …], Step | Linear | Smooth | EaseInOut)`
