@@ -407,7 +407,7 @@ pub fn extract_skeleton_of_welded(
         in_tube,
         stats,
     };
-    verdict::check(mesh, &mut skeleton)?;
+    verdict::check(mesh, &mut skeleton, &adjacency)?;
     Ok(skeleton)
 }
 

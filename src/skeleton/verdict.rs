@@ -46,7 +46,8 @@
 
 use super::sections::SectionCutter;
 use super::{rcc, Skeleton, SkeletonError};
-use crate::mesh::{topology, TriMesh};
+use crate::mesh::topology::Adjacency;
+use crate::mesh::TriMesh;
 use nalgebra::Point3;
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
@@ -88,8 +89,9 @@ pub struct Assessment {
     pub short_cut: bool,
 }
 
-/// Measure `skeleton` against `mesh`, the mesh it was extracted from.
-pub fn assess(mesh: &TriMesh, skeleton: &Skeleton) -> Assessment {
+/// Measure `skeleton` against `mesh`, the mesh it was extracted from
+/// (`adjacency`: its tube's vertex adjacency, as the extraction built it).
+pub fn assess(mesh: &TriMesh, skeleton: &Skeleton, adjacency: &Adjacency) -> Assessment {
     let mut a = Assessment {
         length: skeleton.length(),
         ..Default::default()
@@ -103,7 +105,7 @@ pub fn assess(mesh: &TriMesh, skeleton: &Skeleton) -> Assessment {
     }
     let ends = [skeleton.centerline.first(), skeleton.centerline.last()];
     if let [Some(start), Some(end)] = ends {
-        a.surface_path = surface_path(mesh, &skeleton.in_tube, start, end);
+        a.surface_path = surface_path(mesh, &skeleton.in_tube, adjacency, start, end);
         let r = skeleton.stats.typical_radius;
         if let Some(g) = a.surface_path {
             a.short_cut = a.length < SHORT_CUT * (g - std::f64::consts::PI * r);
@@ -223,10 +225,14 @@ pub fn recover(mesh: &TriMesh, skeleton: &mut Skeleton) -> usize {
 ///
 /// # Errors
 /// [`SkeletonError::NotATube`], one line.
-pub fn check(mesh: &TriMesh, skeleton: &mut Skeleton) -> Result<(), SkeletonError> {
+pub fn check(
+    mesh: &TriMesh,
+    skeleton: &mut Skeleton,
+    adjacency: &Adjacency,
+) -> Result<(), SkeletonError> {
     let t = std::time::Instant::now();
     skeleton.stats.recovered_sections = recover(mesh, skeleton);
-    let mut a = assess(mesh, skeleton);
+    let mut a = assess(mesh, skeleton, adjacency);
     let ms = crate::util::timing::ms(t);
     let timings = &mut skeleton.stats.timings_ms;
     if let Some(total) = timings.iter_mut().find(|(k, _)| k == "total") {
@@ -313,8 +319,16 @@ fn winds_around(
     crossings % 2 == 1
 }
 
-/// Shortest edge path over the tube's vertices between the vertices nearest `a` and `b`.
-fn surface_path(mesh: &TriMesh, in_tube: &[bool], a: &Point3<f64>, b: &Point3<f64>) -> Option<f64> {
+/// Shortest edge path over the tube's vertices between the vertices nearest
+/// `a` and `b` (`adjacency`: the tube's; from a tube vertex it reaches what
+/// the whole mesh's would, in the same order).
+fn surface_path(
+    mesh: &TriMesh,
+    in_tube: &[bool],
+    adjacency: &Adjacency,
+    a: &Point3<f64>,
+    b: &Point3<f64>,
+) -> Option<f64> {
     let nearest = |p: &Point3<f64>| {
         (0..mesh.positions.len())
             .filter(|&v| in_tube.get(v).copied().unwrap_or(false))
@@ -325,7 +339,6 @@ fn surface_path(mesh: &TriMesh, in_tube: &[bool], a: &Point3<f64>, b: &Point3<f6
             })
     };
     let (from, to) = (nearest(a)?, nearest(b)?);
-    let adjacency = topology::vertex_adjacency(mesh);
     let mut dist = vec![f64::INFINITY; mesh.positions.len()];
     let mut heap = BinaryHeap::new();
     dist[from] = 0.0;
