@@ -237,6 +237,7 @@ pub fn load_bytes(bytes: &[u8], mesh: &TriMesh, settings: &RigSettings) -> Resul
         .map(RegionSystem::factorize)
         .collect::<Result<Vec<_>, _>>()
         .map_err(|e| corrupt(&e.to_string()))?;
+    let centre_index = crate::mesh::spatial::PointIndex::new(&data.skeleton.centerline);
     Ok(Rig {
         skeleton: data.skeleton,
         rest: mesh.positions.clone(),
@@ -248,7 +249,7 @@ pub fn load_bytes(bytes: &[u8], mesh: &TriMesh, settings: &RigSettings) -> Resul
         reference_normal: data.reference_normal,
         stats: data.stats,
         rest_crossings: Default::default(),
-        centre_index: Default::default(),
+        centre_index,
     })
 }
 

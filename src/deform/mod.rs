@@ -129,8 +129,9 @@ pub struct Rig {
     pub stats: RigStats,
     /// Faces that cross in the rest mesh (found at the first audit).
     rest_crossings: std::sync::OnceLock<Vec<bool>>,
-    /// A k-d tree of the centerline points (built at the first audit).
-    centre_index: std::sync::OnceLock<PointIndex>,
+    /// A k-d tree of the rest centerline points: the regions' sections at
+    /// build, the audit's sections of crossing faces.
+    centre_index: PointIndex,
 }
 
 /// One deformed frame.
@@ -340,7 +341,7 @@ impl Rig {
             reference_normal,
             stats,
             rest_crossings: Default::default(),
-            centre_index: Default::default(),
+            centre_index,
         })
     }
 
@@ -376,22 +377,18 @@ impl Rig {
         })
     }
 
-    /// What [`Rig::audit`] finds once and keeps (the rest mesh's crossings,
-    /// the centerline's index), found now. Call it before auditing frames on
-    /// rayon's workers: both run on rayon themselves, and a worker that
-    /// waited on a lazy initialization it had started further up its own
-    /// stack would wait for ever.
+    /// What [`Rig::audit`] finds once and keeps (the rest mesh's
+    /// crossings), found now. Call it before auditing frames on rayon's
+    /// workers: the audit runs on rayon itself, and a worker that waited on
+    /// a lazy initialization it had started further up its own stack would
+    /// wait for ever.
     pub fn prepare_audit(&self) {
         self.rest_crossings();
-        self.centre_index
-            .get_or_init(|| PointIndex::new(&self.skeleton.centerline));
     }
 
     /// The section nearest to a face's rest centroid (through its vertices' sweep parameters where fixed).
     fn section_of_face(&self, f: usize) -> usize {
-        let index = self
-            .centre_index
-            .get_or_init(|| PointIndex::new(&self.skeleton.centerline));
+        let index = &self.centre_index;
         let c = self.weld.mesh.triangles[f]
             .iter()
             .fold(Vector3::zeros(), |a, &v| {
