@@ -1,7 +1,8 @@
 //! Skeleton and rig stage timings of a bumpy S-bend tube at a given size:
 //! `cargo run --release --example scale -- AROUND RINGS [SECTIONS]`
 //! (200 500 ≈ 100k vertices; 1000 1000 ≈ 1M). `SCALE_FRAMES=N` times N
-//! frames onto a helix (default 5); `SCALE_OBJ=tube.obj` also writes the tube.
+//! frames onto a helix and N audits of the last (default 5); `SCALE_OBJ=tube.obj`
+//! also writes the tube.
 use std::time::Instant;
 use tubemorph::deform::{Rig, RigSettings};
 use tubemorph::mesh::procedural;
@@ -85,14 +86,24 @@ fn main() {
     let cpu_ms = (cpu_seconds() - cpu) * 1e3 / reps as f64;
     times.sort_by(f64::total_cmp);
     let mut frame = frame.unwrap();
+    // The audit: the rest mesh's part once, then the frame's (median of the same count).
     let t = Instant::now();
-    rig.audit(&mut frame);
+    rig.prepare_audit();
+    let prepare_ms = t.elapsed().as_secs_f64() * 1e3;
+    let mut audits = Vec::new();
+    for _ in 0..reps {
+        let t = Instant::now();
+        rig.audit(&mut frame);
+        audits.push(t.elapsed().as_secs_f64() * 1e3);
+    }
+    audits.sort_by(f64::total_cmp);
     println!(
-        "  frame (helix) {:.1} ms median of {reps} ({:.1}..{:.1}; {cpu_ms:.1} ms CPU each); audit {:.0} ms, {} new crossing faces",
+        "  frame (helix) {:.1} ms median of {reps} ({:.1}..{:.1}; {cpu_ms:.1} ms CPU each); audit {:.1} ms median ({:.0} ms once for the rest mesh), {} new crossing faces",
         times[reps / 2],
         times[0],
         times[reps - 1],
-        t.elapsed().as_secs_f64() * 1e3,
+        audits[reps / 2],
+        prepare_ms,
         frame.safety.new_crossing_faces.unwrap_or(0)
     );
 }

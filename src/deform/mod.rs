@@ -127,8 +127,8 @@ pub struct Rig {
     /// Direction the source first bends toward (its Frenet normal near the start, or the RMF normal).
     reference_normal: Vector3<f64>,
     pub stats: RigStats,
-    /// Faces that cross in the rest mesh (found at the first audit).
-    rest_crossings: std::sync::OnceLock<Vec<bool>>,
+    /// The welded surface's audit and the faces that cross in the rest mesh (found at the first audit).
+    rest_crossings: std::sync::OnceLock<(intersect::Audit, Vec<bool>)>,
     /// A k-d tree of the rest centerline points: the regions' sections at
     /// build, the audit's sections of crossing faces.
     centre_index: PointIndex,
@@ -350,10 +350,10 @@ impl Rig {
     /// crossings are found once and kept) and where they lie along the target,
     /// into `frame.safety` (whose [`Safety::refused`] then accounts for them).
     pub fn audit(&self, frame: &mut Deformed) {
-        let rest = self.rest_crossings();
+        let (audit, rest) = self.rest_crossings();
         // On the welded surface: seam copies are one vertex there.
         let welded = self.weld.compress(&frame.positions);
-        let now = intersect::self_intersecting_faces(&welded, &self.weld.mesh.triangles);
+        let now = audit.faces(&welded);
         let new: Vec<usize> = (0..self.weld.mesh.triangles.len())
             .filter(|&f| now[f] && !rest[f])
             .collect();
@@ -370,11 +370,15 @@ impl Rig {
         frame.safety.crossing_ranges = crate::skeleton::section_ranges(spans, h, n);
     }
 
-    /// The rest mesh's crossing faces, found on first use and kept.
-    fn rest_crossings(&self) -> &[bool] {
-        self.rest_crossings.get_or_init(|| {
-            intersect::self_intersecting_faces(&self.weld.mesh.positions, &self.weld.mesh.triangles)
-        })
+    /// The welded surface's audit (shaped by the rest mesh) and the rest
+    /// mesh's crossing faces, found on first use and kept.
+    fn rest_crossings(&self) -> (&intersect::Audit, &[bool]) {
+        let (audit, rest) = self.rest_crossings.get_or_init(|| {
+            let audit = intersect::Audit::new(&self.weld.mesh.positions, &self.weld.mesh.triangles);
+            let rest = audit.faces(&self.weld.mesh.positions);
+            (audit, rest)
+        });
+        (audit, rest)
     }
 
     /// What [`Rig::audit`] finds once and keeps (the rest mesh's

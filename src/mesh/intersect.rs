@@ -7,12 +7,10 @@
 //! condition adds no self-intersection, and
 //! [`new_self_intersecting_faces`] counts what a frame added.
 //!
-//! Broad phase: a uniform grid over the face bounding boxes (cells about
-//! the size of a typical face; every face listed in each cell its box
-//! overlaps, the lists sorted by cell, pairs of a cell tested once, in the
-//! cell holding the lower corner of their boxes' overlap), cells in parallel
-//! (rayon). It costs a sort of the faces, about linear in their number.
-//! Narrow phase, with margins so
+//! Broad phase: a hierarchy of face boxes ([`super::face_bvh`]) shaped once
+//! from the rest positions and refitted for each frame ([`Audit`] keeps it,
+//! with the faces around each vertex, for a sequence's frames), walked
+//! against itself in parallel (rayon). Narrow phase, with margins so
 //! that touching, rounding and rigid motions never count:
 //! - faces that share an edge intersect only when folded back onto each
 //!   other (unit normals' dot below −0.99);
@@ -34,6 +32,8 @@
 
 use nalgebra::{Point3, Vector3};
 use rayon::prelude::*;
+
+use super::face_bvh::{Aabb, FaceBvh};
 
 /// For each face, whether it crosses another face of the mesh (`#F` flags,
 /// in face order; the rule is in the module doc).
@@ -125,202 +125,223 @@ struct Face {
     n: Vector3<f64>,
 }
 
-/// Every intersecting pair of faces, `(f, g)` with `f < g`, sorted (see the module doc for the rule).
-#[track_caller]
-pub fn intersecting_pairs(positions: &[Point3<f64>], triangles: &[[u32; 3]]) -> Vec<(u32, u32)> {
-    if let Some((f, t)) = triangles
-        .iter()
-        .enumerate()
-        .find(|(_, t)| t.iter().any(|&i| i as usize >= positions.len()))
-    {
-        panic!(
-            "triangle {f} {t:?} refers to a vertex outside the {} positions",
-            positions.len()
-        );
+impl Face {
+    /// Its corners at `positions`, with the normal of a face whose doubled
+    /// area exceeds `area_floor` (else zero).
+    fn at(t: &[u32; 3], positions: &[Point3<f64>], area_floor: f64) -> Face {
+        let p = t.map(|i| positions[i as usize].coords);
+        let n = (p[1] - p[0]).cross(&(p[2] - p[0]));
+        let len = n.norm();
+        let n = if len > area_floor && len.is_finite() {
+            n / len
+        } else {
+            Vector3::zeros()
+        };
+        Face { p, n }
     }
-    if triangles.len() < 2 {
-        return Vec::new();
-    }
-    let diag = diagonal(positions);
-    if !(diag > 0.0 && diag.is_finite()) {
-        return Vec::new();
-    }
-    // Degenerate if twice the area is below this (relative to the mesh size).
-    let area_floor = 1e-26 * diag * diag;
-    let faces: Vec<Face> = triangles
-        .par_iter()
-        .map(|t| {
-            let p = t.map(|i| positions[i as usize].coords);
-            let n = (p[1] - p[0]).cross(&(p[2] - p[0]));
-            let len = n.norm();
-            let n = if len > area_floor && len.is_finite() {
-                n / len
-            } else {
-                Vector3::zeros()
-            };
-            Face { p, n }
-        })
-        .collect();
-    // Corners at the same position are the same corner (seam copies, the
-    // two lips of a slit): faces meeting there share it.
-    let same = same_position_classes(positions);
-    let welded: Vec<[u32; 3]> = triangles
-        .iter()
-        .map(|t| t.map(|v| same[v as usize]))
-        .collect();
-    let triangles = &welded[..];
-    let flat = flat_stars(positions.len(), triangles, &faces);
-    let boxes: Vec<(Vector3<f64>, Vector3<f64>)> = faces
-        .iter()
-        .map(|f| {
-            (
-                f.p[0].inf(&f.p[1]).inf(&f.p[2]),
-                f.p[0].sup(&f.p[1]).sup(&f.p[2]),
-            )
-        })
-        .collect();
-    // Cells twice the size of a typical face (the median of the boxes' largest side).
-    let mut sizes: Vec<f64> = boxes.iter().map(|(lo, hi)| (hi - lo).max()).collect();
-    let mid = sizes.len() / 2;
-    sizes.select_nth_unstable_by(mid, f64::total_cmp);
-    let cell = (2.0 * sizes[mid]).max(1e-9 * diag);
-    let origin = boxes
-        .iter()
-        .fold(Vector3::repeat(f64::INFINITY), |a, (lo, _)| a.inf(lo));
-    let coord = |x: f64, o: f64| ((x - o) / cell).floor() as i64;
-    let key = |c: [i64; 3]| -> u64 {
-        // 21 bits a coordinate (the grid is clamped to 2²¹ cells a side).
-        let m = (1u64 << 21) - 1;
-        ((c[0] as u64 & m) << 42) | ((c[1] as u64 & m) << 21) | (c[2] as u64 & m)
-    };
-    let cell_range = |(lo, hi): &(Vector3<f64>, Vector3<f64>)| -> ([i64; 3], [i64; 3]) {
-        let a = [0, 1, 2].map(|k| coord(lo[k], origin[k]).clamp(0, (1 << 21) - 1));
-        let b = [0, 1, 2].map(|k| coord(hi[k], origin[k]).clamp(0, (1 << 21) - 1));
-        (a, b)
-    };
-    // Each face's cell range; faces whose box spans more than 4 cells a side
-    // are few (slivers, caps) and are tested on their own below.
-    let ranges: Vec<([i64; 3], [i64; 3])> = boxes.par_iter().map(cell_range).collect();
-    let is_large = |f: usize| (0..3).any(|k| ranges[f].1[k] - ranges[f].0[k] >= 4);
-    let large: Vec<u32> = (0..faces.len())
-        .filter(|&f| faces[f].n != Vector3::zeros() && is_large(f))
-        .map(|f| f as u32)
-        .collect();
-    let mut entries: Vec<(u64, u32)> = (0..faces.len())
-        .into_par_iter()
-        .filter(|&f| faces[f].n != Vector3::zeros() && !is_large(f))
-        .flat_map_iter(|f| {
-            let (a, z) = ranges[f];
-            (a[0]..=z[0]).flat_map(move |x| {
-                (a[1]..=z[1])
-                    .flat_map(move |y| (a[2]..=z[2]).map(move |w| (key([x, y, w]), f as u32)))
-            })
-        })
-        .collect();
-    entries.par_sort_unstable();
-    // Cell groups: start offsets of runs of equal keys.
-    let mut starts: Vec<usize> = Vec::new();
-    for i in 0..entries.len() {
-        if i == 0 || entries[i].0 != entries[i - 1].0 {
-            starts.push(i);
+
+    /// Its box; empty for a degenerate face (which is never marked).
+    fn aabb(&self) -> Aabb {
+        if self.n == Vector3::zeros() {
+            Aabb::EMPTY
+        } else {
+            Aabb::of_triangle(&self.p)
         }
     }
-    starts.push(entries.len());
-    let overlap = |f: usize, g: usize| -> bool {
-        let (a, b) = (&boxes[f], &boxes[g]);
-        (0..3).all(|k| a.0[k] <= b.1[k] && b.0[k] <= a.1[k])
-    };
-    let test = |f: usize, g: usize| -> bool {
-        let (tf, tg) = (triangles[f], triangles[g]);
+}
+
+/// Every intersecting pair of faces, `(f, g)` with `f < g`, sorted (see the module doc for the rule).
+///
+/// # Panics
+/// If a triangle refers to a vertex outside `positions` (a caller bug).
+#[track_caller]
+pub fn intersecting_pairs(positions: &[Point3<f64>], triangles: &[[u32; 3]]) -> Vec<(u32, u32)> {
+    Audit::new(positions, triangles).pairs(positions)
+}
+
+/// The audit of one mesh's faces for many positions of its vertices (the
+/// frames of a sequence): the face hierarchy, the corners that coincide and
+/// the faces around each vertex are found once from the rest positions;
+/// each call then refits the hierarchy to its positions. The result is the
+/// same as [`intersecting_pairs`] on those positions, however far they are
+/// from the rest (a frame whose corners coincide differently is welded
+/// again for that frame).
+///
+/// Faces are kept in the hierarchy's leaf order (neighbours side by side
+/// in memory); pairs come out in face numbers.
+#[derive(Clone, Debug)]
+pub struct Audit {
+    bvh: FaceBvh,
+    /// The triangles in leaf order.
+    triangles: Vec<[u32; 3]>,
+    /// The rest positions' same-position classes (`#V`).
+    classes: Vec<u32>,
+    /// The triangles through those classes, in leaf order (`None`: every class is one vertex).
+    welded: Option<Vec<[u32; 3]>>,
+    /// The faces (leaf places) around each class.
+    stars: Stars,
+}
+
+impl Audit {
+    /// Prepares the audit of `triangles` (indices into positions of
+    /// `rest.len()` vertices), shaped by the `rest` positions.
+    ///
+    /// # Panics
+    /// If a triangle refers to a vertex outside `rest` (a caller bug).
+    #[track_caller]
+    pub fn new(rest: &[Point3<f64>], triangles: &[[u32; 3]]) -> Audit {
+        if let Some((f, t)) = triangles
+            .iter()
+            .enumerate()
+            .find(|(_, t)| t.iter().any(|&i| i as usize >= rest.len()))
+        {
+            panic!(
+                "triangle {f} {t:?} refers to a vertex outside the {} positions",
+                rest.len()
+            );
+        }
+        let centroids: Vec<Vector3<f64>> = triangles
+            .par_iter()
+            .map(|t| {
+                t.iter()
+                    .map(|&v| rest[v as usize].coords)
+                    .sum::<Vector3<f64>>()
+                    / 3.0
+            })
+            .collect();
+        let bvh = FaceBvh::new(&centroids);
+        let triangles: Vec<[u32; 3]> = bvh.order().iter().map(|&f| triangles[f as usize]).collect();
+        let classes = same_position_classes(rest);
+        let singletons = classes.iter().enumerate().all(|(v, &c)| c as usize == v);
+        let welded = (!singletons).then(|| weld_triangles(&triangles, &classes));
+        let stars = Stars::new(rest.len(), welded.as_deref().unwrap_or(&triangles));
+        Audit {
+            bvh,
+            triangles,
+            classes,
+            welded,
+            stars,
+        }
+    }
+
+    /// Every intersecting pair of faces at `positions`, `(f, g)` with
+    /// `f < g`, sorted (the rule is in the module doc).
+    ///
+    /// # Panics
+    /// If `positions` has another length than the rest positions (a caller bug).
+    #[track_caller]
+    pub fn pairs(&self, positions: &[Point3<f64>]) -> Vec<(u32, u32)> {
+        self.with_narrow_phase(positions, |narrow| {
+            self.bvh
+                .overlapping_pairs(|i| narrow.faces[i].aabb(), |i, j| narrow.crosses(i, j))
+        })
+    }
+
+    /// For each face, whether it crosses another at `positions` (`#F` flags, in face order).
+    ///
+    /// # Panics
+    /// If `positions` has another length than the rest positions (a caller bug).
+    #[track_caller]
+    pub fn faces(&self, positions: &[Point3<f64>]) -> Vec<bool> {
+        let mut marked = vec![false; self.triangles.len()];
+        for (f, g) in self.pairs(positions) {
+            marked[f as usize] = true;
+            marked[g as usize] = true;
+        }
+        marked
+    }
+
+    /// Runs `broad` with the narrow phase at `positions` (an empty result
+    /// for fewer than two faces or a mesh without extent).
+    #[track_caller]
+    fn with_narrow_phase(
+        &self,
+        positions: &[Point3<f64>],
+        broad: impl FnOnce(&NarrowPhase) -> Vec<(u32, u32)>,
+    ) -> Vec<(u32, u32)> {
+        assert_eq!(
+            positions.len(),
+            self.classes.len(),
+            "one position per rest vertex"
+        );
+        if self.triangles.len() < 2 {
+            return Vec::new();
+        }
+        let diag = diagonal(positions);
+        if !(diag > 0.0 && diag.is_finite()) {
+            return Vec::new();
+        }
+        // Degenerate if twice the area is below this (relative to the mesh size).
+        let area_floor = 1e-26 * diag * diag;
+        let faces: Vec<Face> = self
+            .triangles
+            .par_iter()
+            .map(|t| Face::at(t, positions, area_floor))
+            .collect();
+        // Corners at the same position are the same corner (seam copies, the
+        // two lips of a slit): faces meeting there share it.
+        let classes = same_position_classes(positions);
+        let rewelded;
+        let (triangles, stars) = if classes == self.classes {
+            (
+                self.welded.as_deref().unwrap_or(&self.triangles),
+                &self.stars,
+            )
+        } else {
+            let welded = weld_triangles(&self.triangles, &classes);
+            let stars = Stars::new(positions.len(), &welded);
+            rewelded = (welded, stars);
+            (&rewelded.0[..], &rewelded.1)
+        };
+        let flat = stars.flat(triangles, &faces);
+        broad(&NarrowPhase {
+            faces: &faces,
+            triangles,
+            flat: &flat,
+        })
+    }
+}
+
+/// One frame's faces, welded triangles and flat stars (all in leaf order):
+/// the test of a pair of faces.
+struct NarrowPhase<'a> {
+    faces: &'a [Face],
+    triangles: &'a [[u32; 3]],
+    /// For each class, whether its star is flat (see [`Stars::flat`]).
+    flat: &'a [bool],
+}
+
+impl NarrowPhase<'_> {
+    /// Whether the faces at leaf places `i` and `j` cross (the rule is in the module doc).
+    fn crosses(&self, i: usize, j: usize) -> bool {
+        let (ti, tj) = (self.triangles[i], self.triangles[j]);
         let mut shared = 0;
         let mut in_flat_star = false;
-        for v in tf {
-            if tg.contains(&v) {
+        for v in ti {
+            if tj.contains(&v) {
                 shared += 1;
-                in_flat_star |= flat[v as usize];
+                in_flat_star |= self.flat[v as usize];
             }
         }
         if in_flat_star {
             // Both faces lie in a flat star: they meet only along their shared corner or edge.
             return false;
         }
+        let (a, b) = (&self.faces[i], &self.faces[j]);
         match shared {
-            0 | 1 => faces_cross(&faces[f], &faces[g]),
-            2 => faces[f].n.dot(&faces[g].n) < FOLDED_BACK,
+            0 | 1 => faces_cross(a, b),
+            2 => a.n.dot(&b.n) < FOLDED_BACK,
             _ => false, // the same three vertices: a duplicated face
         }
-    };
-    let mut pairs: Vec<(u32, u32)> = (0..starts.len() - 1)
-        .into_par_iter()
-        .flat_map_iter(|c| {
-            let group = &entries[starts[c]..starts[c + 1]];
-            let here = group[0].0;
-            let mut hits = Vec::new();
-            for (i, &(_, f)) in group.iter().enumerate() {
-                for &(_, g) in &group[i + 1..] {
-                    let (f, g) = (f.min(g) as usize, f.max(g) as usize);
-                    // Test the pair once: in the cell of its boxes' overlap's lower corner.
-                    let (af, ag) = (ranges[f].0, ranges[g].0);
-                    if key([af[0].max(ag[0]), af[1].max(ag[1]), af[2].max(ag[2])]) != here {
-                        continue;
-                    }
-                    if !overlap(f, g) {
-                        continue;
-                    }
-                    if test(f, g) {
-                        hits.push((f as u32, g as u32));
-                    }
-                }
-            }
-            hits
-        })
-        .collect();
-    // Large faces: against the faces listed in the cells they span (or every
-    // face, if they span too many cells), and against each other.
-    let listed_in = |k: u64| -> &[(u64, u32)] {
-        let lo = entries.partition_point(|e| e.0 < k);
-        let hi = entries.partition_point(|e| e.0 <= k);
-        &entries[lo..hi]
-    };
-    let large_hits: Vec<(u32, u32)> = large
-        .par_iter()
-        .flat_map_iter(|&f| {
-            let f = f as usize;
-            let (a, z) = cell_range(&boxes[f]);
-            let cells: i64 = (0..3).map(|k| z[k] - a[k] + 1).product();
-            let faces = &faces;
-            let hits = |near: &mut dyn Iterator<Item = usize>| -> Vec<(u32, u32)> {
-                near.filter(|&g| g != f && faces[g].n != Vector3::zeros() && overlap(f, g))
-                    .filter(|&g| test(f.min(g), f.max(g)))
-                    .map(|g| (f.min(g) as u32, f.max(g) as u32))
-                    .collect()
-            };
-            // A cell costs two binary searches (~40 steps), a face one box
-            // test: a face spanning more cells than a fiftieth of the faces
-            // (cap fans, long slivers) is tested against every face's box —
-            // the same candidates, since a box overlapping its box shares a
-            // cell with it or is large.
-            if cells > (faces.len() as i64 / 50).max(64) {
-                return hits(&mut (0..faces.len()));
-            }
-            let mut near: Vec<usize> = Vec::new();
-            for x in a[0]..=z[0] {
-                for y in a[1]..=z[1] {
-                    for w in a[2]..=z[2] {
-                        near.extend(listed_in(key([x, y, w])).iter().map(|e| e.1 as usize));
-                    }
-                }
-            }
-            near.extend(large.iter().map(|&g| g as usize));
-            near.sort_unstable();
-            near.dedup();
-            hits(&mut near.into_iter())
-        })
-        .collect();
-    pairs.extend(large_hits);
-    pairs.par_sort_unstable();
-    pairs.dedup();
-    pairs
+    }
+}
+
+/// The triangles with each corner replaced by its class.
+fn weld_triangles(triangles: &[[u32; 3]], classes: &[u32]) -> Vec<[u32; 3]> {
+    triangles
+        .iter()
+        .map(|t| t.map(|v| classes[v as usize]))
+        .collect()
 }
 
 fn diagonal(positions: &[Point3<f64>]) -> f64 {
@@ -333,113 +354,187 @@ fn diagonal(positions: &[Point3<f64>]) -> f64 {
     (hi - lo).norm()
 }
 
-/// For each vertex, the first vertex at exactly its position (−0 = +0).
+/// For each vertex, the first vertex at exactly its position (−0 = +0):
+/// the positions' bits hashed and sorted (in parallel), equal hashes
+/// compared exactly.
 fn same_position_classes(positions: &[Point3<f64>]) -> Vec<u32> {
-    let key = |p: &Point3<f64>| p.coords.map(|c| if c == 0.0 { 0u64 } else { c.to_bits() });
-    let mut first: std::collections::HashMap<[u64; 3], u32> =
-        std::collections::HashMap::with_capacity(positions.len());
-    positions
-        .iter()
+    let bits = |p: &Point3<f64>| p.coords.map(|c| if c == 0.0 { 0u64 } else { c.to_bits() });
+    let mut keyed: Vec<(u64, u32)> = positions
+        .par_iter()
         .enumerate()
         .map(|(v, p)| {
-            let k = key(p);
-            *first.entry([k[0], k[1], k[2]]).or_insert(v as u32)
+            let b = bits(p);
+            let h = crate::util::splitmix::mix(
+                b[0] ^ crate::util::splitmix::mix(b[1] ^ crate::util::splitmix::mix(b[2])),
+            );
+            (h, v as u32)
         })
-        .collect()
+        .collect();
+    keyed.par_sort_unstable();
+    let mut classes: Vec<u32> = (0..positions.len() as u32).collect();
+    let mut run = 0;
+    while run < keyed.len() {
+        let end = run
+            + keyed[run..]
+                .iter()
+                .take_while(|k| k.0 == keyed[run].0)
+                .count();
+        // A run of equal hashes: sorted by position bits then vertex, each
+        // group of equal bits takes its first vertex as class.
+        if end - run > 1 {
+            let mut group: Vec<([u64; 3], u32)> = keyed[run..end]
+                .iter()
+                .map(|k| {
+                    let b = bits(&positions[k.1 as usize]);
+                    ([b[0], b[1], b[2]], k.1)
+                })
+                .collect();
+            group.sort_unstable();
+            for i in 1..group.len() {
+                if group[i].0 == group[i - 1].0 {
+                    classes[group[i].1 as usize] = classes[group[i - 1].1 as usize];
+                }
+            }
+        }
+        run = end;
+    }
+    classes
 }
 
-/// For each vertex, whether its star (the faces around it) is flat enough
-/// that no two of its faces can cross: every face normal within 75° of the
-/// star's mean normal (so no two are folded back), and the faces' corner
-/// angles at the vertex, projected on the plane of that normal, winding
-/// once around it with one orientation (the star is a simple fan over that
-/// plane: its faces meet only at their shared corner and edges). Vertices
-/// on a boundary or a non-manifold edge, and faces with zero area, make the
-/// star not flat (their pairs are tested exactly).
-fn flat_stars(n_vertices: usize, triangles: &[[u32; 3]], faces: &[Face]) -> Vec<bool> {
-    let mut incident: Vec<u32> = vec![0; n_vertices + 1];
-    for t in triangles {
-        for &v in t {
-            incident[v as usize + 1] += 1;
-        }
-    }
-    for i in 0..n_vertices {
-        incident[i + 1] += incident[i];
-    }
-    let mut fill = incident.clone();
-    let mut star: Vec<u32> = vec![0; incident[n_vertices] as usize];
-    for (f, t) in triangles.iter().enumerate() {
-        for &v in t {
-            star[fill[v as usize] as usize] = f as u32;
-            fill[v as usize] += 1;
-        }
-    }
-    (0..n_vertices)
-        .into_par_iter()
-        .map(|v| {
-            let faces_here = &star[incident[v] as usize..incident[v + 1] as usize];
-            if faces_here.len() < 3 {
-                return false;
+/// The faces around each vertex (compressed rows: vertex `v`'s faces are
+/// `star[incident[v]..incident[v + 1]]`), from the triangles alone.
+#[derive(Clone, Debug)]
+struct Stars {
+    incident: Vec<u32>,
+    star: Vec<u32>,
+}
+
+impl Stars {
+    fn new(n_vertices: usize, triangles: &[[u32; 3]]) -> Stars {
+        let mut incident: Vec<u32> = vec![0; n_vertices + 1];
+        for t in triangles {
+            for &v in t {
+                incident[v as usize + 1] += 1;
             }
-            let mut mean = Vector3::zeros();
-            for &f in faces_here {
-                let n = faces[f as usize].n;
-                if n == Vector3::zeros() {
+        }
+        for i in 0..n_vertices {
+            incident[i + 1] += incident[i];
+        }
+        let mut fill = incident.clone();
+        let mut star: Vec<u32> = vec![0; incident[n_vertices] as usize];
+        for (f, t) in triangles.iter().enumerate() {
+            for &v in t {
+                star[fill[v as usize] as usize] = f as u32;
+                fill[v as usize] += 1;
+            }
+        }
+        Stars { incident, star }
+    }
+
+    /// For each vertex, whether its star (the faces around it) is flat enough
+    /// that no two of its faces can cross: every face normal within 75° of the
+    /// star's mean normal (so no two are folded back), and the faces' corner
+    /// angles at the vertex, projected on the plane of that normal, winding
+    /// once around it with one orientation (the star is a simple fan over that
+    /// plane: its faces meet only at their shared corner and edges). Vertices
+    /// on a boundary or a non-manifold edge, and faces with zero area, make the
+    /// star not flat (their pairs are tested exactly).
+    fn flat(&self, triangles: &[[u32; 3]], faces: &[Face]) -> Vec<bool> {
+        let (incident, star) = (&self.incident, &self.star);
+        let n_vertices = incident.len() - 1;
+        (0..n_vertices)
+            .into_par_iter()
+            .map(|v| {
+                let faces_here = &star[incident[v] as usize..incident[v + 1] as usize];
+                if faces_here.len() < 3 {
                     return false;
                 }
-                mean += n;
-            }
-            let Some(mean) = mean.try_normalize(1e-12) else {
-                return false;
-            };
-            let (u, w) = {
-                let a = if mean.x.abs() < 0.9 {
-                    Vector3::x()
-                } else {
-                    Vector3::y()
+                let mut mean = Vector3::zeros();
+                for &f in faces_here {
+                    let n = faces[f as usize].n;
+                    if n == Vector3::zeros() {
+                        return false;
+                    }
+                    mean += n;
+                }
+                let Some(mean) = mean.try_normalize(1e-12) else {
+                    return false;
                 };
-                let u = (a - mean * mean.dot(&a)).normalize();
-                (u, mean.cross(&u))
-            };
-            // Each face's turn at v in the plane, from its edge to b to its edge to c.
-            let mut total = 0.0;
-            let mut ends = [0u32; 64];
-            if faces_here.len() > 64 {
-                return false;
-            }
-            for (slot, &f) in faces_here.iter().enumerate() {
-                let face = faces[f as usize];
-                if face.n.dot(&mean) < 0.26 {
+                let (u, w) = {
+                    let a = if mean.x.abs() < 0.9 {
+                        Vector3::x()
+                    } else {
+                        Vector3::y()
+                    };
+                    let u = (a - mean * mean.dot(&a)).normalize();
+                    (u, mean.cross(&u))
+                };
+                // Each face's turn at v in the plane, from its edge to b to its edge to c.
+                let mut total = 0.0;
+                let mut ends = [0u32; 64];
+                if faces_here.len() > 64 {
                     return false;
                 }
-                let t = triangles[f as usize];
-                let k = t.iter().position(|&x| x as usize == v).unwrap_or(0);
-                let p = face.p[k];
-                let (eb, ec) = (face.p[(k + 1) % 3] - p, face.p[(k + 2) % 3] - p);
-                let (bx, by) = (eb.dot(&u), eb.dot(&w));
-                let (cx, cy) = (ec.dot(&u), ec.dot(&w));
-                let turn = (bx * cy - by * cx).atan2(bx * cx + by * cy);
-                if turn <= 0.0 {
-                    return false; // this face is flipped against the others in the plane
+                for (slot, &f) in faces_here.iter().enumerate() {
+                    let face = faces[f as usize];
+                    if face.n.dot(&mean) < 0.26 {
+                        return false;
+                    }
+                    let t = triangles[f as usize];
+                    let k = t.iter().position(|&x| x as usize == v).unwrap_or(0);
+                    let p = face.p[k];
+                    let (eb, ec) = (face.p[(k + 1) % 3] - p, face.p[(k + 2) % 3] - p);
+                    let (bx, by) = (eb.dot(&u), eb.dot(&w));
+                    let (cx, cy) = (ec.dot(&u), ec.dot(&w));
+                    let Some(turn) = positive_turn(bx * cx + by * cy, bx * cy - by * cx) else {
+                        return false; // this face is flipped against the others in the plane
+                    };
+                    total += turn;
+                    ends[slot] = t[(k + 1) % 3];
                 }
-                total += turn;
-                ends[slot] = t[(k + 1) % 3];
-            }
-            // A closed manifold fan: each face's far edge (to c) is the next one's near edge (to b).
-            let m = faces_here.len();
-            let closed = faces_here.iter().all(|&f| {
-                let t = triangles[f as usize];
-                let k = t.iter().position(|&x| x as usize == v).unwrap_or(0);
-                let c = t[(k + 2) % 3];
-                ends[..m].iter().filter(|&&b| b == c).count() == 1
-            }) && {
-                let mut sorted = ends;
-                sorted[..m].sort_unstable();
-                sorted[..m].windows(2).all(|p| p[0] != p[1])
-            };
-            closed && (total - std::f64::consts::TAU).abs() < 1e-6
-        })
-        .collect()
+                // A closed manifold fan: each face's far edge (to c) is the next one's near edge (to b).
+                let m = faces_here.len();
+                let closed = faces_here.iter().all(|&f| {
+                    let t = triangles[f as usize];
+                    let k = t.iter().position(|&x| x as usize == v).unwrap_or(0);
+                    let c = t[(k + 2) % 3];
+                    ends[..m].iter().filter(|&&b| b == c).count() == 1
+                }) && {
+                    let mut sorted = ends;
+                    sorted[..m].sort_unstable();
+                    sorted[..m].windows(2).all(|p| p[0] != p[1])
+                };
+                // The turns of a closed fan add up to 2πk exactly (each
+                // face's far edge is the next one's near edge); the fan is
+                // simple when k = 1, and the turns' approximation error
+                // (below 0.002 each, at most 64 of them) cannot reach π.
+                closed && total < 3.0 * std::f64::consts::PI
+            })
+            .collect()
+    }
+}
+
+/// The counter-clockwise turn `atan2(y, x)` from the direction (1, 0) to
+/// `(x, y)` when it is positive (in (0, π]), within 0.002 rad; `None` when
+/// `atan2` would give 0 or less (the signs of zeros as `atan2` takes them).
+fn positive_turn(x: f64, y: f64) -> Option<f64> {
+    use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI};
+    if y < 0.0 || (y == 0.0 && (y.is_sign_negative() || !x.is_sign_negative())) {
+        return None;
+    }
+    if y == 0.0 {
+        return Some(PI); // +0 over a negative x (or −0)
+    }
+    let ax = x.abs();
+    let (z, steep) = if y > ax {
+        (ax / y, true)
+    } else {
+        (y / ax, false)
+    };
+    // atan on [0, 1] (error below 0.0015 rad).
+    let a = FRAC_PI_4 * z - z * (z - 1.0) * (0.2447 + 0.0663 * z);
+    let a = if steep { FRAC_PI_2 - a } else { a };
+    Some(if x < 0.0 { PI - a } else { a })
 }
 
 /// Normals of faces sharing an edge whose dot is below this are folded back onto each other.
@@ -451,21 +546,35 @@ const MIN_BARYCENTRIC: f64 = 1e-7;
 
 /// Whether an edge of either face crosses the other's interior.
 fn faces_cross(a: &Face, b: &Face) -> bool {
-    (0..3).any(|i| edge_hits(&b.p[i], &b.p[(i + 1) % 3], a))
-        || (0..3).any(|i| edge_hits(&a.p[i], &a.p[(i + 1) % 3], b))
+    edges_cross(b, a) || edges_cross(a, b)
 }
 
-/// Whether the segment `p → q` crosses the plane of `f` at an angle and
-/// meets `f` strictly inside (every barycentric coordinate above the margin).
-fn edge_hits(p: &Vector3<f64>, q: &Vector3<f64>, f: &Face) -> bool {
+/// Whether an edge of `e` crosses the interior of `f` ([`edge_hits`] for
+/// each edge, with `e`'s corners' heights over `f`'s plane computed once:
+/// when no two of them have strictly opposite signs no edge can cross).
+fn edges_cross(e: &Face, f: &Face) -> bool {
+    let d = e.p.map(|p| f.n.dot(&(p - f.p[0])));
+    let below = d.iter().any(|&x| x < 0.0);
+    let above = d.iter().any(|&x| x > 0.0);
+    if !(below && above) {
+        return false;
+    }
+    (0..3).any(|i| {
+        let j = (i + 1) % 3;
+        edge_hits(&e.p[i], &e.p[j], d[i], d[j], f)
+    })
+}
+
+/// Whether the segment `p → q`, at heights `dp` and `dq` over the plane of
+/// `f` (`f.n · (x − f.p[0])`), crosses that plane at an angle and meets `f`
+/// strictly inside (every barycentric coordinate above the margin).
+fn edge_hits(p: &Vector3<f64>, q: &Vector3<f64>, dp: f64, dq: f64, f: &Face) -> bool {
+    if !((dp < 0.0 && dq > 0.0) || (dp > 0.0 && dq < 0.0)) {
+        return false;
+    }
     let e = q - p;
     let len = e.norm();
     if len == 0.0 {
-        return false;
-    }
-    let dp = f.n.dot(&(p - f.p[0]));
-    let dq = f.n.dot(&(q - f.p[0]));
-    if !((dp < 0.0 && dq > 0.0) || (dp > 0.0 && dq < 0.0)) {
         return false;
     }
     if (f.n.dot(&e) / len).abs() <= MIN_SINE {
@@ -620,6 +729,84 @@ mod tests {
             assert_eq!(count_self_intersecting_faces(&moved, &tube.triangles), base);
         }
         assert_eq!(base, 0);
+    }
+
+    #[test]
+    fn positive_turn_follows_atan2() {
+        let mut rng = crate::util::splitmix::SplitMix64::new(3);
+        let mut cases: Vec<(f64, f64)> = (0..100_000)
+            .map(|_| {
+                let s = 10f64.powf(rng.uniform() * 12.0 - 6.0);
+                (
+                    s * (2.0 * rng.uniform() - 1.0),
+                    s * (2.0 * rng.uniform() - 1.0),
+                )
+            })
+            .collect();
+        for x in [0.0, -0.0, 1.0, -1.0] {
+            for y in [0.0, -0.0, 1.0, -1.0] {
+                cases.push((x, y));
+            }
+        }
+        for (x, y) in cases {
+            let exact = y.atan2(x);
+            match positive_turn(x, y) {
+                None => assert!(exact <= 0.0, "{x} {y}: {exact}"),
+                Some(a) => assert!(
+                    exact > 0.0 && (a - exact).abs() < 0.002,
+                    "{x} {y}: {a} vs {exact}"
+                ),
+            }
+        }
+    }
+
+    /// The hierarchy's pairs equal a test of every pair of faces (the same
+    /// narrow phase), on a tube crushed into itself and on its noisy copies.
+    #[test]
+    fn audit_finds_the_pairs_a_quadratic_loop_finds() {
+        let tube = crate::mesh::procedural::s_bend_bumpy(1.0, 4.0, 16, 40, true).mesh;
+        let audit = Audit::new(&tube.positions, &tube.triangles);
+        let mut rng = crate::util::splitmix::SplitMix64::new(11);
+        for amount in [0.0, 0.05, 0.3, 1.0] {
+            // Squash the tube flat and shake it: walls pass through each other.
+            let moved: Vec<Point3<f64>> = tube
+                .positions
+                .iter()
+                .map(|p| {
+                    let noise = Vector3::new(rng.uniform(), rng.uniform(), rng.uniform())
+                        - Vector3::repeat(0.5);
+                    Point3::new(p.x, p.y * (1.0 - 0.9 * amount), p.z) + noise * 0.2 * amount
+                })
+                .collect();
+            let found = audit.pairs(&moved);
+            let direct = audit.with_narrow_phase(&moved, |narrow| {
+                // Every pair of faces whose boxes overlap, by a quadratic loop.
+                let n = narrow.faces.len();
+                let order = audit.bvh.order();
+                let mut out = Vec::new();
+                for i in 0..n {
+                    for j in i + 1..n {
+                        if narrow.faces[i].aabb().overlaps(&narrow.faces[j].aabb())
+                            && narrow.crosses(i, j)
+                        {
+                            let (f, g) = (order[i], order[j]);
+                            out.push((f.min(g), f.max(g)));
+                        }
+                    }
+                }
+                out.sort_unstable();
+                out
+            });
+            assert_eq!(found, direct, "amount {amount}");
+            if amount == 1.0 {
+                assert!(
+                    !found.is_empty(),
+                    "amount {amount}: the squashed tube crosses itself"
+                );
+            } else if amount == 0.0 {
+                assert!(found.is_empty());
+            }
+        }
     }
 
     #[test]

@@ -9,6 +9,7 @@
 pub mod attributes;
 pub mod builtin;
 pub mod exported;
+pub mod face_bvh;
 pub mod intersect;
 pub mod io;
 pub(crate) mod io_attributes;

@@ -79,22 +79,22 @@ impl Prepared {
         let t = Instant::now();
         let (params, mut d) = self.deform_frame(k)?;
         let opened = self.opened(&params);
-        let triangles = self.output_triangles();
         let mut timings = FrameTimings {
             deform: ms(t),
             ..FrameTimings::default()
         };
         // The audit decides with the RCC whether the frame may be written.
         let mut new_faces = None;
-        if let Some(rest) = &self.rest_intersections {
+        if let Some(audit) = &self.audit {
             let t = Instant::now();
-            if self.slit.is_none() {
+            match audit {
                 // The rig's audit: on the welded surface, with where along the tube.
-                self.rig.audit(&mut d);
-            } else {
-                let count =
-                    intersect::new_self_intersecting_faces_from(rest, &d.positions, triangles);
-                d.safety.new_crossing_faces = Some(count);
+                FrameAudit::Rig => self.rig.audit(&mut d),
+                FrameAudit::Slit(audit, rest) => {
+                    let now = audit.faces(&d.positions);
+                    let count = now.iter().zip(rest).filter(|(&n, &r)| n && !r).count();
+                    d.safety.new_crossing_faces = Some(count);
+                }
             }
             new_faces = d.safety.new_crossing_faces;
             timings.self_intersection_audit = ms(t);

@@ -221,8 +221,8 @@ pub struct Prepared {
     section_radii: Vec<f64>,
     /// Fixed colour range for `Curvature()` without a range.
     rest_curvature: Option<(f32, f32)>,
-    /// Which rest faces already self-intersect (when the scene audits frames), `#F`.
-    rest_intersections: Option<Vec<bool>>,
+    /// How frames are audited for self-intersections (`None`: the scene turned it off).
+    audit: Option<FrameAudit>,
     /// The slit of an unfolding scene, cut once in the rig's `Line()` straightening.
     pub slit: Option<Slit>,
     /// Milliseconds spent straightening and slitting (0 without unfolding).
@@ -233,6 +233,15 @@ pub struct Prepared {
     unfold_sections: Vec<usize>,
     /// The output topology with the input's attributes and surface points (normals, renders).
     surface: Surface,
+}
+
+/// A sequence's self-intersection audit of its frames.
+enum FrameAudit {
+    /// The rig's, on the welded surface (`Rig::audit`).
+    Rig,
+    /// An opened frame's, on the slit mesh's triangles: the audit shaped by
+    /// the rest of the cut mesh and the rest faces that already cross (`#F`).
+    Slit(intersect::Audit, Vec<bool>),
 }
 
 /// What to render.

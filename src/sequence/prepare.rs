@@ -170,10 +170,14 @@ pub fn prepare_with_cache(scene: Scene, cache: Option<&Path>) -> Result<Prepared
                 render::curvature_range(&render::mean_curvature(&p, t))
             });
     let out_triangles = slit.as_ref().map_or(&mesh.triangles[..], |s| s.triangles());
-    let rest_intersections = scene
-        .outputs
-        .self_intersections
-        .then(|| intersect::self_intersecting_faces(&out_rest, out_triangles));
+    let audit = scene.outputs.self_intersections.then(|| match &slit {
+        None => FrameAudit::Rig,
+        Some(_) => {
+            let audit = intersect::Audit::new(&out_rest, out_triangles);
+            let rest = audit.faces(&out_rest);
+            FrameAudit::Slit(audit, rest)
+        }
+    });
     Ok(Prepared {
         scene,
         mesh,
@@ -185,7 +189,7 @@ pub fn prepare_with_cache(scene: Scene, cache: Option<&Path>) -> Result<Prepared
         rig_cache,
         section_radii,
         rest_curvature,
-        rest_intersections,
+        audit,
         slit,
         slit_ms,
         out_rest,

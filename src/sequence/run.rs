@@ -373,7 +373,7 @@ impl Prepared {
             records.push(f.record);
             Ok(())
         };
-        if self.rest_intersections.is_some() && self.slit.is_none() {
+        if matches!(self.audit, Some(FrameAudit::Rig)) {
             // Before the frames run on the workers (see `Rig::prepare_audit`).
             self.rig.prepare_audit();
         }

@@ -1,0 +1,377 @@
+//! A bounding-volume hierarchy over a mesh's faces, shaped once and
+//! refitted for every new set of positions: the broad phase of the
+//! self-intersection audit ([`crate::mesh::intersect`]).
+//!
+//! [`FaceBvh::new`] takes face centroids (from the rest mesh) and splits
+//! them at the median of the longest side, down to leaves of at most
+//! [`LEAF`] faces: which faces a node holds never changes after that.
+//! [`FaceBvh::overlapping_pairs`] takes the faces' boxes of one frame (as
+//! a function of the face's leaf place), refits the nodes' boxes bottom-up
+//! (linear in the faces) and walks the tree against itself, in parallel
+//! (rayon), handing every pair of faces whose boxes overlap to a test
+//! exactly once. A deformation that moves
+//! neighbouring faces together (a bent tube) keeps the tree tight, so a
+//! frame costs a refit instead of a rebuild.
+
+use nalgebra::Vector3;
+
+/// Most faces in a leaf.
+pub const LEAF: usize = 8;
+
+/// An axis-aligned box (`lo ≤ hi` on every axis for a real box; NaN
+/// corners overlap nothing).
+#[derive(Clone, Copy, Debug)]
+pub struct Aabb {
+    pub lo: Vector3<f64>,
+    pub hi: Vector3<f64>,
+}
+
+impl Aabb {
+    /// The box that holds nothing (the identity of [`Aabb::union`]).
+    pub const EMPTY: Aabb = Aabb {
+        lo: Vector3::new(f64::INFINITY, f64::INFINITY, f64::INFINITY),
+        hi: Vector3::new(f64::NEG_INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY),
+    };
+
+    /// The box of three corners.
+    pub fn of_triangle(p: &[Vector3<f64>; 3]) -> Aabb {
+        Aabb {
+            lo: p[0].inf(&p[1]).inf(&p[2]),
+            hi: p[0].sup(&p[1]).sup(&p[2]),
+        }
+    }
+
+    /// The smallest box holding both.
+    pub fn union(&self, other: &Aabb) -> Aabb {
+        Aabb {
+            lo: self.lo.inf(&other.lo),
+            hi: self.hi.sup(&other.hi),
+        }
+    }
+
+    /// Whether the boxes share a point (closed boxes; false when either has a NaN corner).
+    pub fn overlaps(&self, other: &Aabb) -> bool {
+        (0..3).all(|k| self.lo[k] <= other.hi[k] && other.lo[k] <= self.hi[k])
+    }
+}
+
+/// One node: the faces `order[start..end]`; an inner node's left child is
+/// the next node (pre-order), its right child `right`.
+#[derive(Clone, Copy, Debug)]
+struct Node {
+    start: u32,
+    end: u32,
+    /// The right child, or [`Node::LEAF`].
+    right: u32,
+}
+
+impl Node {
+    const LEAF: u32 = u32::MAX;
+    fn is_leaf(&self) -> bool {
+        self.right == Node::LEAF
+    }
+}
+
+/// The hierarchy's shape: faces in leaf order and the nodes over them.
+#[derive(Clone, Debug)]
+pub struct FaceBvh {
+    order: Vec<u32>,
+    nodes: Vec<Node>,
+}
+
+/// Below this many faces a subtree is walked on one thread.
+const PARALLEL_FACES: u32 = 4096;
+
+impl FaceBvh {
+    /// A hierarchy over faces `0..centroids.len()` by their centroids
+    /// (faces whose centroid is not finite go wherever the split puts them:
+    /// they are only slower, never missed).
+    pub fn new(centroids: &[Vector3<f64>]) -> FaceBvh {
+        let mut order: Vec<u32> = (0..centroids.len() as u32).collect();
+        let mut nodes = Vec::with_capacity(2 * centroids.len() / LEAF + 1);
+        if !order.is_empty() {
+            split(centroids, &mut order, 0, &mut nodes);
+        }
+        FaceBvh { order, nodes }
+    }
+
+    /// Number of faces it was built over.
+    pub fn faces(&self) -> usize {
+        self.order.len()
+    }
+
+    /// The faces in leaf order: `order()[i]` is the face at leaf place `i`
+    /// (neighbouring places hold neighbouring faces).
+    pub fn order(&self) -> &[u32] {
+        &self.order
+    }
+
+    /// Every pair of faces `(f, g)`, `f < g` (face numbers), whose boxes
+    /// overlap and which pass `test`, sorted. `face_box(i)` and
+    /// `test(i, j)` take leaf places (see [`FaceBvh::order`]).
+    pub fn overlapping_pairs<B, T>(&self, face_box: B, test: T) -> Vec<(u32, u32)>
+    where
+        B: Fn(usize) -> Aabb + Sync,
+        T: Fn(usize, usize) -> bool + Sync,
+    {
+        if self.nodes.is_empty() {
+            return Vec::new();
+        }
+        let walk = Walk {
+            bvh: self,
+            node_boxes: self.refit(&face_box),
+            face_box,
+            test,
+        };
+        let mut pairs = walk.within(0);
+        pairs.sort_unstable();
+        pairs
+    }
+
+    /// Every node's box from the faces' boxes: leaves from their faces,
+    /// inner nodes from their children (children come after their parent).
+    fn refit(&self, face_box: &(impl Fn(usize) -> Aabb + Sync)) -> Vec<Aabb> {
+        use rayon::prelude::*;
+        let mut out: Vec<Aabb> = self
+            .nodes
+            .par_iter()
+            .map(|n| {
+                if n.is_leaf() {
+                    (n.start..n.end).fold(Aabb::EMPTY, |b, i| b.union(&face_box(i as usize)))
+                } else {
+                    Aabb::EMPTY
+                }
+            })
+            .collect();
+        for i in (0..self.nodes.len()).rev() {
+            let n = self.nodes[i];
+            if !n.is_leaf() {
+                out[i] = out[i + 1].union(&out[n.right as usize]);
+            }
+        }
+        out
+    }
+}
+
+/// Builds the subtree over `order[..]` (which starts at `offset` in the whole
+/// order) into `nodes`, pre-order; returns its root's index.
+fn split(centroids: &[Vector3<f64>], order: &mut [u32], offset: u32, nodes: &mut Vec<Node>) -> u32 {
+    let here = nodes.len() as u32;
+    let end = offset + order.len() as u32;
+    nodes.push(Node {
+        start: offset,
+        end,
+        right: Node::LEAF,
+    });
+    if order.len() <= LEAF {
+        return here;
+    }
+    let (lo, hi) = order.iter().fold(
+        (
+            Vector3::repeat(f64::INFINITY),
+            Vector3::repeat(f64::NEG_INFINITY),
+        ),
+        |(lo, hi), &f| {
+            let c = centroids[f as usize];
+            (lo.inf(&c), hi.sup(&c))
+        },
+    );
+    let side = hi - lo;
+    let axis = (0..3)
+        .max_by(|&a, &b| side[a].total_cmp(&side[b]))
+        .unwrap_or(0);
+    let mid = order.len() / 2;
+    order.select_nth_unstable_by(mid, |&a, &b| {
+        centroids[a as usize][axis].total_cmp(&centroids[b as usize][axis])
+    });
+    let (left, right) = order.split_at_mut(mid);
+    split(centroids, left, offset, nodes);
+    let r = split(centroids, right, offset + mid as u32, nodes);
+    nodes[here as usize].right = r;
+    here
+}
+
+/// One frame's walk of the tree against itself.
+struct Walk<'a, B, T> {
+    bvh: &'a FaceBvh,
+    node_boxes: Vec<Aabb>,
+    face_box: B,
+    test: T,
+}
+
+impl<B, T> Walk<'_, B, T>
+where
+    B: Fn(usize) -> Aabb + Sync,
+    T: Fn(usize, usize) -> bool + Sync,
+{
+    fn node(&self, i: u32) -> Node {
+        self.bvh.nodes[i as usize]
+    }
+
+    /// The pairs within node `i`'s faces.
+    fn within(&self, i: u32) -> Vec<(u32, u32)> {
+        let n = self.node(i);
+        if n.is_leaf() {
+            let mut hits = Vec::new();
+            let mut boxes = [Aabb::EMPTY; LEAF];
+            let m = (n.end - n.start) as usize;
+            for (k, b) in boxes[..m].iter_mut().enumerate() {
+                *b = (self.face_box)(n.start as usize + k);
+            }
+            for a in 0..m {
+                for b in a + 1..m {
+                    if boxes[a].overlaps(&boxes[b]) {
+                        self.pair(n.start + a as u32, n.start + b as u32, &mut hits);
+                    }
+                }
+            }
+            return hits;
+        }
+        let (l, r) = (i + 1, n.right);
+        if n.end - n.start >= PARALLEL_FACES {
+            let ((mut a, b), c) = rayon::join(
+                || rayon::join(|| self.within(l), || self.within(r)),
+                || self.between(l, r),
+            );
+            a.extend(b);
+            a.extend(c);
+            a
+        } else {
+            let mut a = self.within(l);
+            a.extend(self.within(r));
+            a.extend(self.between(l, r));
+            a
+        }
+    }
+
+    /// The pairs with one face in node `a` and one in node `b` (disjoint nodes).
+    fn between(&self, a: u32, b: u32) -> Vec<(u32, u32)> {
+        let mut hits = Vec::new();
+        self.between_into(a, b, &mut hits);
+        hits
+    }
+
+    fn between_into(&self, a: u32, b: u32, hits: &mut Vec<(u32, u32)>) {
+        let (ba, bb) = (&self.node_boxes[a as usize], &self.node_boxes[b as usize]);
+        if !ba.overlaps(bb) {
+            return;
+        }
+        let (na, nb) = (self.node(a), self.node(b));
+        if na.is_leaf() && nb.is_leaf() {
+            // Only the faces that reach into the other leaf's box.
+            let mut near_b = [(0u32, Aabb::EMPTY); LEAF];
+            let mut m = 0;
+            for j in nb.start..nb.end {
+                let bj = (self.face_box)(j as usize);
+                if bj.overlaps(ba) {
+                    near_b[m] = (j, bj);
+                    m += 1;
+                }
+            }
+            if m == 0 {
+                return;
+            }
+            for i in na.start..na.end {
+                let bi = (self.face_box)(i as usize);
+                if bi.overlaps(bb) {
+                    for (j, bj) in &near_b[..m] {
+                        if bi.overlaps(bj) {
+                            self.pair(i, *j, hits);
+                        }
+                    }
+                }
+            }
+            return;
+        }
+        // Open the bigger node (a leaf never).
+        let open_a = !na.is_leaf() && (nb.is_leaf() || na.end - na.start >= nb.end - nb.start);
+        let (open, keep, n) = if open_a { (a, b, na) } else { (b, a, nb) };
+        let (l, r) = (open + 1, n.right);
+        if n.end - n.start >= PARALLEL_FACES {
+            let (x, y) = rayon::join(|| self.between(l, keep), || self.between(r, keep));
+            hits.extend(x);
+            hits.extend(y);
+        } else {
+            self.between_into(l, keep, hits);
+            self.between_into(r, keep, hits);
+        }
+    }
+
+    /// Tests the faces at leaf places `i` and `j` (whose boxes overlap).
+    fn pair(&self, i: u32, j: u32, hits: &mut Vec<(u32, u32)>) {
+        if (self.test)(i as usize, j as usize) {
+            let (f, g) = (self.bvh.order[i as usize], self.bvh.order[j as usize]);
+            hits.push((f.min(g), f.max(g)));
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Boxes of unit cubes at pseudo-random integer corners: the walk finds
+    /// exactly the overlapping pairs a quadratic loop finds.
+    #[test]
+    fn walk_finds_every_overlapping_pair_once() {
+        let mut rng = crate::util::splitmix::SplitMix64::new(7);
+        for n in [0usize, 1, 2, 9, 100, 3000, 9000] {
+            let corner = |rng: &mut crate::util::splitmix::SplitMix64| {
+                Vector3::new(rng.uniform(), rng.uniform(), rng.uniform()) * 40.0
+            };
+            let boxes: Vec<Aabb> = (0..n)
+                .map(|_| {
+                    let lo = corner(&mut rng);
+                    Aabb {
+                        lo,
+                        hi: lo + Vector3::repeat(1.0 + rng.uniform()),
+                    }
+                })
+                .collect();
+            let centroids: Vec<Vector3<f64>> = boxes.iter().map(|b| (b.lo + b.hi) / 2.0).collect();
+            let bvh = FaceBvh::new(&centroids);
+            // Refit for boxes moved from where the tree was shaped: still every pair.
+            let moved: Vec<Aabb> = boxes
+                .iter()
+                .enumerate()
+                .map(|(i, b)| {
+                    let d = Vector3::new((i % 7) as f64, 0.0, -((i % 3) as f64));
+                    Aabb {
+                        lo: b.lo + d,
+                        hi: b.hi + d,
+                    }
+                })
+                .collect();
+            for set in [&boxes, &moved] {
+                let order = bvh.order();
+                let found = bvh.overlapping_pairs(
+                    |i| set[order[i] as usize],
+                    |i, j| (order[i] + order[j]) % 5 != 0,
+                );
+                let mut expected = Vec::new();
+                for f in 0..n {
+                    for g in f + 1..n {
+                        if set[f].overlaps(&set[g]) && (f + g) % 5 != 0 {
+                            expected.push((f as u32, g as u32));
+                        }
+                    }
+                }
+                assert_eq!(found, expected, "{n} boxes");
+            }
+        }
+    }
+
+    #[test]
+    fn nan_boxes_overlap_nothing() {
+        let b = Aabb {
+            lo: Vector3::new(f64::NAN, 0.0, 0.0),
+            hi: Vector3::repeat(1.0),
+        };
+        assert!(!b.overlaps(&b));
+        let unit = Aabb {
+            lo: Vector3::zeros(),
+            hi: Vector3::repeat(1.0),
+        };
+        assert!(!b.overlaps(&unit) && !unit.overlaps(&b) && unit.overlaps(&unit));
+    }
+}
