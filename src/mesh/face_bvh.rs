@@ -346,12 +346,12 @@ mod tests {
                 let order = bvh.order();
                 let found = bvh.overlapping_pairs(
                     |i| set[order[i] as usize],
-                    |i, j| (order[i] + order[j]) % 5 != 0,
+                    |i, j| !(order[i] + order[j]).is_multiple_of(5),
                 );
                 let mut expected = Vec::new();
                 for f in 0..n {
                     for g in f + 1..n {
-                        if set[f].overlaps(&set[g]) && (f + g) % 5 != 0 {
+                        if set[f].overlaps(&set[g]) && !(f + g).is_multiple_of(5) {
                             expected.push((f as u32, g as u32));
                         }
                     }
