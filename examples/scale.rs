@@ -91,14 +91,16 @@ fn main() {
     rig.prepare_audit();
     let prepare_ms = t.elapsed().as_secs_f64() * 1e3;
     let mut audits = Vec::new();
+    let cpu = cpu_seconds();
     for _ in 0..reps {
         let t = Instant::now();
         rig.audit(&mut frame);
         audits.push(t.elapsed().as_secs_f64() * 1e3);
     }
+    let audit_cpu_ms = (cpu_seconds() - cpu) * 1e3 / reps as f64;
     audits.sort_by(f64::total_cmp);
     println!(
-        "  frame (helix) {:.1} ms median of {reps} ({:.1}..{:.1}; {cpu_ms:.1} ms CPU each); audit {:.1} ms median ({:.0} ms once for the rest mesh), {} new crossing faces",
+        "  frame (helix) {:.1} ms median of {reps} ({:.1}..{:.1}; {cpu_ms:.1} ms CPU each); audit {:.1} ms median ({audit_cpu_ms:.1} ms CPU each; {:.0} ms once for the rest mesh), {} new crossing faces",
         times[reps / 2],
         times[0],
         times[reps - 1],

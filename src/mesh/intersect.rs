@@ -293,7 +293,7 @@ impl Audit {
             rewelded = (welded, stars);
             (&rewelded.0[..], &rewelded.1)
         };
-        let flat = stars.flat(triangles, &faces);
+        let flat = stars.flat(&faces);
         broad(&NarrowPhase {
             faces: &faces,
             triangles,
@@ -402,12 +402,22 @@ fn same_position_classes(positions: &[Point3<f64>]) -> Vec<u32> {
 }
 
 /// The faces around each vertex (compressed rows: vertex `v`'s faces are
-/// `star[incident[v]..incident[v + 1]]`), from the triangles alone.
+/// `star[incident[v]..incident[v + 1]]`, with `v`'s corner in each), and
+/// whether they form one closed manifold fan: from the triangles alone.
 #[derive(Clone, Debug)]
 struct Stars {
     incident: Vec<u32>,
     star: Vec<u32>,
+    /// For each entry of `star`, which corner of that face the vertex is.
+    corner: Vec<u8>,
+    /// For each vertex, whether its faces (3 to 64 of them) form a closed
+    /// manifold fan: each face's far edge (to c) is exactly one other face's
+    /// near edge (to b), and no two share a near edge.
+    closed: Vec<bool>,
 }
+
+/// Most faces around a vertex whose star can be flat.
+const MAX_FAN: usize = 64;
 
 impl Stars {
     fn new(n_vertices: usize, triangles: &[[u32; 3]]) -> Stars {
@@ -428,7 +438,47 @@ impl Stars {
                 fill[v as usize] += 1;
             }
         }
-        Stars { incident, star }
+        let corner: Vec<u8> = (0..n_vertices)
+            .into_par_iter()
+            .flat_map_iter(|v| {
+                let faces = &star[incident[v] as usize..incident[v + 1] as usize];
+                faces.iter().map(move |&f| {
+                    let t = triangles[f as usize];
+                    t.iter().position(|&x| x as usize == v).unwrap_or(0) as u8
+                })
+            })
+            .collect();
+        let closed = (0..n_vertices)
+            .into_par_iter()
+            .map(|v| {
+                let range = incident[v] as usize..incident[v + 1] as usize;
+                let m = range.len();
+                if !(3..=MAX_FAN).contains(&m) {
+                    return false;
+                }
+                let mut ends = [0u32; MAX_FAN];
+                let mut fars = [0u32; MAX_FAN];
+                for (slot, e) in range.enumerate() {
+                    let t = triangles[star[e] as usize];
+                    let k = corner[e] as usize;
+                    ends[slot] = t[(k + 1) % 3];
+                    fars[slot] = t[(k + 2) % 3];
+                }
+                fars[..m]
+                    .iter()
+                    .all(|&c| ends[..m].iter().filter(|&&b| b == c).count() == 1)
+                    && {
+                        ends[..m].sort_unstable();
+                        ends[..m].windows(2).all(|p| p[0] != p[1])
+                    }
+            })
+            .collect();
+        Stars {
+            incident,
+            star,
+            corner,
+            closed,
+        }
     }
 
     /// For each vertex, whether its star (the faces around it) is flat enough
@@ -438,19 +488,19 @@ impl Stars {
     /// once around it with one orientation (the star is a simple fan over that
     /// plane: its faces meet only at their shared corner and edges). Vertices
     /// on a boundary or a non-manifold edge, and faces with zero area, make the
-    /// star not flat (their pairs are tested exactly).
-    fn flat(&self, triangles: &[[u32; 3]], faces: &[Face]) -> Vec<bool> {
+    /// star not flat (their pairs are tested exactly). `faces` in the order of
+    /// the triangles the stars were made from.
+    fn flat(&self, faces: &[Face]) -> Vec<bool> {
         let (incident, star) = (&self.incident, &self.star);
-        let n_vertices = incident.len() - 1;
-        (0..n_vertices)
+        (0..self.closed.len())
             .into_par_iter()
             .map(|v| {
-                let faces_here = &star[incident[v] as usize..incident[v + 1] as usize];
-                if faces_here.len() < 3 {
+                if !self.closed[v] {
                     return false;
                 }
+                let range = incident[v] as usize..incident[v + 1] as usize;
                 let mut mean = Vector3::zeros();
-                for &f in faces_here {
+                for &f in &star[range.clone()] {
                     let n = faces[f as usize].n;
                     if n == Vector3::zeros() {
                         return false;
@@ -471,17 +521,12 @@ impl Stars {
                 };
                 // Each face's turn at v in the plane, from its edge to b to its edge to c.
                 let mut total = 0.0;
-                let mut ends = [0u32; 64];
-                if faces_here.len() > 64 {
-                    return false;
-                }
-                for (slot, &f) in faces_here.iter().enumerate() {
-                    let face = faces[f as usize];
+                for e in range {
+                    let face = &faces[star[e] as usize];
                     if face.n.dot(&mean) < 0.26 {
                         return false;
                     }
-                    let t = triangles[f as usize];
-                    let k = t.iter().position(|&x| x as usize == v).unwrap_or(0);
+                    let k = self.corner[e] as usize;
                     let p = face.p[k];
                     let (eb, ec) = (face.p[(k + 1) % 3] - p, face.p[(k + 2) % 3] - p);
                     let (bx, by) = (eb.dot(&u), eb.dot(&w));
@@ -490,25 +535,12 @@ impl Stars {
                         return false; // this face is flipped against the others in the plane
                     };
                     total += turn;
-                    ends[slot] = t[(k + 1) % 3];
                 }
-                // A closed manifold fan: each face's far edge (to c) is the next one's near edge (to b).
-                let m = faces_here.len();
-                let closed = faces_here.iter().all(|&f| {
-                    let t = triangles[f as usize];
-                    let k = t.iter().position(|&x| x as usize == v).unwrap_or(0);
-                    let c = t[(k + 2) % 3];
-                    ends[..m].iter().filter(|&&b| b == c).count() == 1
-                }) && {
-                    let mut sorted = ends;
-                    sorted[..m].sort_unstable();
-                    sorted[..m].windows(2).all(|p| p[0] != p[1])
-                };
                 // The turns of a closed fan add up to 2πk exactly (each
                 // face's far edge is the next one's near edge); the fan is
                 // simple when k = 1, and the turns' approximation error
                 // (below 0.002 each, at most 64 of them) cannot reach π.
-                closed && total < 3.0 * std::f64::consts::PI
+                total < 3.0 * std::f64::consts::PI
             })
             .collect()
     }
