@@ -35,14 +35,37 @@ pub fn prim_name(text: &str) -> String {
     s
 }
 
+/// `(x, y, z)`, each the shortest decimal that reads back to the same
+/// `f32` (zmij: a tenth of the time of `Display`, which a 100k-vertex
+/// frame's points and normals spent most of their writing in).
+fn write_vec3<W: Write>(w: &mut W, v: [f32; 3]) -> std::io::Result<()> {
+    let mut buf = zmij::Buffer::new();
+    w.write_all(b"(")?;
+    w.write_all(buf.format(v[0]).as_bytes())?;
+    w.write_all(b", ")?;
+    w.write_all(buf.format(v[1]).as_bytes())?;
+    w.write_all(b", ")?;
+    w.write_all(buf.format(v[2]).as_bytes())?;
+    w.write_all(b")")
+}
+
 fn write_vec3s<W: Write>(w: &mut W, values: impl Iterator<Item = [f32; 3]>) -> std::io::Result<()> {
     w.write_all(b"[")?;
     for (i, v) in values.enumerate() {
         if i > 0 {
             w.write_all(b", ")?;
         }
-        write!(w, "({}, {}, {})", v[0], v[1], v[2])?;
+        write_vec3(w, v)?;
     }
+    w.write_all(b"]")
+}
+
+/// An extent, `[(lo), (hi)]`.
+fn write_extent<W: Write>(w: &mut W, [lo, hi]: [[f32; 3]; 2]) -> std::io::Result<()> {
+    w.write_all(b"[")?;
+    write_vec3(w, lo)?;
+    w.write_all(b", ")?;
+    write_vec3(w, hi)?;
     w.write_all(b"]")
 }
 
@@ -114,12 +137,9 @@ fn write_head<W: Write>(
     write!(w, "        point3f[] points = ")?;
     write_vec3s(w, rest.iter().map(f32s))?;
     writeln!(w)?;
-    let [lo, hi] = extent(&rest);
-    writeln!(
-        w,
-        "        float3[] extent = [({}, {}, {}), ({}, {}, {})]",
-        lo[0], lo[1], lo[2], hi[0], hi[1], hi[2]
-    )?;
+    write!(w, "        float3[] extent = ")?;
+    write_extent(w, extent(&rest))?;
+    writeln!(w)?;
     if !surface.attributes.texcoords.is_empty() {
         let st = surface.layout_texcoords(0);
         write!(w, "        texCoord2f[] primvars:st = [")?;
@@ -127,7 +147,12 @@ fn write_head<W: Write>(
             if i > 0 {
                 w.write_all(b", ")?;
             }
-            write!(w, "({}, {})", t[0] as f32, (1.0 - t[1]) as f32)?;
+            let mut buf = zmij::Buffer::new();
+            w.write_all(b"(")?;
+            w.write_all(buf.format(t[0] as f32).as_bytes())?;
+            w.write_all(b", ")?;
+            w.write_all(buf.format((1.0 - t[1]) as f32).as_bytes())?;
+            w.write_all(b")")?;
         }
         writeln!(w, "] (\n            interpolation = \"vertex\"\n        )")?;
     }
@@ -243,12 +268,8 @@ impl UsdaWriter {
             &mut self.normals.out,
             normals_of(&self.surface, positions).into_iter(),
         )?;
-        let [lo, hi] = extent(&layout);
-        write!(
-            self.extents.out,
-            "{sep}            {frame}: [({}, {}, {}), ({}, {}, {})]",
-            lo[0], lo[1], lo[2], hi[0], hi[1], hi[2]
-        )?;
+        write!(self.extents.out, "{sep}            {frame}: ")?;
+        write_extent(&mut self.extents.out, extent(&layout))?;
         Ok(())
     }
 
