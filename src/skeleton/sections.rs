@@ -368,8 +368,9 @@ impl<'a> SectionCutter<'a> {
         // Signed distance per vertex, with 0 counted as positive (symbolic perturbation).
         let side = |v: u32| -> f64 { (self.positions[v as usize] - center).dot(normal) };
         let straddles = |f: &usize| {
-            let pos = self.triangles[*f].map(|v| side(v) >= 0.0);
-            !(pos[0] == pos[1] && pos[1] == pos[2])
+            let t = self.triangles[*f];
+            let a = side(t[0]) >= 0.0;
+            a != (side(t[1]) >= 0.0) || a != (side(t[2]) >= 0.0)
         };
         // Only the faces the plane crosses, in index order (the ball around
         // the point holds a whole stretch of tube; most of it is off the plane).
@@ -380,7 +381,21 @@ impl<'a> SectionCutter<'a> {
                 c.sort_unstable();
                 c
             }
-            None => (0..self.triangles.len()).filter(straddles).collect(),
+            None => {
+                // Over every triangle: each vertex's side once, then a pass over the faces.
+                let above: Vec<bool> = (0..self.positions.len() as u32)
+                    .map(|v| side(v) >= 0.0)
+                    .collect();
+                self.triangles
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, t)| {
+                        let a = t.map(|v| above[v as usize]);
+                        !(a[0] == a[1] && a[1] == a[2])
+                    })
+                    .map(|(f, _)| f)
+                    .collect()
+            }
         };
         let mut points: HashMap<(u32, u32), usize> = HashMap::default();
         let mut point_pos: Vec<Point3<f64>> = Vec::new();
