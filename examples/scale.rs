@@ -1,8 +1,8 @@
 //! Skeleton and rig stage timings of a bumpy S-bend tube at a given size:
 //! `cargo run --release --example scale -- AROUND RINGS [SECTIONS]`
 //! (200 500 ≈ 100k vertices; 1000 1000 ≈ 1M). `SCALE_FRAMES=N` times N
-//! frames onto a helix and N audits of the last (default 5); `SCALE_OBJ=tube.obj`
-//! also writes the tube.
+//! frames onto a helix and N audits of the last (default 5; `SCALE_AUDITS=M`
+//! for another count); `SCALE_OBJ=tube.obj` also writes the tube.
 use std::time::Instant;
 use tubemorph::deform::{Rig, RigSettings};
 use tubemorph::mesh::procedural;
@@ -90,21 +90,26 @@ fn main() {
     let t = Instant::now();
     rig.prepare_audit();
     let prepare_ms = t.elapsed().as_secs_f64() * 1e3;
+    let audit_reps: usize = std::env::var("SCALE_AUDITS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(reps)
+        .max(1);
     let mut audits = Vec::new();
     let cpu = cpu_seconds();
-    for _ in 0..reps {
+    for _ in 0..audit_reps {
         let t = Instant::now();
         rig.audit(&mut frame);
         audits.push(t.elapsed().as_secs_f64() * 1e3);
     }
-    let audit_cpu_ms = (cpu_seconds() - cpu) * 1e3 / reps as f64;
+    let audit_cpu_ms = (cpu_seconds() - cpu) * 1e3 / audit_reps as f64;
     audits.sort_by(f64::total_cmp);
     println!(
         "  frame (helix) {:.1} ms median of {reps} ({:.1}..{:.1}; {cpu_ms:.1} ms CPU each); audit {:.1} ms median ({audit_cpu_ms:.1} ms CPU each; {:.0} ms once for the rest mesh), {} new crossing faces",
         times[reps / 2],
         times[0],
         times[reps - 1],
-        audits[reps / 2],
+        audits[audit_reps / 2],
         prepare_ms,
         frame.safety.new_crossing_faces.unwrap_or(0)
     );
