@@ -233,7 +233,7 @@ impl Audit {
     pub fn pairs(&self, positions: &[Point3<f64>]) -> Vec<(u32, u32)> {
         self.with_narrow_phase(positions, |narrow| {
             self.bvh
-                .overlapping_pairs(|i| narrow.faces[i].aabb(), |i, j| narrow.crosses(i, j))
+                .overlapping_pairs(|i| narrow.faces.boxes[i], |i, j| narrow.crosses(i, j))
         })
     }
 
@@ -273,11 +273,20 @@ impl Audit {
         }
         // Degenerate if twice the area is below this (relative to the mesh size).
         let area_floor = 1e-26 * diag * diag;
-        let faces: Vec<Face> = self
+        let (normals, boxes): (Vec<Vector3<f64>>, Vec<Aabb>) = self
             .triangles
             .par_iter()
-            .map(|t| Face::at(t, positions, area_floor))
-            .collect();
+            .map(|t| {
+                let f = Face::at(t, positions, area_floor);
+                (f.n, f.aabb())
+            })
+            .unzip();
+        let faces = FrameFaces {
+            positions,
+            corners: &self.triangles,
+            normals,
+            boxes,
+        };
         // Corners at the same position are the same corner (seam copies, the
         // two lips of a slit): faces meeting there share it.
         let classes = same_position_classes(positions);
@@ -302,10 +311,31 @@ impl Audit {
     }
 }
 
+/// One frame's faces in leaf order: their corners (input vertex numbers)
+/// at the frame's positions, their unit normals (zero when degenerate) and
+/// boxes (empty when degenerate): 72 bytes a face instead of a copy of
+/// three corners besides.
+struct FrameFaces<'a> {
+    positions: &'a [Point3<f64>],
+    corners: &'a [[u32; 3]],
+    normals: Vec<Vector3<f64>>,
+    boxes: Vec<Aabb>,
+}
+
+impl FrameFaces<'_> {
+    /// The face at leaf place `i`.
+    fn face(&self, i: usize) -> Face {
+        Face {
+            p: self.corners[i].map(|v| self.positions[v as usize].coords),
+            n: self.normals[i],
+        }
+    }
+}
+
 /// One frame's faces, welded triangles and flat stars (all in leaf order):
 /// the test of a pair of faces.
 struct NarrowPhase<'a> {
-    faces: &'a [Face],
+    faces: &'a FrameFaces<'a>,
     triangles: &'a [[u32; 3]],
     /// For each class, whether its star is flat (see [`Stars::flat`]).
     flat: &'a [bool],
@@ -327,9 +357,9 @@ impl NarrowPhase<'_> {
             // Both faces lie in a flat star: they meet only along their shared corner or edge.
             return false;
         }
-        let (a, b) = (&self.faces[i], &self.faces[j]);
+        let (a, b) = (self.faces.face(i), self.faces.face(j));
         match shared {
-            0 | 1 => faces_cross(a, b),
+            0 | 1 => faces_cross(&a, &b),
             2 => a.n.dot(&b.n) < FOLDED_BACK,
             _ => false, // the same three vertices: a duplicated face
         }
@@ -490,7 +520,7 @@ impl Stars {
     /// on a boundary or a non-manifold edge, and faces with zero area, make the
     /// star not flat (their pairs are tested exactly). `faces` in the order of
     /// the triangles the stars were made from.
-    fn flat(&self, faces: &[Face]) -> Vec<bool> {
+    fn flat(&self, faces: &FrameFaces) -> Vec<bool> {
         let (incident, star) = (&self.incident, &self.star);
         (0..self.closed.len())
             .into_par_iter()
@@ -501,7 +531,7 @@ impl Stars {
                 let range = incident[v] as usize..incident[v + 1] as usize;
                 let mut mean = Vector3::zeros();
                 for &f in &star[range.clone()] {
-                    let n = faces[f as usize].n;
+                    let n = faces.normals[f as usize];
                     if n == Vector3::zeros() {
                         return false;
                     }
@@ -522,7 +552,7 @@ impl Stars {
                 // Each face's turn at v in the plane, from its edge to b to its edge to c.
                 let mut total = 0.0;
                 for e in range {
-                    let face = &faces[star[e] as usize];
+                    let face = faces.face(star[e] as usize);
                     if face.n.dot(&mean) < 0.26 {
                         return false;
                     }
@@ -813,12 +843,12 @@ mod tests {
             let found = audit.pairs(&moved);
             let direct = audit.with_narrow_phase(&moved, |narrow| {
                 // Every pair of faces whose boxes overlap, by a quadratic loop.
-                let n = narrow.faces.len();
+                let n = narrow.faces.normals.len();
                 let order = audit.bvh.order();
                 let mut out = Vec::new();
                 for i in 0..n {
                     for j in i + 1..n {
-                        if narrow.faces[i].aabb().overlaps(&narrow.faces[j].aabb())
+                        if narrow.faces.boxes[i].overlaps(&narrow.faces.boxes[j])
                             && narrow.crosses(i, j)
                         {
                             let (f, g) = (order[i], order[j]);
