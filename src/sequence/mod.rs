@@ -241,7 +241,7 @@ enum FrameAudit {
     Rig,
     /// An opened frame's, on the slit mesh's triangles: the audit shaped by
     /// the rest of the cut mesh and the rest faces that already cross (`#F`).
-    Slit(intersect::Audit, Vec<bool>),
+    Slit(Box<intersect::Audit>, Vec<bool>),
 }
 
 /// What to render.

@@ -175,7 +175,7 @@ pub fn prepare_with_cache(scene: Scene, cache: Option<&Path>) -> Result<Prepared
         Some(_) => {
             let audit = intersect::Audit::new(&out_rest, out_triangles);
             let rest = audit.faces(&out_rest);
-            FrameAudit::Slit(audit, rest)
+            FrameAudit::Slit(Box::new(audit), rest)
         }
     });
     Ok(Prepared {
