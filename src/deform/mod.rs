@@ -607,7 +607,10 @@ impl Rig {
     }
 
     fn map_with_motions(&self, centerline: &[Point3<f64>], motions: &[Motion]) -> Vec<Point3<f64>> {
-        let mut out = self.rest.clone();
+        // Every vertex is fixed, rigid or solved; the rest positions only
+        // stand in for any that is none of them. Copied in parallel (a
+        // sequential copy of a million positions is a fifth of the frame).
+        let mut out: Vec<Point3<f64>> = self.rest.par_iter().copied().collect();
         let n = centerline.len();
         let turns: Vec<slerp::SegmentSlerp> = (0..n)
             .map(|i| {
