@@ -95,11 +95,6 @@ impl FaceBvh {
         FaceBvh { order, nodes }
     }
 
-    /// Number of faces it was built over.
-    pub fn faces(&self) -> usize {
-        self.order.len()
-    }
-
     /// The faces in leaf order: `order()[i]` is the face at leaf place `i`
     /// (neighbouring places hold neighbouring faces).
     pub fn order(&self) -> &[u32] {
