@@ -180,10 +180,39 @@ fn split(centroids: &[Vector3<f64>], order: &mut [u32], offset: u32, nodes: &mut
         centroids[a as usize][axis].total_cmp(&centroids[b as usize][axis])
     });
     let (left, right) = order.split_at_mut(mid);
+    if order_len_is_large(left.len() + right.len()) {
+        // The halves in parallel, each into nodes of its own, then appended
+        // with their child indices shifted (the same tree as one thread builds).
+        let build = |part: &mut [u32], at: u32| {
+            let mut own = Vec::with_capacity(2 * part.len() / LEAF + 1);
+            split(centroids, part, at, &mut own);
+            own
+        };
+        let (l, r) = rayon::join(|| build(left, offset), || build(right, offset + mid as u32));
+        let append = |nodes: &mut Vec<Node>, part: Vec<Node>| -> u32 {
+            let base = nodes.len() as u32;
+            nodes.extend(part.into_iter().map(|mut n| {
+                if !n.is_leaf() {
+                    n.right += base;
+                }
+                n
+            }));
+            base
+        };
+        append(nodes, l);
+        let r = append(nodes, r);
+        nodes[here as usize].right = r;
+        return here;
+    }
     split(centroids, left, offset, nodes);
     let r = split(centroids, right, offset + mid as u32, nodes);
     nodes[here as usize].right = r;
     here
+}
+
+/// Whether a subtree over this many faces is built on two threads.
+fn order_len_is_large(faces: usize) -> bool {
+    faces >= 1 << 16
 }
 
 /// One frame's walk of the tree against itself.
@@ -354,6 +383,38 @@ mod tests {
                 assert_eq!(found, expected, "{n} boxes");
             }
         }
+    }
+
+    /// A tree big enough to be built on two threads has the shape one thread
+    /// builds: pre-order, children after their parent, leaves covering the
+    /// faces once, in order.
+    #[test]
+    fn parallel_build_is_a_valid_preorder_tree() {
+        let mut rng = crate::util::splitmix::SplitMix64::new(9);
+        let n = 200_000;
+        let centroids: Vec<Vector3<f64>> = (0..n)
+            .map(|_| Vector3::new(rng.uniform(), rng.uniform(), rng.uniform()))
+            .collect();
+        let bvh = FaceBvh::new(&centroids);
+        let mut seen = bvh.order().to_vec();
+        seen.sort_unstable();
+        assert!(seen.iter().enumerate().all(|(i, &f)| f as usize == i));
+        let mut covered = 0;
+        for (i, node) in bvh.nodes.iter().enumerate() {
+            if node.is_leaf() {
+                assert_eq!(node.start, covered, "leaves in order");
+                covered = node.end;
+                assert!((node.end - node.start) as usize <= LEAF);
+            } else {
+                let (l, r) = (bvh.nodes[i + 1], bvh.nodes[node.right as usize]);
+                assert!(node.right as usize > i + 1);
+                assert_eq!(
+                    (l.start, l.end, r.start, r.end),
+                    (node.start, l.end, l.end, node.end)
+                );
+            }
+        }
+        assert_eq!(covered as usize, n);
     }
 
     #[test]
