@@ -36,8 +36,8 @@ pub fn prim_name(text: &str) -> String {
 }
 
 /// `(x, y, z)`, each the shortest decimal that reads back to the same
-/// `f32` (zmij: a tenth of the time of `Display`, which a 100k-vertex
-/// frame's points and normals spent most of their writing in).
+/// `f32` (by zmij: std's `Display` took ~11% of a 100k-vertex full
+/// render's CPU for the points and normals, zmij ~2.5%).
 fn write_vec3<W: Write>(w: &mut W, v: [f32; 3]) -> std::io::Result<()> {
     let mut buf = zmij::Buffer::new();
     w.write_all(b"(")?;
