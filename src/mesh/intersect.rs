@@ -251,6 +251,26 @@ impl Audit {
         marked
     }
 
+    /// The faces that cross at `positions` but not where `rest_flags` (from
+    /// [`Audit::faces`] on the rest positions) says they already did, in
+    /// increasing order.
+    ///
+    /// # Panics
+    /// If `rest_flags` is not one flag per face or `positions` has another
+    /// length than the rest positions (caller bugs).
+    #[track_caller]
+    pub fn new_faces(&self, rest_flags: &[bool], positions: &[Point3<f64>]) -> Vec<usize> {
+        assert_eq!(
+            rest_flags.len(),
+            self.triangles.len(),
+            "one rest flag per face"
+        );
+        let now = self.faces(positions);
+        (0..now.len())
+            .filter(|&f| now[f] && !rest_flags[f])
+            .collect()
+    }
+
     /// Runs `broad` with the narrow phase at `positions` (an empty result
     /// for fewer than two faces or a mesh without extent).
     #[track_caller]

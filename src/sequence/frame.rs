@@ -91,9 +91,7 @@ impl Prepared {
                 // The rig's audit: on the welded surface, with where along the tube.
                 FrameAudit::Rig => self.rig.audit(&mut d),
                 FrameAudit::Slit(audit, rest) => {
-                    let now = audit.faces(&d.positions);
-                    let count = now.iter().zip(rest).filter(|(&n, &r)| n && !r).count();
-                    d.safety.new_crossing_faces = Some(count);
+                    d.safety.new_crossing_faces = Some(audit.new_faces(rest, &d.positions).len());
                 }
             }
             new_faces = d.safety.new_crossing_faces;
