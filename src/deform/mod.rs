@@ -531,13 +531,15 @@ impl Rig {
     ) -> Deformed {
         let motions = self.section_motions(&centerline, &frames);
         let mut safety = safety::check(&self.skeleton, &centerline, &motions, keeps_source);
-        let positions = self
-            .weld
-            .expand_owned(self.map_with_motions(&centerline, &motions));
-        safety.non_finite_vertices = positions
-            .par_iter()
-            .filter(|p| !p.coords.iter().all(|c| c.is_finite()))
-            .count();
+        let (welded, non_finite) = self.map_with_motions(&centerline, &motions);
+        let positions = self.weld.expand_owned(welded);
+        // Counted as the vertices were written; a weld repeats some of
+        // them, so any non-finite ones are counted again on the input's.
+        safety.non_finite_vertices = if non_finite == 0 {
+            0
+        } else {
+            positions.iter().filter(|p| !is_finite(p)).count()
+        };
         Deformed {
             positions,
             centerline,
@@ -600,53 +602,57 @@ impl Rig {
     pub fn map_vertices(&self, centerline: &[Point3<f64>], frames: &[Frame]) -> Vec<Point3<f64>> {
         let motions = self.section_motions(centerline, frames);
         self.weld
-            .expand_owned(self.map_with_motions(centerline, &motions))
+            .expand_owned(self.map_with_motions(centerline, &motions).0)
     }
 
-    fn map_with_motions(&self, centerline: &[Point3<f64>], motions: &[Motion]) -> Vec<Point3<f64>> {
-        // Every vertex is fixed, rigid or solved; the rest positions only
-        // stand in for any that is none of them. Copied in parallel (the 1M
-        // scale frame went from ~30 to ~27 ms, median of 20–40).
-        let mut out: Vec<Point3<f64>> = self.rest.par_iter().copied().collect();
+    /// The welded vertices' new positions (`#V_w`) and how many of them are not finite.
+    fn map_with_motions(
+        &self,
+        centerline: &[Point3<f64>],
+        motions: &[Motion],
+    ) -> (Vec<Point3<f64>>, usize) {
         let n = centerline.len();
-        let turns: Vec<slerp::SegmentSlerp> = (0..n)
-            .map(|i| {
-                slerp::SegmentSlerp::new(
-                    &motions[i].rotation,
-                    &motions[(i + 1).min(n - 1)].rotation,
-                )
-            })
+        let spans: Vec<SweepSpan> = (0..n)
+            .map(|i| SweepSpan::new(i, centerline, motions))
             .collect();
-        let sweep = |f: &FixedVertex| -> Point3<f64> {
-            let i = f.segment as usize;
-            let j = (i + 1).min(n - 1);
-            let c = centerline[i] + (centerline[j] - centerline[i]) * f.weight;
-            let q = if f.weight == 0.0 || i == j {
-                motions[i].rotation
-            } else {
-                turns[i].at(f.weight).unwrap_or(motions[i].rotation)
-            };
-            c + q * f.offset
-        };
-        // Written in place, block by block: the fixed vertices are in
-        // increasing vertex order, so each block's are one run of them.
+        // Every vertex is fixed, rigid or solved; the rest positions only
+        // stand in for any that is none of them. One parallel pass, block by
+        // block, writes each vertex once: the fixed vertices are in
+        // increasing vertex order, so each block's are one run of them, and
+        // the rest position fills the gaps between them. The buffer starts
+        // as untouched zero pages (no copy of the rest positions first).
+        let mut out = zeroed_points(self.rest.len());
         const BLOCK: usize = 8192;
-        let fixed = &self.fixed[..];
-        out.par_chunks_mut(BLOCK)
+        let (fixed, rest) = (&self.fixed[..], &self.rest[..]);
+        let mut non_finite: usize = out
+            .par_chunks_mut(BLOCK)
             .enumerate()
-            .for_each(|(b, block)| {
+            .map(|(b, block)| {
                 let lo = b * BLOCK;
                 let start = fixed.partition_point(|f| (f.vertex as usize) < lo);
-                let end = fixed.partition_point(|f| (f.vertex as usize) < lo + block.len());
-                for f in &fixed[start..end] {
-                    block[f.vertex as usize - lo] = sweep(f);
+                let mut run = fixed[start..].iter().peekable();
+                let mut non_finite = 0;
+                for (k, slot) in block.iter_mut().enumerate() {
+                    *slot = match run.next_if(|f| f.vertex as usize == lo + k) {
+                        Some(f) => spans[f.segment as usize].sweep(f),
+                        None => rest[lo + k],
+                    };
+                    non_finite += usize::from(!is_finite(slot));
                 }
-            });
+                non_finite
+            })
+            .sum();
+        // Later writes replace a vertex's value: the count follows.
+        let mut set = |out: &mut [Point3<f64>], v: u32, p: Point3<f64>| {
+            let slot = &mut out[v as usize];
+            non_finite = non_finite + usize::from(!is_finite(&p)) - usize::from(!is_finite(slot));
+            *slot = p;
+        };
         let rigid_motions: Vec<Rigid> = motions.iter().map(Motion::rigid).collect();
         for g in &self.rigid {
             let m = &rigid_motions[g.section];
             for &v in &g.vertices {
-                out[v as usize] = m.apply(&self.rest[v as usize]);
+                set(&mut out, v, m.apply(&self.rest[v as usize]));
             }
         }
         let solved: Vec<Vec<Point3<f64>>> = self
@@ -670,10 +676,10 @@ impl Rig {
             .collect();
         for (region, pts) in self.regions.iter().zip(solved) {
             for (&v, p) in region.unknown.iter().zip(pts) {
-                out[v as usize] = p;
+                set(&mut out, v, p);
             }
         }
-        out
+        (out, non_finite)
     }
 }
 
@@ -743,6 +749,51 @@ impl Motion {
             translation: self.to.coords - rotation * self.from.coords,
         }
     }
+}
+
+/// One centerline segment's share of a frame's sweep: its start, its
+/// direction, its start section's rotation and the slerp to the next.
+struct SweepSpan {
+    start: Point3<f64>,
+    step: Vector3<f64>,
+    rotation: UnitQuaternion<f64>,
+    /// `None` for the last sample (no segment after it).
+    turn: Option<slerp::SegmentSlerp>,
+}
+
+impl SweepSpan {
+    fn new(i: usize, centerline: &[Point3<f64>], motions: &[Motion]) -> SweepSpan {
+        let j = (i + 1).min(centerline.len() - 1);
+        SweepSpan {
+            start: centerline[i],
+            step: centerline[j] - centerline[i],
+            rotation: motions[i].rotation,
+            turn: (i != j)
+                .then(|| slerp::SegmentSlerp::new(&motions[i].rotation, &motions[j].rotation)),
+        }
+    }
+
+    /// Where the fixed vertex `f` (in this segment) goes: the interpolated
+    /// centre plus its offset turned by the slerped rotation.
+    #[inline]
+    fn sweep(&self, f: &FixedVertex) -> Point3<f64> {
+        let c = self.start + self.step * f.weight;
+        let q = match &self.turn {
+            Some(turn) if f.weight != 0.0 => turn.at(f.weight).unwrap_or(self.rotation),
+            _ => self.rotation,
+        };
+        c + q * f.offset
+    }
+}
+
+fn is_finite(p: &Point3<f64>) -> bool {
+    p.coords.iter().all(|c| c.is_finite())
+}
+
+/// `n` points at the origin in freshly allocated zero pages (no pass over
+/// the memory: the kernel supplies zeros on first touch).
+fn zeroed_points(n: usize) -> Vec<Point3<f64>> {
+    bytemuck::allocation::cast_vec(vec![0.0f64; 3 * n])
 }
 
 /// The direction the source centerline first bends toward: its Frenet

@@ -48,6 +48,7 @@ impl SegmentSlerp {
         }
     }
 
+    #[inline]
     pub(super) fn at(&self, t: f64) -> Option<UnitQuaternion<f64>> {
         let Some((hang, s_hang)) = self.half_angle else {
             return Some(UnitQuaternion::new_unchecked(Quaternion::from(self.from)));
