@@ -99,7 +99,7 @@ fn main() {
     let cpu = cpu_seconds();
     for _ in 0..audit_reps {
         let t = Instant::now();
-        rig.audit(&mut frame);
+        rig.audit(&mut frame, tubemorph::mesh::intersect::Threads::All);
         audits.push(t.elapsed().as_secs_f64() * 1e3);
     }
     let audit_cpu_ms = (cpu_seconds() - cpu) * 1e3 / audit_reps as f64;

@@ -795,7 +795,7 @@ fn deform_gives_the_same_positions_with_one_and_two_threads() {
             .iter()
             .map(|t| {
                 let mut out = rig.deform(t, &|a| 0.3 * a, 1.05).unwrap();
-                rig.audit(&mut out);
+                rig.audit(&mut out, tubemorph::mesh::intersect::Threads::All);
                 out
             })
             .collect::<Vec<_>>()

@@ -970,7 +970,8 @@ fn snake_geodesic_scene_never_folds() {
     let (mut worst, mut at) = (0.0f64, 0);
     for k in 1..=48 {
         let (_, mut d) = p.deform_frame(k).unwrap();
-        p.rig.audit(&mut d);
+        p.rig
+            .audit(&mut d, tubemorph::mesh::intersect::Threads::All);
         let s = &d.safety;
         assert!(!s.refused(), "frame {k}: {}", s.describe());
         assert_eq!(s.new_crossing_faces, Some(0), "frame {k}");

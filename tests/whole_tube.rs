@@ -194,7 +194,7 @@ fn real_meshes_fold_nowhere_silently() {
         let helix = format!("Helix(radius: {}, pitch: {})", 3.0 * r, 4.0 * r);
         for text in ["Line()", helix.as_str()] {
             let mut out = rig.deform(&target(text), &|_| 0.0, 1.0).unwrap();
-            rig.audit(&mut out);
+            rig.audit(&mut out, tubemorph::mesh::intersect::Threads::All);
             let counted =
                 new_self_intersecting_faces(mesh.positions(), &out.positions, mesh.triangles());
             let refused = out.safety.refused();

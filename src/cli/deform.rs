@@ -14,6 +14,7 @@ use std::time::Instant;
 use tubemorph::curve::Target;
 use tubemorph::deform::fixed::FixingStats;
 use tubemorph::deform::{Rig, RigSettings};
+use tubemorph::mesh::intersect::Threads;
 use tubemorph::mesh::Surface;
 use tubemorph::output::write_surface;
 use tubemorph::report::{timings, RccFacts, RigFacts};
@@ -117,7 +118,7 @@ pub fn run(args: &DeformArgs, sandbox: &Sandbox) -> anyhow::Result<ExitCode> {
     let mut frame = rig.deform(&target, &twist, args.stretch)?;
     let frame_ms = ms(t);
     let t = Instant::now();
-    rig.audit(&mut frame);
+    rig.audit(&mut frame, Threads::All);
     let audit_ms = ms(t);
     let new_intersections = frame.safety.new_crossing_faces.unwrap_or(0);
     let refused = frame.safety.refused();

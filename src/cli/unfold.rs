@@ -17,7 +17,8 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 use tubemorph::deform::{Rig, RigSettings};
-use tubemorph::mesh::{intersect, Surface};
+use tubemorph::mesh::intersect::{self, Threads};
+use tubemorph::mesh::Surface;
 use tubemorph::output::write_surface;
 use tubemorph::render::{self, framing, Camera, ColorMode, RenderSettings};
 use tubemorph::report::{timings, SlitFacts};
@@ -155,7 +156,7 @@ pub fn run(args: &UnfoldArgs, sandbox: &Sandbox) -> anyhow::Result<ExitCode> {
     let mut straight = rig.deform(&line, &|_| 0.0, 1.0)?;
     stages.push(("straighten".into(), ms(t)));
     let t = Instant::now();
-    rig.audit(&mut straight);
+    rig.audit(&mut straight, Threads::All);
     stages.push(("straighten_audit".into(), ms(t)));
     if straight.safety.refused() && !args.allow_folding {
         super::flush_notes();

@@ -26,9 +26,10 @@ use crate::curve::frames::{rotation_minimizing_frames, Frame};
 use crate::curve::kabsch::{fit_rigid, Rigid};
 use crate::curve::polyline;
 use crate::curve::target::{place, CurveError, ResolvedTarget};
+use crate::mesh::intersect::{self, Threads};
 use crate::mesh::spatial::PointIndex;
 use crate::mesh::weld::Weld;
-use crate::mesh::{intersect, operators, topology, TriMesh};
+use crate::mesh::{operators, topology, TriMesh};
 use crate::skeleton::{
     extract_skeleton_of_welded, weld_settings, Skeleton, SkeletonError, SkeletonSettings,
 };
@@ -349,11 +350,12 @@ impl Rig {
     /// that cross in `frame` but not in the rest mesh (the rest mesh's
     /// crossings are found once and kept) and where they lie along the target,
     /// into `frame.safety` (whose [`Safety::refused`] then accounts for them).
-    pub fn audit(&self, frame: &mut Deformed) {
+    /// `threads`: [`Threads::One`] for frames that run side by side.
+    pub fn audit(&self, frame: &mut Deformed, threads: Threads) {
         let (audit, rest) = self.rest_crossings();
         // On the welded surface: seam copies are one vertex there.
         let welded = self.weld.compress(&frame.positions);
-        let new = audit.new_faces(rest, &welded);
+        let new = audit.new_faces(rest, &welded, threads);
         let n = frame.centerline.len();
         let h = polyline::length(&frame.centerline) / (n - 1).max(1) as f64;
         let spans: Vec<(usize, usize)> = new
@@ -372,7 +374,7 @@ impl Rig {
     fn rest_crossings(&self) -> (&intersect::Audit, &[bool]) {
         let (audit, rest) = self.rest_crossings.get_or_init(|| {
             let audit = intersect::Audit::new(&self.weld.mesh.positions, &self.weld.mesh.triangles);
-            let rest = audit.faces(&self.weld.mesh.positions);
+            let rest = audit.faces(&self.weld.mesh.positions, Threads::All);
             (audit, rest)
         });
         (audit, rest)

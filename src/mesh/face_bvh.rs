@@ -14,6 +14,7 @@
 //! frame costs a refit instead of a rebuild.
 
 use nalgebra::Vector3;
+use rayon::prelude::*;
 
 /// Most faces in a leaf.
 pub const LEAF: usize = 8;
@@ -103,8 +104,9 @@ impl FaceBvh {
 
     /// Every pair of faces `(f, g)`, `f < g` (face numbers), whose boxes
     /// overlap and which pass `test`, sorted. `face_box(i)` and
-    /// `test(i, j)` take leaf places (see [`FaceBvh::order`]).
-    pub fn overlapping_pairs<B, T>(&self, face_box: B, test: T) -> Vec<(u32, u32)>
+    /// `test(i, j)` take leaf places (see [`FaceBvh::order`]). `parallel`:
+    /// on rayon's workers, else all on the calling thread.
+    pub fn overlapping_pairs<B, T>(&self, face_box: B, test: T, parallel: bool) -> Vec<(u32, u32)>
     where
         B: Fn(usize) -> Aabb + Sync,
         T: Fn(usize, usize) -> bool + Sync,
@@ -114,22 +116,27 @@ impl FaceBvh {
         }
         let walk = Walk {
             bvh: self,
-            node_boxes: self.refit(&face_box),
+            node_boxes: self.refit(&face_box, parallel),
             face_box,
             test,
+            parallel_faces: if parallel { PARALLEL_FACES } else { u32::MAX },
         };
         let mut pairs = walk.within(0);
-        pairs.sort_unstable();
+        if parallel {
+            pairs.par_sort_unstable();
+        } else {
+            pairs.sort_unstable();
+        }
         pairs
     }
 
     /// Every node's box from the faces' boxes: leaves from their faces,
     /// inner nodes from their children (children come after their parent).
-    fn refit(&self, face_box: &(impl Fn(usize) -> Aabb + Sync)) -> Vec<Aabb> {
-        use rayon::prelude::*;
+    fn refit(&self, face_box: &(impl Fn(usize) -> Aabb + Sync), parallel: bool) -> Vec<Aabb> {
         let mut out: Vec<Aabb> = self
             .nodes
             .par_iter()
+            .with_min_len(if parallel { 1 } else { usize::MAX })
             .map(|n| {
                 if n.is_leaf() {
                     (n.start..n.end).fold(Aabb::EMPTY, |b, i| b.union(&face_box(i as usize)))
@@ -221,6 +228,8 @@ struct Walk<'a, B, T> {
     node_boxes: Vec<Aabb>,
     face_box: B,
     test: T,
+    /// Below this many faces a subtree is walked on one thread.
+    parallel_faces: u32,
 }
 
 impl<B, T> Walk<'_, B, T>
@@ -252,7 +261,7 @@ where
             return hits;
         }
         let (l, r) = (i + 1, n.right);
-        if n.end - n.start >= PARALLEL_FACES {
+        if n.end - n.start >= self.parallel_faces {
             let ((mut a, b), c) = rayon::join(
                 || rayon::join(|| self.within(l), || self.within(r)),
                 || self.between(l, r),
@@ -311,7 +320,7 @@ where
         let open_a = !na.is_leaf() && (nb.is_leaf() || na.end - na.start >= nb.end - nb.start);
         let (open, keep, n) = if open_a { (a, b, na) } else { (b, a, nb) };
         let (l, r) = (open + 1, n.right);
-        if n.end - n.start >= PARALLEL_FACES {
+        if n.end - n.start >= self.parallel_faces {
             let (x, y) = rayon::join(|| self.between(l, keep), || self.between(r, keep));
             hits.extend(x);
             hits.extend(y);
@@ -368,10 +377,15 @@ mod tests {
                 .collect();
             for set in [&boxes, &moved] {
                 let order = bvh.order();
-                let found = bvh.overlapping_pairs(
-                    |i| set[order[i] as usize],
-                    |i, j| !(order[i] + order[j]).is_multiple_of(5),
-                );
+                let walk = |parallel| {
+                    bvh.overlapping_pairs(
+                        |i| set[order[i] as usize],
+                        |i, j| !(order[i] + order[j]).is_multiple_of(5),
+                        parallel,
+                    )
+                };
+                let found = walk(true);
+                assert_eq!(walk(false), found, "{n} boxes, one thread");
                 let mut expected = Vec::new();
                 for f in 0..n {
                     for g in f + 1..n {

@@ -117,6 +117,28 @@ pub fn new_self_intersecting_faces_from(
         .count()
 }
 
+/// Where an audit call runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Threads {
+    /// On rayon's workers (one big mesh: `deform`, the rest mesh).
+    All,
+    /// All on the calling thread: a sequence's frames already run side by
+    /// side on the workers, and an audit that never waits on another
+    /// thread never takes up a second frame meanwhile (whose memory it
+    /// would hold) nor counts that frame's work as its own time.
+    One,
+}
+
+impl Threads {
+    /// The least items a parallel iterator hands one job.
+    fn min_len(self) -> usize {
+        match self {
+            Threads::All => 1,
+            Threads::One => usize::MAX,
+        }
+    }
+}
+
 /// One face prepared for the narrow phase.
 #[derive(Clone, Copy)]
 struct Face {
@@ -156,7 +178,7 @@ impl Face {
 /// If a triangle refers to a vertex outside `positions` (a caller bug).
 #[track_caller]
 pub fn intersecting_pairs(positions: &[Point3<f64>], triangles: &[[u32; 3]]) -> Vec<(u32, u32)> {
-    Audit::new(positions, triangles).pairs(positions)
+    Audit::new(positions, triangles).pairs(positions, Threads::All)
 }
 
 /// The audit of one mesh's faces for many positions of its vertices (the
@@ -211,10 +233,14 @@ impl Audit {
             .collect();
         let bvh = FaceBvh::new(&centroids);
         let triangles: Vec<[u32; 3]> = bvh.order().iter().map(|&f| triangles[f as usize]).collect();
-        let classes = same_position_classes(rest);
+        let classes = same_position_classes(rest, Threads::All);
         let singletons = classes.iter().enumerate().all(|(v, &c)| c as usize == v);
         let welded = (!singletons).then(|| weld_triangles(&triangles, &classes));
-        let stars = Stars::new(rest.len(), welded.as_deref().unwrap_or(&triangles));
+        let stars = Stars::new(
+            rest.len(),
+            welded.as_deref().unwrap_or(&triangles),
+            Threads::All,
+        );
         Audit {
             bvh,
             triangles,
@@ -230,10 +256,13 @@ impl Audit {
     /// # Panics
     /// If `positions` has another length than the rest positions (a caller bug).
     #[track_caller]
-    pub fn pairs(&self, positions: &[Point3<f64>]) -> Vec<(u32, u32)> {
-        self.with_narrow_phase(positions, |narrow| {
-            self.bvh
-                .overlapping_pairs(|i| narrow.faces.boxes[i], |i, j| narrow.crosses(i, j))
+    pub fn pairs(&self, positions: &[Point3<f64>], threads: Threads) -> Vec<(u32, u32)> {
+        self.with_narrow_phase(positions, threads, |narrow| {
+            self.bvh.overlapping_pairs(
+                |i| narrow.faces.boxes[i],
+                |i, j| narrow.crosses(i, j),
+                threads == Threads::All,
+            )
         })
     }
 
@@ -242,9 +271,9 @@ impl Audit {
     /// # Panics
     /// If `positions` has another length than the rest positions (a caller bug).
     #[track_caller]
-    pub fn faces(&self, positions: &[Point3<f64>]) -> Vec<bool> {
+    pub fn faces(&self, positions: &[Point3<f64>], threads: Threads) -> Vec<bool> {
         let mut marked = vec![false; self.triangles.len()];
-        for (f, g) in self.pairs(positions) {
+        for (f, g) in self.pairs(positions, threads) {
             marked[f as usize] = true;
             marked[g as usize] = true;
         }
@@ -259,13 +288,18 @@ impl Audit {
     /// If `rest_flags` is not one flag per face or `positions` has another
     /// length than the rest positions (caller bugs).
     #[track_caller]
-    pub fn new_faces(&self, rest_flags: &[bool], positions: &[Point3<f64>]) -> Vec<usize> {
+    pub fn new_faces(
+        &self,
+        rest_flags: &[bool],
+        positions: &[Point3<f64>],
+        threads: Threads,
+    ) -> Vec<usize> {
         assert_eq!(
             rest_flags.len(),
             self.triangles.len(),
             "one rest flag per face"
         );
-        let now = self.faces(positions);
+        let now = self.faces(positions, threads);
         (0..now.len())
             .filter(|&f| now[f] && !rest_flags[f])
             .collect()
@@ -277,6 +311,7 @@ impl Audit {
     fn with_narrow_phase(
         &self,
         positions: &[Point3<f64>],
+        threads: Threads,
         broad: impl FnOnce(&NarrowPhase) -> Vec<(u32, u32)>,
     ) -> Vec<(u32, u32)> {
         assert_eq!(
@@ -296,6 +331,7 @@ impl Audit {
         let (normals, boxes): (Vec<Vector3<f64>>, Vec<Aabb>) = self
             .triangles
             .par_iter()
+            .with_min_len(threads.min_len())
             .map(|t| {
                 let f = Face::at(t, positions, area_floor);
                 (f.n, f.aabb())
@@ -309,7 +345,7 @@ impl Audit {
         };
         // Corners at the same position are the same corner (seam copies, the
         // two lips of a slit): faces meeting there share it.
-        let classes = same_position_classes(positions);
+        let classes = same_position_classes(positions, threads);
         let rewelded;
         let (triangles, stars) = if classes == self.classes {
             (
@@ -318,11 +354,11 @@ impl Audit {
             )
         } else {
             let welded = weld_triangles(&self.triangles, &classes);
-            let stars = Stars::new(positions.len(), &welded);
+            let stars = Stars::new(positions.len(), &welded, threads);
             rewelded = (welded, stars);
             (&rewelded.0[..], &rewelded.1)
         };
-        let flat = stars.flat(&faces);
+        let flat = stars.flat(&faces, threads);
         broad(&NarrowPhase {
             faces: &faces,
             triangles,
@@ -407,10 +443,11 @@ fn diagonal(positions: &[Point3<f64>]) -> f64 {
 /// For each vertex, the first vertex at exactly its position (−0 = +0):
 /// the positions' bits hashed and sorted (in parallel), equal hashes
 /// compared exactly.
-fn same_position_classes(positions: &[Point3<f64>]) -> Vec<u32> {
+fn same_position_classes(positions: &[Point3<f64>], threads: Threads) -> Vec<u32> {
     let bits = |p: &Point3<f64>| p.coords.map(|c| if c == 0.0 { 0u64 } else { c.to_bits() });
     let mut keyed: Vec<(u64, u32)> = positions
         .par_iter()
+        .with_min_len(threads.min_len())
         .enumerate()
         .map(|(v, p)| {
             let b = bits(p);
@@ -420,7 +457,11 @@ fn same_position_classes(positions: &[Point3<f64>]) -> Vec<u32> {
             (h, v as u32)
         })
         .collect();
-    keyed.par_sort_unstable();
+    // The keys are distinct (vertex numbers): both sorts give one order.
+    match threads {
+        Threads::All => keyed.par_sort_unstable(),
+        Threads::One => keyed.sort_unstable(),
+    }
     let mut classes: Vec<u32> = (0..positions.len() as u32).collect();
     let mut run = 0;
     while run < keyed.len() {
@@ -470,7 +511,7 @@ struct Stars {
 const MAX_FAN: usize = 64;
 
 impl Stars {
-    fn new(n_vertices: usize, triangles: &[[u32; 3]]) -> Stars {
+    fn new(n_vertices: usize, triangles: &[[u32; 3]], threads: Threads) -> Stars {
         let mut incident: Vec<u32> = vec![0; n_vertices + 1];
         for t in triangles {
             for &v in t {
@@ -490,6 +531,7 @@ impl Stars {
         }
         let corner: Vec<u8> = (0..n_vertices)
             .into_par_iter()
+            .with_min_len(threads.min_len())
             .flat_map_iter(|v| {
                 let faces = &star[incident[v] as usize..incident[v + 1] as usize];
                 faces.iter().map(move |&f| {
@@ -500,6 +542,7 @@ impl Stars {
             .collect();
         let closed = (0..n_vertices)
             .into_par_iter()
+            .with_min_len(threads.min_len())
             .map(|v| {
                 let range = incident[v] as usize..incident[v + 1] as usize;
                 let m = range.len();
@@ -540,10 +583,11 @@ impl Stars {
     /// on a boundary or a non-manifold edge, and faces with zero area, make the
     /// star not flat (their pairs are tested exactly). `faces` in the order of
     /// the triangles the stars were made from.
-    fn flat(&self, faces: &FrameFaces) -> Vec<bool> {
+    fn flat(&self, faces: &FrameFaces, threads: Threads) -> Vec<bool> {
         let (incident, star) = (&self.incident, &self.star);
         (0..self.closed.len())
             .into_par_iter()
+            .with_min_len(threads.min_len())
             .map(|v| {
                 if !self.closed[v] {
                     return false;
@@ -860,8 +904,9 @@ mod tests {
                     Point3::new(p.x, p.y * (1.0 - 0.9 * amount), p.z) + noise * 0.2 * amount
                 })
                 .collect();
-            let found = audit.pairs(&moved);
-            let direct = audit.with_narrow_phase(&moved, |narrow| {
+            let found = audit.pairs(&moved, Threads::All);
+            assert_eq!(audit.pairs(&moved, Threads::One), found, "one thread");
+            let direct = audit.with_narrow_phase(&moved, Threads::All, |narrow| {
                 // Every pair of faces whose boxes overlap, by a quadratic loop.
                 let n = narrow.faces.normals.len();
                 let order = audit.bvh.order();

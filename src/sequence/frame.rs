@@ -89,9 +89,11 @@ impl Prepared {
             let t = Instant::now();
             match audit {
                 // The rig's audit: on the welded surface, with where along the tube.
-                FrameAudit::Rig => self.rig.audit(&mut d),
+                // On this worker alone: the other workers run other frames.
+                FrameAudit::Rig => self.rig.audit(&mut d, Threads::One),
                 FrameAudit::Slit(audit, rest) => {
-                    d.safety.new_crossing_faces = Some(audit.new_faces(rest, &d.positions).len());
+                    let new = audit.new_faces(rest, &d.positions, Threads::One);
+                    d.safety.new_crossing_faces = Some(new.len());
                 }
             }
             new_faces = d.safety.new_crossing_faces;

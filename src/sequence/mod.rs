@@ -122,7 +122,8 @@ use singles::{Singles, Sink};
 
 use crate::curve::target::ResolvedTarget;
 use crate::deform::{DeformError, Deformed, Rig};
-use crate::mesh::{intersect, MeshError, Surface, TriMesh};
+use crate::mesh::intersect::{self, Threads};
+use crate::mesh::{MeshError, Surface, TriMesh};
 use crate::output::atomic::write_atomic;
 use crate::output::gltf::{surface_glb_bytes, write_external_images};
 use crate::output::image::{

@@ -174,7 +174,7 @@ pub fn prepare_with_cache(scene: Scene, cache: Option<&Path>) -> Result<Prepared
         None => FrameAudit::Rig,
         Some(_) => {
             let audit = intersect::Audit::new(&out_rest, out_triangles);
-            let rest = audit.faces(&out_rest);
+            let rest = audit.faces(&out_rest, Threads::All);
             FrameAudit::Slit(Box::new(audit), rest)
         }
     });

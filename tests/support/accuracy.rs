@@ -330,7 +330,7 @@ pub fn measure(case: &Case, sections: Option<usize>) -> Result<Measure, String> 
     let mut out = rig
         .deform(&target, &|a| twist * a, 1.0)
         .map_err(|e| e.to_string())?;
-    rig.audit(&mut out);
+    rig.audit(&mut out, tubemorph::mesh::intersect::Threads::All);
     let sk = &rig.skeleton;
     let (points, frames): (Vec<Point3<f64>>, Vec<Frame>) = if case.target == "Source" {
         (tube.axis.clone(), tube.frames.clone())
