@@ -499,8 +499,9 @@ fn same_position_classes(positions: &[Point3<f64>], threads: Threads) -> Vec<u32
 struct Stars {
     incident: Vec<u32>,
     star: Vec<u32>,
-    /// For each entry of `star`, which corner of that face the vertex is.
-    corner: Vec<u8>,
+    /// For each entry of `star`, that face's two other corners in turn
+    /// (`b`, `c`: the face is `v, b, c` counter-clockwise).
+    ring: Vec<[u32; 2]>,
     /// For each vertex, whether its faces (3 to 64 of them) form a closed
     /// manifold fan: each face's far edge (to c) is exactly one other face's
     /// near edge (to b), and no two share a near edge.
@@ -529,14 +530,15 @@ impl Stars {
                 fill[v as usize] += 1;
             }
         }
-        let corner: Vec<u8> = (0..n_vertices)
+        let ring: Vec<[u32; 2]> = (0..n_vertices)
             .into_par_iter()
             .with_min_len(threads.min_len())
             .flat_map_iter(|v| {
                 let faces = &star[incident[v] as usize..incident[v + 1] as usize];
                 faces.iter().map(move |&f| {
                     let t = triangles[f as usize];
-                    t.iter().position(|&x| x as usize == v).unwrap_or(0) as u8
+                    let k = t.iter().position(|&x| x as usize == v).unwrap_or(0);
+                    [t[(k + 1) % 3], t[(k + 2) % 3]]
                 })
             })
             .collect();
@@ -552,10 +554,7 @@ impl Stars {
                 let mut ends = [0u32; MAX_FAN];
                 let mut fars = [0u32; MAX_FAN];
                 for (slot, e) in range.enumerate() {
-                    let t = triangles[star[e] as usize];
-                    let k = corner[e] as usize;
-                    ends[slot] = t[(k + 1) % 3];
-                    fars[slot] = t[(k + 2) % 3];
+                    [ends[slot], fars[slot]] = ring[e];
                 }
                 fars[..m]
                     .iter()
@@ -569,7 +568,7 @@ impl Stars {
         Stars {
             incident,
             star,
-            corner,
+            ring,
             closed,
         }
     }
@@ -593,12 +592,15 @@ impl Stars {
                     return false;
                 }
                 let range = incident[v] as usize..incident[v + 1] as usize;
+                // The faces' normals, kept for the second pass (a closed star has at most MAX_FAN).
+                let mut normals = [Vector3::zeros(); MAX_FAN];
                 let mut mean = Vector3::zeros();
-                for &f in &star[range.clone()] {
+                for (slot, &f) in star[range.clone()].iter().enumerate() {
                     let n = faces.normals[f as usize];
                     if n == Vector3::zeros() {
                         return false;
                     }
+                    normals[slot] = n;
                     mean += n;
                 }
                 let Some(mean) = mean.try_normalize(1e-12) else {
@@ -614,15 +616,16 @@ impl Stars {
                     (u, mean.cross(&u))
                 };
                 // Each face's turn at v in the plane, from its edge to b to its edge to c.
+                // The star's corners are (classes of) vertices at these positions.
+                let at = |x: u32| faces.positions[x as usize].coords;
+                let p = at(v as u32);
                 let mut total = 0.0;
-                for e in range {
-                    let face = faces.face(star[e] as usize);
-                    if face.n.dot(&mean) < 0.26 {
+                for (slot, e) in range.enumerate() {
+                    if normals[slot].dot(&mean) < 0.26 {
                         return false;
                     }
-                    let k = self.corner[e] as usize;
-                    let p = face.p[k];
-                    let (eb, ec) = (face.p[(k + 1) % 3] - p, face.p[(k + 2) % 3] - p);
+                    let [b, c] = self.ring[e];
+                    let (eb, ec) = (at(b) - p, at(c) - p);
                     let (bx, by) = (eb.dot(&u), eb.dot(&w));
                     let (cx, cy) = (ec.dot(&u), ec.dot(&w));
                     let Some(turn) = positive_turn(bx * cx + by * cy, bx * cy - by * cx) else {
