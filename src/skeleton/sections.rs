@@ -22,9 +22,9 @@ pub struct SectionCutter<'a> {
     positions: &'a [Point3<f64>],
     triangles: Vec<[u32; 3]>,
     centroids: PointIndex,
-    /// The faces on each undirected edge `[min, max]`: one (boundary), two,
-    /// or more (non-manifold, where walks stop).
-    edge_faces: HashMap<(u32, u32), EdgeFaces>,
+    /// The faces on each undirected edge `(min, max)`, sorted by edge: one
+    /// (boundary), two, or more (non-manifold, where walks stop).
+    edge_faces: Vec<((u32, u32), EdgeFaces)>,
     /// Per face and edge `k` (`3f + k`): the face across it, or [`NO_FACE`].
     across: Vec<u32>,
     /// Vertex neighbours (CSR: `neighbours[offsets[v]..offsets[v + 1]]`),
@@ -63,27 +63,53 @@ enum EdgeFaces {
 impl<'a> SectionCutter<'a> {
     /// Index the triangles `triangles` of `positions` for cutting.
     pub fn new(positions: &'a [Point3<f64>], triangles: Vec<[u32; 3]>) -> SectionCutter<'a> {
-        let mut edge_faces: HashMap<(u32, u32), EdgeFaces> =
-            HashMap::with_capacity_and_hasher(triangles.len() * 3 / 2 + 1, Default::default());
-        for (f, t) in triangles.iter().enumerate() {
-            for k in 0..3 {
-                let (a, b) = (t[k], t[(k + 1) % 3]);
-                let key = (a.min(b), a.max(b));
-                let f = f as u32;
-                edge_faces
-                    .entry(key)
-                    .and_modify(|e| {
-                        *e = match *e {
-                            EdgeFaces::One(g) if g != f => EdgeFaces::Two(g, f),
-                            EdgeFaces::One(g) => EdgeFaces::One(g),
-                            _ => EdgeFaces::Many,
-                        }
-                    })
-                    .or_insert(EdgeFaces::One(f));
+        use rayon::prelude::*;
+        // Every half-edge (face f, edge k: t[k] → t[k + 1], numbered 3f + k)
+        // under its undirected edge's key, sorted: each edge's half-edges
+        // are one run, in face order (no hashing; in parallel).
+        let key = |a: u32, b: u32| (u64::from(a.min(b)) << 32) | u64::from(a.max(b));
+        let mut half_edges: Vec<(u64, u32)> = triangles
+            .par_iter()
+            .enumerate()
+            .flat_map_iter(|(f, t)| {
+                (0..3).map(move |k| (key(t[k], t[(k + 1) % 3]), 3 * f as u32 + k as u32))
+            })
+            .collect();
+        half_edges.par_sort_unstable();
+        let runs: Vec<std::ops::Range<usize>> = {
+            let mut runs = Vec::with_capacity(half_edges.len() / 2 + 1);
+            let mut start = 0;
+            for i in 1..=half_edges.len() {
+                if i == half_edges.len() || half_edges[i].0 != half_edges[start].0 {
+                    runs.push(start..i);
+                    start = i;
+                }
             }
-        }
+            runs
+        };
+        // An edge's faces, taken in face order: one, two (distinct), or more.
+        let edge_faces: Vec<((u32, u32), EdgeFaces)> = runs
+            .par_iter()
+            .map(|run| {
+                let k = half_edges[run.start].0;
+                let faces = half_edges[run.clone()].iter().map(|&(_, h)| h / 3);
+                let mut state: Option<EdgeFaces> = None;
+                for f in faces {
+                    state = Some(match state {
+                        None => EdgeFaces::One(f),
+                        Some(EdgeFaces::One(g)) if g != f => EdgeFaces::Two(g, f),
+                        Some(EdgeFaces::One(g)) => EdgeFaces::One(g),
+                        Some(_) => EdgeFaces::Many,
+                    });
+                }
+                (
+                    ((k >> 32) as u32, k as u32),
+                    state.unwrap_or(EdgeFaces::Many),
+                )
+            })
+            .collect();
         let mut degree = vec![0u32; positions.len() + 1];
-        for &(a, b) in edge_faces.keys() {
+        for &((a, b), _) in &edge_faces {
             degree[a as usize] += 1;
             degree[b as usize] += 1;
         }
@@ -95,56 +121,47 @@ impl<'a> SectionCutter<'a> {
         }
         let mut fill = offsets.clone();
         let mut neighbours = vec![0u32; sum as usize];
-        let mut keys: Vec<(u32, u32)> = edge_faces.keys().copied().collect();
-        keys.sort_unstable();
-        for (a, b) in keys {
+        for &((a, b), _) in &edge_faces {
             neighbours[fill[a as usize] as usize] = b;
             fill[a as usize] += 1;
             neighbours[fill[b as usize] as usize] = a;
             fill[b as usize] += 1;
         }
-        let mut max_reach: f64 = 0.0;
         let centroids: Vec<Point3<f64>> = triangles
-            .iter()
+            .par_iter()
             .map(|t| {
                 let p = t.map(|i| positions[i as usize]);
-                let c = Point3::from((p[0].coords + p[1].coords + p[2].coords) / 3.0);
-                for q in &p {
-                    max_reach = max_reach.max((q - c).norm());
-                }
-                c
+                Point3::from((p[0].coords + p[1].coords + p[2].coords) / 3.0)
             })
             .collect();
+        let max_reach = triangles
+            .par_iter()
+            .zip(&centroids)
+            .map(|(t, c)| {
+                t.iter()
+                    .map(|&i| (positions[i as usize] - c).norm())
+                    .fold(0.0, f64::max)
+            })
+            .reduce(|| 0.0, f64::max);
         // Across each face's edge k (t[k], t[k + 1]): the other face of a
         // two-face edge, NO_FACE at a boundary or a non-manifold edge — so
-        // a walk steps from face to face without hashing its edges.
-        let across: Vec<u32> = triangles
-            .iter()
-            .enumerate()
-            .flat_map(|(f, t)| {
-                let edge_faces = &edge_faces;
-                (0..3).map(move |k| {
-                    let (a, b) = (t[k], t[(k + 1) % 3]);
-                    match edge_faces.get(&(a.min(b), a.max(b))) {
-                        Some(EdgeFaces::Two(g, h)) => {
-                            if *g == f as u32 {
-                                *h
-                            } else {
-                                *g
-                            }
-                        }
-                        _ => NO_FACE,
-                    }
-                })
-            })
-            .collect();
+        // a walk steps from face to face without looking its edges up.
+        let mut across = vec![NO_FACE; 3 * triangles.len()];
+        for (run, (_, faces)) in runs.iter().zip(&edge_faces) {
+            if let EdgeFaces::Two(g, h) = *faces {
+                for &(_, half) in &half_edges[run.clone()] {
+                    across[half as usize] = if half / 3 == g { h } else { g };
+                }
+            }
+        }
+        let centroids = PointIndex::new(&centroids);
         SectionCutter {
             positions,
             edge_faces,
             across,
             offsets,
             neighbours,
-            centroids: PointIndex::new(&centroids),
+            centroids,
             triangles,
             max_reach,
             cuts: Default::default(),
@@ -232,8 +249,12 @@ impl<'a> SectionCutter<'a> {
             if !crosses(start.0, start.1) || tried.contains(&start) {
                 continue;
             }
-            let first_face = match self.edge_faces.get(&start) {
-                Some(EdgeFaces::One(f) | EdgeFaces::Two(f, _)) => *f,
+            let first_face = match self
+                .edge_faces
+                .binary_search_by_key(&start, |e| e.0)
+                .map(|i| self.edge_faces[i].1)
+            {
+                Ok(EdgeFaces::One(f) | EdgeFaces::Two(f, _)) => f,
                 _ => continue,
             };
             let mut points = vec![point_on(start.0, start.1)];
