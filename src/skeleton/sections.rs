@@ -68,46 +68,45 @@ impl<'a> SectionCutter<'a> {
         // under its undirected edge's key, sorted: each edge's half-edges
         // are one run, in face order (no hashing; in parallel).
         let key = |a: u32, b: u32| (u64::from(a.min(b)) << 32) | u64::from(a.max(b));
-        let mut half_edges: Vec<(u64, u32)> = triangles
-            .par_iter()
-            .enumerate()
-            .flat_map_iter(|(f, t)| {
-                (0..3).map(move |k| (key(t[k], t[(k + 1) % 3]), 3 * f as u32 + k as u32))
+        let mut half_edges: Vec<(u64, u32)> = (0..3 * triangles.len())
+            .into_par_iter()
+            .map(|h| {
+                let (t, k) = (triangles[h / 3], h % 3);
+                (key(t[k], t[(k + 1) % 3]), h as u32)
             })
             .collect();
         half_edges.par_sort_unstable();
-        let runs: Vec<std::ops::Range<usize>> = {
-            let mut runs = Vec::with_capacity(half_edges.len() / 2 + 1);
-            let mut start = 0;
-            for i in 1..=half_edges.len() {
-                if i == half_edges.len() || half_edges[i].0 != half_edges[start].0 {
-                    runs.push(start..i);
-                    start = i;
+        // One pass over the runs: each edge's faces in face order (one, two
+        // distinct, or more), and across each half-edge of a two-face edge
+        // (t[k], t[k + 1]) the other face — NO_FACE at a boundary or a
+        // non-manifold edge — so a walk steps from face to face without
+        // looking its edges up.
+        let mut edge_faces: Vec<((u32, u32), EdgeFaces)> =
+            Vec::with_capacity(half_edges.len() / 2 + 1);
+        let mut across = vec![NO_FACE; 3 * triangles.len()];
+        let mut start = 0;
+        while start < half_edges.len() {
+            let k = half_edges[start].0;
+            let end = start + half_edges[start..].iter().take_while(|h| h.0 == k).count();
+            let run = &half_edges[start..end];
+            let mut state = EdgeFaces::One(run[0].1 / 3);
+            for &(_, h) in &run[1..] {
+                let f = h / 3;
+                state = match state {
+                    EdgeFaces::One(g) if g != f => EdgeFaces::Two(g, f),
+                    EdgeFaces::One(g) => EdgeFaces::One(g),
+                    _ => EdgeFaces::Many,
+                };
+            }
+            if let EdgeFaces::Two(g, h) = state {
+                for &(_, half) in run {
+                    across[half as usize] = if half / 3 == g { h } else { g };
                 }
             }
-            runs
-        };
-        // An edge's faces, taken in face order: one, two (distinct), or more.
-        let edge_faces: Vec<((u32, u32), EdgeFaces)> = runs
-            .par_iter()
-            .map(|run| {
-                let k = half_edges[run.start].0;
-                let faces = half_edges[run.clone()].iter().map(|&(_, h)| h / 3);
-                let mut state: Option<EdgeFaces> = None;
-                for f in faces {
-                    state = Some(match state {
-                        None => EdgeFaces::One(f),
-                        Some(EdgeFaces::One(g)) if g != f => EdgeFaces::Two(g, f),
-                        Some(EdgeFaces::One(g)) => EdgeFaces::One(g),
-                        Some(_) => EdgeFaces::Many,
-                    });
-                }
-                (
-                    ((k >> 32) as u32, k as u32),
-                    state.unwrap_or(EdgeFaces::Many),
-                )
-            })
-            .collect();
+            edge_faces.push((((k >> 32) as u32, k as u32), state));
+            start = end;
+        }
+        drop(half_edges);
         let mut degree = vec![0u32; positions.len() + 1];
         for &((a, b), _) in &edge_faces {
             degree[a as usize] += 1;
@@ -143,17 +142,6 @@ impl<'a> SectionCutter<'a> {
                     .fold(0.0, f64::max)
             })
             .reduce(|| 0.0, f64::max);
-        // Across each face's edge k (t[k], t[k + 1]): the other face of a
-        // two-face edge, NO_FACE at a boundary or a non-manifold edge — so
-        // a walk steps from face to face without looking its edges up.
-        let mut across = vec![NO_FACE; 3 * triangles.len()];
-        for (run, (_, faces)) in runs.iter().zip(&edge_faces) {
-            if let EdgeFaces::Two(g, h) = *faces {
-                for &(_, half) in &half_edges[run.clone()] {
-                    across[half as usize] = if half / 3 == g { h } else { g };
-                }
-            }
-        }
         let centroids = PointIndex::new(&centroids);
         SectionCutter {
             positions,
