@@ -15,16 +15,11 @@
 //! Plain `fn main()` timing (no criterion): the numbers are wall-clock
 //! seconds of one run on this machine.
 
+mod support;
 use std::time::Instant;
+use support::peak_rss_mb;
 use tubemorph::scene::Scene;
 use tubemorph::sequence::{prepare, RenderOptions};
-
-fn peak_rss_mb() -> Option<f64> {
-    let status = std::fs::read_to_string("/proc/self/status").ok()?;
-    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
-    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
-    Some(kb / 1024.0)
-}
 
 fn main() {
     let frames: usize = std::env::var("TUBEMORPH_BENCH_FRAMES")

@@ -1,5 +1,7 @@
 //! Run skeleton + deform (Line, Helix) over every mesh in a folder and print a
-//! Markdown table: `cargo run --release --example corpus -- ../shared/meshes`.
+//! Markdown table: `cargo bench --bench corpus -- ../shared/meshes` (default:
+//! the bundled copies in tests/data/meshes).
+mod support;
 use std::path::Path;
 use std::time::Instant;
 use tubemorph::curve::Target;
@@ -7,8 +9,9 @@ use tubemorph::deform::{Rig, RigSettings};
 use tubemorph::mesh::{intersect, load_mesh};
 
 fn main() {
-    let dir = std::env::args()
-        .nth(1)
+    let dir = support::plain_args()
+        .into_iter()
+        .next()
         .unwrap_or_else(|| "tests/data/meshes".into());
     let mut files: Vec<_> = std::fs::read_dir(&dir)
         .expect("folder")

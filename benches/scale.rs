@@ -1,32 +1,23 @@
 //! Skeleton and rig stage timings of a bumpy S-bend tube at a given size:
-//! `cargo run --release --example scale -- AROUND RINGS [SECTIONS]`
-//! (200 500 ≈ 100k vertices; 1000 1000 ≈ 1M). `SCALE_FRAMES=N` times N
+//! `cargo bench --bench scale -- AROUND RINGS [SECTIONS]` (default 200 500
+//! 300 ≈ 100k vertices; 1000 1000 1000 ≈ 1M). `SCALE_FRAMES=N` times N
 //! frames onto a helix and N audits of the last (default 5; `SCALE_AUDITS=M`
-//! for another count); `SCALE_OBJ=tube.obj` also writes the tube.
+//! for another count); `SCALE_OBJ=tube.obj` also writes the tube. Ends with
+//! the process's peak resident memory.
+mod support;
 use std::time::Instant;
+use support::{cpu_seconds, peak_rss_mb, plain_args};
 use tubemorph::deform::{Rig, RigSettings};
 use tubemorph::mesh::procedural;
 
-/// CPU seconds this process has used (user + system), from /proc/self/stat.
-fn cpu_seconds() -> f64 {
-    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
-    let fields: Vec<&str> = stat
-        .rsplit_once(')')
-        .map_or(vec![], |(_, rest)| rest.split_whitespace().collect());
-    let tick = |i: usize| {
-        fields
-            .get(i)
-            .and_then(|f| f.parse::<f64>().ok())
-            .unwrap_or(0.0)
-    };
-    (tick(11) + tick(12)) / 100.0
-}
-
 fn main() {
-    let a: Vec<usize> = std::env::args()
-        .skip(1)
-        .map(|s| s.parse().unwrap())
+    let mut a: Vec<usize> = plain_args()
+        .iter()
+        .map(|s| s.parse().expect("AROUND RINGS [SECTIONS]: whole numbers"))
         .collect();
+    if a.is_empty() {
+        a = vec![200, 500, 300];
+    }
     let (around, rings) = (a[0], a[1]);
     let tube = procedural::s_bend_bumpy(1.0, 12.0, around, rings, true);
     let n = tube.mesh.positions().len();
@@ -112,5 +103,9 @@ fn main() {
         audits[audit_reps / 2],
         prepare_ms,
         frame.safety.new_crossing_faces.unwrap_or(0)
+    );
+    println!(
+        "  peak resident memory {}",
+        peak_rss_mb().map_or_else(|| "unknown".into(), |m| format!("{m:.0} MB"))
     );
 }

@@ -1,0 +1,37 @@
+//! What the timing binaries share: process CPU time and peak memory from
+//! `/proc/self`, and the arguments after cargo's own (`cargo bench` passes
+//! `--bench` to every bench binary).
+
+/// CPU seconds this process has used (user + system), from /proc/self/stat.
+#[allow(dead_code)]
+pub fn cpu_seconds() -> f64 {
+    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
+    let fields: Vec<&str> = stat
+        .rsplit_once(')')
+        .map_or(vec![], |(_, rest)| rest.split_whitespace().collect());
+    let tick = |i: usize| {
+        fields
+            .get(i)
+            .and_then(|f| f.parse::<f64>().ok())
+            .unwrap_or(0.0)
+    };
+    (tick(11) + tick(12)) / 100.0
+}
+
+/// This process's peak resident memory so far, in MB (`VmHWM`).
+#[allow(dead_code)]
+pub fn peak_rss_mb() -> Option<f64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb / 1024.0)
+}
+
+/// The command-line arguments that are not flags (cargo bench adds `--bench`).
+#[allow(dead_code)]
+pub fn plain_args() -> Vec<String> {
+    std::env::args()
+        .skip(1)
+        .filter(|a| !a.starts_with("--"))
+        .collect()
+}
