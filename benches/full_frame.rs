@@ -14,10 +14,8 @@
 //! resident memory. Plain `fn main()` timing of one run.
 
 mod support;
-use std::time::Instant;
-use support::peak_rss_mb;
-use tubemorph::scene::Scene;
-use tubemorph::sequence::{prepare, FrameTimings, RenderOptions};
+use support::{peak_rss_mb, render_in_temp};
+use tubemorph::sequence::FrameTimings;
 
 fn main() {
     let frames: usize = std::env::var("TUBEMORPH_BENCH_FRAMES")
@@ -41,18 +39,7 @@ fn main() {
             outputs: (usd: true),
         )"#
     );
-    let scene = Scene::parse(&text, std::path::Path::new("full.ron")).expect("bench scene");
-    let out = std::env::temp_dir().join(format!("tubemorph-full-{frames}"));
-    let t = Instant::now();
-    let prepared = prepare(scene).expect("rig");
-    let prepare_s = t.elapsed().as_secs_f64();
-    let options = RenderOptions {
-        out_dir: out.clone(),
-        range: None,
-        images: true,
-        shard: None,
-    };
-    let summary = prepared.render(&options, &mut |_| {}).expect("render");
+    let (prepared, summary, prepare_s) = render_in_temp(&text, "full.ron", true);
     let median = |f: &dyn Fn(&FrameTimings) -> f64| -> f64 {
         let mut v: Vec<f64> = summary.records.iter().map(|r| f(&r.timings_ms)).collect();
         v.sort_by(f64::total_cmp);
@@ -85,5 +72,4 @@ fn main() {
         summary.finish_ms / 1e3,
         peak_rss_mb().map_or_else(|| "unknown".into(), |m| format!("{m:.0} MB"))
     );
-    let _ = std::fs::remove_dir_all(&out);
 }

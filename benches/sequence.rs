@@ -16,10 +16,7 @@
 //! seconds of one run on this machine.
 
 mod support;
-use std::time::Instant;
-use support::peak_rss_mb;
-use tubemorph::scene::Scene;
-use tubemorph::sequence::{prepare, RenderOptions};
+use support::{peak_rss_mb, render_in_temp};
 
 fn main() {
     let frames: usize = std::env::var("TUBEMORPH_BENCH_FRAMES")
@@ -42,18 +39,7 @@ fn main() {
             outputs: (images: false, morph: {morph}, skeleton: false),
         )"#
     );
-    let scene = Scene::parse(&text, std::path::Path::new("bench.ron")).expect("bench scene");
-    let out = std::env::temp_dir().join(format!("tubemorph-bench-{frames}"));
-    let t = Instant::now();
-    let prepared = prepare(scene).expect("rig");
-    let prepare_s = t.elapsed().as_secs_f64();
-    let options = RenderOptions {
-        out_dir: out.clone(),
-        range: None,
-        images: false,
-        shard: None,
-    };
-    let summary = prepared.render(&options, &mut |_| {}).expect("render");
+    let (prepared, summary, prepare_s) = render_in_temp(&text, "bench.ron", false);
     let sum = |f: &dyn Fn(&tubemorph::sequence::FrameTimings) -> f64| -> f64 {
         summary
             .records
@@ -95,5 +81,4 @@ fn main() {
         prepare_s + summary.total_ms / 1e3,
         peak_rss_mb().map_or_else(|| "unknown".into(), |m| format!("{m:.0} MB"))
     );
-    let _ = std::fs::remove_dir_all(&out);
 }

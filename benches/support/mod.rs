@@ -35,3 +35,33 @@ pub fn plain_args() -> Vec<String> {
         .filter(|a| !a.starts_with("--"))
         .collect()
 }
+
+/// A scene's text (as the file `name`) prepared and rendered into a
+/// temporary folder, which is removed after: the prepared scene, the
+/// render's summary and the preparation's seconds.
+#[allow(dead_code)]
+pub fn render_in_temp(
+    text: &str,
+    name: &str,
+    images: bool,
+) -> (
+    tubemorph::sequence::Prepared,
+    tubemorph::sequence::Summary,
+    f64,
+) {
+    let scene =
+        tubemorph::scene::Scene::parse(text, std::path::Path::new(name)).expect("bench scene");
+    let out = std::env::temp_dir().join(format!("tubemorph-bench-{}", std::process::id()));
+    let t = std::time::Instant::now();
+    let prepared = tubemorph::sequence::prepare(scene).expect("rig");
+    let prepare_s = t.elapsed().as_secs_f64();
+    let options = tubemorph::sequence::RenderOptions {
+        out_dir: out.clone(),
+        range: None,
+        images,
+        shard: None,
+    };
+    let summary = prepared.render(&options, &mut |_| {}).expect("render");
+    let _ = std::fs::remove_dir_all(&out);
+    (prepared, summary, prepare_s)
+}
