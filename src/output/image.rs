@@ -152,7 +152,9 @@ pub fn encode_exr_with(
         line_order: LineOrder::Increasing,
     };
     let layer = Layer::new(size, attributes, blocks, AnyChannels::sort(channels));
-    let mut bytes = std::io::Cursor::new(Vec::new());
+    // Room for the uncompressed pixels (8 channels: 4 half, 4 float) and
+    // the header, so the buffer is not copied as it grows.
+    let mut bytes = std::io::Cursor::new(Vec::with_capacity(24 * size.0 * size.1 + (1 << 16)));
     let image = exr::image::Image::from_layer(layer);
     let written = if encoding.exr_threads {
         image.write().to_buffered(&mut bytes)
