@@ -105,7 +105,11 @@ pub fn surface_glb_bytes(
     positions: &[Point3<f64>],
     image_stem: &str,
 ) -> Vec<u8> {
-    let mut b = Builder::new(Vec::new());
+    // Room for every vertex attribute (positions, normals, texture
+    // coordinates, colours: at most 64 bytes a vertex) and the indices, so
+    // the binary chunk is not copied as it grows.
+    let capacity = 64 * surface.layout_vertex_count() + 12 * surface.triangles.len();
+    let mut b = Builder::new(Vec::with_capacity(capacity));
     let mut nodes = Vec::new();
     if let Some(mesh) = b.surface_mesh("mesh", surface, positions, image_stem, None) {
         nodes.push(b.node("mesh", mesh));
