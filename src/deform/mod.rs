@@ -533,14 +533,14 @@ impl Rig {
     ) -> Deformed {
         let motions = self.section_motions(&centerline, &frames);
         let mut safety = safety::check(&self.skeleton, &centerline, &motions, keeps_source);
-        let (welded, non_finite) = self.map_with_motions(&centerline, &motions);
+        let (welded, any_non_finite) = self.map_with_motions(&centerline, &motions);
         let positions = self.weld.expand_owned(welded);
-        // Counted as the vertices were written; a weld repeats some of
-        // them, so any non-finite ones are counted again on the input's.
-        safety.non_finite_vertices = if non_finite == 0 {
-            0
-        } else {
+        // Seen as the vertices were written; counted on the input's only
+        // then (a weld repeats some, and a later write may replace one).
+        safety.non_finite_vertices = if any_non_finite {
             positions.iter().filter(|p| !is_finite(p)).count()
+        } else {
+            0
         };
         Deformed {
             positions,
@@ -607,12 +607,13 @@ impl Rig {
             .expand_owned(self.map_with_motions(centerline, &motions).0)
     }
 
-    /// The welded vertices' new positions (`#V_w`) and how many of them are not finite.
+    /// The welded vertices' new positions (`#V_w`), and whether any value
+    /// written on the way was not finite.
     fn map_with_motions(
         &self,
         centerline: &[Point3<f64>],
         motions: &[Motion],
-    ) -> (Vec<Point3<f64>>, usize) {
+    ) -> (Vec<Point3<f64>>, bool) {
         let n = centerline.len();
         let spans: Vec<SweepSpan> = (0..n)
             .map(|i| SweepSpan::new(i, centerline, motions))
@@ -626,29 +627,27 @@ impl Rig {
         let mut out = zeroed_points(self.rest.len());
         const BLOCK: usize = 8192;
         let (fixed, rest) = (&self.fixed[..], &self.rest[..]);
-        let mut non_finite: usize = out
+        let mut any_non_finite = out
             .par_chunks_mut(BLOCK)
             .enumerate()
             .map(|(b, block)| {
                 let lo = b * BLOCK;
                 let start = fixed.partition_point(|f| (f.vertex as usize) < lo);
                 let mut run = fixed[start..].iter().peekable();
-                let mut non_finite = 0;
+                let mut any = false;
                 for (k, slot) in block.iter_mut().enumerate() {
                     *slot = match run.next_if(|f| f.vertex as usize == lo + k) {
                         Some(f) => spans[f.segment as usize].sweep(f),
                         None => rest[lo + k],
                     };
-                    non_finite += usize::from(!is_finite(slot));
+                    any |= !is_finite(slot);
                 }
-                non_finite
+                any
             })
-            .sum();
-        // Later writes replace a vertex's value: the count follows.
+            .reduce(|| false, |a, b| a || b);
         let mut set = |out: &mut [Point3<f64>], v: u32, p: Point3<f64>| {
-            let slot = &mut out[v as usize];
-            non_finite = non_finite + usize::from(!is_finite(&p)) - usize::from(!is_finite(slot));
-            *slot = p;
+            any_non_finite |= !is_finite(&p);
+            out[v as usize] = p;
         };
         let rigid_motions: Vec<Rigid> = motions.iter().map(Motion::rigid).collect();
         for g in &self.rigid {
@@ -681,7 +680,7 @@ impl Rig {
                 set(&mut out, v, p);
             }
         }
-        (out, non_finite)
+        (out, any_non_finite)
     }
 }
 
@@ -693,10 +692,7 @@ fn check_target_samples(
     length: f64,
     radius: f64,
 ) -> Result<(), DeformError> {
-    if let Some(i) = points
-        .iter()
-        .position(|p| !p.coords.iter().all(|c| c.is_finite()))
-    {
+    if let Some(i) = points.iter().position(|p| !is_finite(p)) {
         return Err(CurveError::NotFinite {
             sample: i,
             of: points.len(),

@@ -39,13 +39,19 @@ pub fn prim_name(text: &str) -> String {
 /// `f32` (by zmij: std's `Display` took ~11% of a 100k-vertex full
 /// render's CPU for the points and normals, zmij ~2.5%).
 fn write_vec3<W: Write>(w: &mut W, v: [f32; 3]) -> std::io::Result<()> {
+    write_tuple(w, &v)
+}
+
+/// `(a, b, …)`, each as [`write_vec3`] writes them.
+fn write_tuple<W: Write>(w: &mut W, values: &[f32]) -> std::io::Result<()> {
     let mut buf = zmij::Buffer::new();
     w.write_all(b"(")?;
-    w.write_all(buf.format(v[0]).as_bytes())?;
-    w.write_all(b", ")?;
-    w.write_all(buf.format(v[1]).as_bytes())?;
-    w.write_all(b", ")?;
-    w.write_all(buf.format(v[2]).as_bytes())?;
+    for (i, &x) in values.iter().enumerate() {
+        if i > 0 {
+            w.write_all(b", ")?;
+        }
+        w.write_all(buf.format(x).as_bytes())?;
+    }
     w.write_all(b")")
 }
 
@@ -147,12 +153,7 @@ fn write_head<W: Write>(
             if i > 0 {
                 w.write_all(b", ")?;
             }
-            let mut buf = zmij::Buffer::new();
-            w.write_all(b"(")?;
-            w.write_all(buf.format(t[0] as f32).as_bytes())?;
-            w.write_all(b", ")?;
-            w.write_all(buf.format((1.0 - t[1]) as f32).as_bytes())?;
-            w.write_all(b")")?;
+            write_tuple(w, &[t[0] as f32, (1.0 - t[1]) as f32])?;
         }
         writeln!(w, "] (\n            interpolation = \"vertex\"\n        )")?;
     }
