@@ -238,6 +238,7 @@ pub fn load_bytes(bytes: &[u8], mesh: &TriMesh, settings: &RigSettings) -> Resul
         .collect::<Result<Vec<_>, _>>()
         .map_err(|e| corrupt(&e.to_string()))?;
     let centre_index = crate::mesh::spatial::PointIndex::new(&data.skeleton.centerline);
+    let loop_balls = super::safety::LoopBalls::new(&data.skeleton);
     Ok(Rig {
         skeleton: data.skeleton,
         rest: mesh.positions.clone(),
@@ -250,6 +251,7 @@ pub fn load_bytes(bytes: &[u8], mesh: &TriMesh, settings: &RigSettings) -> Resul
         stats: data.stats,
         rest_crossings: Default::default(),
         centre_index,
+        loop_balls,
     })
 }
 

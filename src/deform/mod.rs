@@ -133,6 +133,8 @@ pub struct Rig {
     /// A k-d tree of the rest centerline points: the regions' sections at
     /// build, the audit's sections of crossing faces.
     centre_index: PointIndex,
+    /// The section loops' balls, for each frame's RCC.
+    loop_balls: safety::LoopBalls,
 }
 
 /// One deformed frame.
@@ -329,6 +331,7 @@ impl Rig {
         stats.regions = regions.len();
         stats.largest_region = regions.iter().map(|r| r.unknown.len()).max().unwrap_or(0);
         stats.timings_ms.push(("factorize".into(), ms(t)));
+        let loop_balls = safety::LoopBalls::new(&skeleton);
         stats.timings_ms.push(("total".into(), ms(t_all)));
         let reference_normal = start_bend_direction(&skeleton);
         Ok(Rig {
@@ -343,6 +346,7 @@ impl Rig {
             stats,
             rest_crossings: Default::default(),
             centre_index,
+            loop_balls,
         })
     }
 
@@ -532,7 +536,13 @@ impl Rig {
         keeps_source: bool,
     ) -> Deformed {
         let motions = self.section_motions(&centerline, &frames);
-        let mut safety = safety::check(&self.skeleton, &centerline, &motions, keeps_source);
+        let mut safety = safety::check(
+            &self.skeleton,
+            &self.loop_balls,
+            &centerline,
+            &motions,
+            keeps_source,
+        );
         let (welded, any_non_finite) = self.map_with_motions(&centerline, &motions);
         let positions = self.weld.expand_owned(welded);
         // Seen as the vertices were written; counted on the input's only

@@ -99,11 +99,96 @@ impl Safety {
     }
 }
 
+/// Consecutive loop points a [`LoopBalls`] ball holds.
+const BALL_POINTS: usize = 16;
+
+/// Every section loop's points in runs of [`BALL_POINTS`], each run's
+/// bounding ball: the largest value of a linear function over a loop is
+/// found by evaluating only the runs whose ball could reach it (a few per
+/// loop instead of all its points; at a million vertices the loops are
+/// 24 MB that every frame's RCC would otherwise read).
+#[derive(Clone, Debug, Default)]
+pub struct LoopBalls {
+    /// Section `i`'s balls are `balls[first[i]..first[i + 1]]`, run by run.
+    first: Vec<u32>,
+    /// Centre and radius (rounded up) of each run's points.
+    balls: Vec<(Point3<f64>, f64)>,
+}
+
+impl LoopBalls {
+    /// The balls of every section of `skeleton`.
+    pub fn new(skeleton: &Skeleton) -> LoopBalls {
+        let mut first = Vec::with_capacity(skeleton.sections.len() + 1);
+        let mut balls = Vec::new();
+        first.push(0);
+        for s in &skeleton.sections {
+            for run in s.loop_points.chunks(BALL_POINTS) {
+                let (lo, hi) = run
+                    .iter()
+                    .fold((run[0], run[0]), |(lo, hi), p| (lo.inf(p), hi.sup(p)));
+                let centre = nalgebra::center(&lo, &hi);
+                let radius = run.iter().map(|p| (p - centre).norm()).fold(0.0, f64::max);
+                balls.push((centre, radius * (1.0 + 1e-9)));
+            }
+            first.push(balls.len() as u32);
+        }
+        LoopBalls { first, balls }
+    }
+
+    /// `max(0, max over section i's loop points x of kappa·((x − from)·back + shift))`,
+    /// exactly as a pass over every point gives it: the runs in turn whose
+    /// ball's bound exceeds the best value so far, starting at the most
+    /// promising (every run when a bound is not finite); and how many runs
+    /// that read.
+    fn max_of(
+        &self,
+        skeleton: &Skeleton,
+        i: usize,
+        kappa: f64,
+        from: &Point3<f64>,
+        back: &nalgebra::Vector3<f64>,
+        shift: f64,
+    ) -> (f64, usize) {
+        let points = &skeleton.sections[i].loop_points;
+        let value = |x: &Point3<f64>| kappa * ((x - from).dot(back) + shift);
+        let over = |run: &[Point3<f64>], best: f64| run.iter().map(value).fold(best, f64::max);
+        let balls = &self.balls[self.first[i] as usize..self.first[i + 1] as usize];
+        let reach = back.norm();
+        // A point's value is at most its ball's centre's plus the radius
+        // along `back`; the relative slack covers the rounding of both.
+        let bound = |(c, r): &(Point3<f64>, f64)| {
+            let along = (c - from).dot(back);
+            let slack = 1e-9 * (((c - from).norm() + r) * reach + shift.abs());
+            kappa * (along + shift + r * reach + slack)
+        };
+        let bounds: Vec<f64> = balls.iter().map(bound).collect();
+        let run = |k: usize| &points[k * BALL_POINTS..((k + 1) * BALL_POINTS).min(points.len())];
+        if balls.len() * BALL_POINTS < points.len()
+            || !(kappa > 0.0)
+            || !bounds.iter().all(|b| b.is_finite())
+        {
+            return (over(points, 0.0), balls.len());
+        }
+        let Some(top) = (0..bounds.len()).max_by(|&a, &b| bounds[a].total_cmp(&bounds[b])) else {
+            return (0.0, 0);
+        };
+        let (mut best, mut read) = (over(run(top), 0.0), 1);
+        for (k, &b) in bounds.iter().enumerate() {
+            if k != top && b > best {
+                best = over(run(k), best);
+                read += 1;
+            }
+        }
+        (best, read)
+    }
+}
+
 /// Check the deformed skeleton given the new centerline samples and the
-/// sections' motions. `keeps_source`: the frame is the source's own shape
-/// (not judged by the RCC).
+/// sections' motions (`balls`: [`LoopBalls::new`] of `skeleton`).
+/// `keeps_source`: the frame is the source's own shape (not judged by the RCC).
 pub fn check(
     skeleton: &Skeleton,
+    balls: &LoopBalls,
     centerline: &[Point3<f64>],
     motions: &[Motion],
     keeps_source: bool,
@@ -123,10 +208,7 @@ pub fn check(
             let m = &motions[i];
             let back = m.rotation.inverse_transform_vector(&normals[i]);
             let shift = (m.to - centerline[i]).dot(&normals[i]);
-            s.loop_points
-                .iter()
-                .map(|x| kappa[i] * ((x - m.from).dot(&back) + shift))
-                .fold(0.0, f64::max)
+            balls.max_of(skeleton, i, kappa[i], &m.from, &back, shift).0
         })
         .collect();
     let mapped = |i: usize| -> Vec<Point3<f64>> {
@@ -180,5 +262,47 @@ pub fn check(
         violating_ranges: ranges,
         keeps_source,
         ..Default::default()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::procedural;
+    use crate::skeleton::{extract_skeleton, SkeletonSettings};
+    use crate::util::splitmix::SplitMix64;
+    use nalgebra::Vector3;
+
+    /// The balls' search gives every section's largest value bit for bit as
+    /// a pass over all its points, for directions and offsets of every kind
+    /// (along the loop's plane, across it, tiny, huge, zero shift).
+    #[test]
+    fn loop_balls_give_the_full_maximum() {
+        let tube = procedural::s_bend_bumpy(1.0, 12.0, 37, 120, true);
+        let sk = extract_skeleton(&tube.mesh, &SkeletonSettings::default()).unwrap();
+        let balls = LoopBalls::new(&sk);
+        let mut rng = SplitMix64::new(11);
+        let mut u = || rng.uniform() * 2.0 - 1.0;
+        let (mut read, mut runs) = (0, 0);
+        for i in 0..sk.sections.len() {
+            let points = &sk.sections[i].loop_points;
+            for k in 0..40 {
+                let scale = [1e-6, 1.0, 1e3][k % 3];
+                let back = Vector3::new(u(), u(), u()) * scale;
+                let from = sk.sections[i].center + Vector3::new(u(), u(), u()) * 0.1;
+                let shift = if k % 4 == 0 { 0.0 } else { u() * 2.0 };
+                let kappa = (u() + 1.0) * 0.7;
+                let full = points
+                    .iter()
+                    .map(|x| kappa * ((x - from).dot(&back) + shift))
+                    .fold(0.0, f64::max);
+                let (got, r) = balls.max_of(&sk, i, kappa, &from, &back, shift);
+                assert_eq!(got.to_bits(), full.to_bits(), "section {i}, case {k}");
+                read += r;
+                runs += points.len().div_ceil(BALL_POINTS);
+            }
+        }
+        // And it reads fewer than half the loops' points.
+        assert!(2 * read < runs, "read {read} of {runs} runs");
     }
 }
