@@ -164,7 +164,8 @@ impl LoopBalls {
         let bounds: Vec<f64> = balls.iter().map(bound).collect();
         let run = |k: usize| &points[k * BALL_POINTS..((k + 1) * BALL_POINTS).min(points.len())];
         if balls.len() * BALL_POINTS < points.len()
-            || !(kappa > 0.0)
+            || kappa.is_nan()
+            || kappa <= 0.0
             || !bounds.iter().all(|b| b.is_finite())
         {
             return (over(points, 0.0), balls.len());
