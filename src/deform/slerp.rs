@@ -10,11 +10,12 @@ use nalgebra::{Quaternion, UnitQuaternion, Vector4};
 /// (nalgebra's shortest-path slerp, the same formula: the half angle's
 /// cosine, arc cosine and sine are the same for every vertex of a segment;
 /// adjacent sections turn by small angles, where the two sines that remain
-/// are a short odd polynomial, [`sin_small`]).
+/// are a short odd polynomial, [`sin_small`]; they are scaled by the half
+/// angle's sine's reciprocal, where nalgebra divides: one rounding more).
 pub(super) struct SegmentSlerp {
     from: Vector4<f64>,
     to: Vector4<f64>,
-    /// `None`: the rotations are equal (`at` is `from`); `Some((hang, s_hang))` otherwise.
+    /// `None`: the rotations are equal (`at` is `from`); `Some((hang, 1 / s_hang))` otherwise.
     half_angle: Option<(f64, f64)>,
     /// Antipodal within 1e-12: no slerp (`at` is `None`).
     undefined: bool,
@@ -42,7 +43,7 @@ impl SegmentSlerp {
         Self {
             from,
             to,
-            half_angle: Some((hang, s_hang)),
+            half_angle: Some((hang, 1.0 / s_hang)),
             // nalgebra's `relative_eq!(s_hang, 0, epsilon = 1e-12)` for s_hang ≥ 0.
             undefined: s_hang <= 1e-12,
         }
@@ -50,7 +51,7 @@ impl SegmentSlerp {
 
     #[inline]
     pub(super) fn at(&self, t: f64) -> Option<UnitQuaternion<f64>> {
-        let Some((hang, s_hang)) = self.half_angle else {
+        let Some((hang, inv_s_hang)) = self.half_angle else {
             return Some(UnitQuaternion::new_unchecked(Quaternion::from(self.from)));
         };
         if self.undefined {
@@ -62,7 +63,7 @@ impl SegmentSlerp {
         } else {
             (a.sin(), b.sin())
         };
-        let (ta, tb) = (sa / s_hang, sb / s_hang);
+        let (ta, tb) = (sa * inv_s_hang, sb * inv_s_hang);
         let mut res = self.from.scale(ta);
         res.axpy(tb, &self.to, 1.0);
         Some(UnitQuaternion::new_unchecked(Quaternion::from(res)))
