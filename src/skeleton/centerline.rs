@@ -309,6 +309,16 @@ fn inward_normals(
 
 /// Shrinking-ball medial point for surface point `p` with inward normal `n`:
 /// the centre and radius of the largest empty ball touching `p`.
+///
+/// Every later ball touches `p` with the same normal and is smaller, so it
+/// lies inside the current one: once the ball is near its fixed point
+/// ([`NEAR_FIXED_POINT`]), the points within it, found by one range query,
+/// answer all later nearest queries (the same points, see
+/// [`nearest_among`]). Near the fixed point a centre lies near the axis,
+/// where a whole ring of points is almost equally far (exactly so on a
+/// tube of circular rings), and a query of the whole surface visits all of
+/// them each time; earlier, the ball still holds many points that a query
+/// prunes cheaply, so the tree answers those.
 pub fn shrink_ball(
     index: &PointIndex,
     positions: &[Point3<f64>],
@@ -319,9 +329,13 @@ pub fn shrink_ball(
 ) -> Option<(Point3<f64>, f64)> {
     let mut r = r0;
     let mut accepted: Option<(Point3<f64>, f64)> = None;
+    let mut inside: Option<Vec<usize>> = None;
     for _ in 0..40 {
         let c = p + n * r;
-        let (q_i, dist) = index.nearest(&c)?;
+        let (q_i, dist) = match &inside {
+            None => index.nearest(&c)?,
+            Some(candidates) => nearest_among(index, positions, candidates, &c)?,
+        };
         if q_i == self_index || dist >= r * (1.0 - 1e-9) {
             return Some((c, r));
         }
@@ -341,10 +355,51 @@ pub fn shrink_ball(
         if cos_sep > 0.94 {
             return accepted;
         }
+        let near_fixed_point = r_new > NEAR_FIXED_POINT * r;
         r = r_new;
         accepted = Some((c_new, r_new));
+        if inside.is_none() && near_fixed_point {
+            // Later centres move toward p by |n| a unit of radius (so the
+            // later balls stay inside this one scaled by |n| when n is not
+            // quite unit); the margins are far above their rounding.
+            let reach = r_new * n.norm().max(1.0) * (1.0 + 1e-6) + 1e-9 * c_new.coords.amax();
+            inside = Some(index.within(&c_new, reach));
+        }
     }
     accepted
+}
+
+/// A shrink that keeps more than this fraction of the radius: the ball is
+/// near its fixed point, where the queries' centres lie near the axis.
+const NEAR_FIXED_POINT: f64 = 0.7;
+
+/// [`PointIndex::nearest`] to `c` when the nearest point lies among
+/// `candidates` (or no candidate is nearer than the points outside them):
+/// the candidate at the least squared distance, computed as the tree
+/// computes it; on an exact tie the tree itself decides, as it would.
+fn nearest_among(
+    index: &PointIndex,
+    positions: &[Point3<f64>],
+    candidates: &[usize],
+    c: &Point3<f64>,
+) -> Option<(usize, f64)> {
+    let mut best = (usize::MAX, f64::INFINITY);
+    let mut tie = false;
+    for &i in candidates {
+        let x = &positions[i];
+        let (dx, dy, dz) = (c.x - x.x, c.y - x.y, c.z - x.z);
+        let d = dx * dx + dy * dy + dz * dz;
+        if d < best.1 {
+            best = (i, d);
+            tie = false;
+        } else if d == best.1 {
+            tie = true;
+        }
+    }
+    if tie || best.0 == usize::MAX {
+        return index.nearest(c);
+    }
+    Some((best.0, best.1.max(0.0).sqrt()))
 }
 
 /// Merge medial balls whose centres share a grid cell of a third of the
@@ -711,4 +766,91 @@ pub fn ray_hit(
         }
     }
     found.then(|| origin + dir * best)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::procedural;
+    use crate::util::splitmix::SplitMix64;
+
+    /// The loop as it was before the range query: every step asks the tree.
+    fn shrink_ball_by_tree(
+        index: &PointIndex,
+        positions: &[Point3<f64>],
+        self_index: usize,
+        p: &Point3<f64>,
+        n: &Vector3<f64>,
+        r0: f64,
+    ) -> Option<(Point3<f64>, f64)> {
+        let mut r = r0;
+        let mut accepted = None;
+        for _ in 0..40 {
+            let c = p + n * r;
+            let (q_i, dist) = index.nearest(&c)?;
+            if q_i == self_index || dist >= r * (1.0 - 1e-9) {
+                return Some((c, r));
+            }
+            let q = positions[q_i];
+            let d = q - p;
+            let denom = 2.0 * n.dot(&d);
+            if denom <= 0.0 {
+                return accepted;
+            }
+            let r_new = d.norm_squared() / denom;
+            if r_new.is_nan() || r_new >= r || !r_new.is_finite() {
+                return Some((c, r));
+            }
+            let c_new = p + n * r_new;
+            let cos_sep = (p - c_new).normalize().dot(&(q - c_new).normalize());
+            if cos_sep > 0.94 {
+                return accepted;
+            }
+            r = r_new;
+            accepted = Some((c_new, r_new));
+        }
+        accepted
+    }
+
+    /// The balls are bit for bit the tree-only loop's, on a tube of exactly
+    /// circular rings (whole rings of equally far points, exact ties) and on
+    /// noisy copies of it, from several start radii.
+    #[test]
+    fn range_query_balls_are_the_tree_balls() {
+        let tube = procedural::straight_tube(1.0, 6.0, 48, 60, true);
+        let normals = tube.vertex_normals();
+        let mut rng = SplitMix64::new(5);
+        for noise in [0.0, 1e-3, 3e-2] {
+            let points: Vec<Point3<f64>> = tube
+                .positions
+                .iter()
+                .map(|p| p + Vector3::new(rng.uniform(), rng.uniform(), rng.uniform()) * noise)
+                .collect();
+            let index = PointIndex::new(&points);
+            let mut wall_to_wall = 0;
+            for (k, p) in points.iter().enumerate().step_by(7) {
+                // Inward: toward the axis (the x axis).
+                let towards_axis = Point3::new(p.x, 0.0, 0.0) - p;
+                let n = if normals[k].dot(&towards_axis) >= 0.0 {
+                    normals[k]
+                } else {
+                    -normals[k]
+                };
+                for r0 in [0.3, 1.2, 4.0, 40.0] {
+                    let want = shrink_ball_by_tree(&index, &points, k, p, &n, r0);
+                    let got = shrink_ball(&index, &points, k, p, &n, r0);
+                    let bits = |b: Option<(Point3<f64>, f64)>| {
+                        b.map(|(c, r)| [c.x, c.y, c.z, r].map(f64::to_bits))
+                    };
+                    assert_eq!(bits(got), bits(want), "noise {noise}, vertex {k}, r0 {r0}");
+                    wall_to_wall += usize::from(got.is_some_and(|(_, r)| (r - 1.0).abs() < 0.1));
+                }
+            }
+            // Most balls from a start beyond the axis span the tube.
+            assert!(
+                wall_to_wall > 300,
+                "noise {noise}: {wall_to_wall} balls of radius ~1"
+            );
+        }
+    }
 }
