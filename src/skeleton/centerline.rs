@@ -314,7 +314,7 @@ fn inward_normals(
 /// lies inside the current one: once the ball is near its fixed point
 /// ([`NEAR_FIXED_POINT`]), the points within it, found by one range query,
 /// answer all later nearest queries (the same points, see
-/// [`nearest_among`]). Near the fixed point a centre lies near the axis,
+/// [`nearest_among`]; unless there are more than [`MAX_CANDIDATES`]). Near the fixed point a centre lies near the axis,
 /// where a whole ring of points is almost equally far (exactly so on a
 /// tube of circular rings), and a query of the whole surface visits all of
 /// them each time; earlier, the ball still holds many points that a query
@@ -330,6 +330,7 @@ pub fn shrink_ball(
     let mut r = r0;
     let mut accepted: Option<(Point3<f64>, f64)> = None;
     let mut inside: Option<Vec<usize>> = None;
+    let mut range_queried = false;
     for _ in 0..40 {
         let c = p + n * r;
         let (q_i, dist) = match &inside {
@@ -358,12 +359,16 @@ pub fn shrink_ball(
         let near_fixed_point = r_new > NEAR_FIXED_POINT * r;
         r = r_new;
         accepted = Some((c_new, r_new));
-        if inside.is_none() && near_fixed_point {
+        if !range_queried && near_fixed_point {
             // Later centres move toward p by |n| a unit of radius (so the
             // later balls stay inside this one scaled by |n| when n is not
             // quite unit); the margins are far above their rounding.
             let reach = r_new * n.norm().max(1.0) * (1.0 + 1e-6) + 1e-9 * c_new.coords.amax();
-            inside = Some(index.within(&c_new, reach));
+            let found = index.within(&c_new, reach);
+            // A ball still full of points (a bumpy wall) stays with the
+            // tree, whose queries prune them better than scans would.
+            inside = (found.len() <= MAX_CANDIDATES).then_some(found);
+            range_queried = true;
         }
     }
     accepted
@@ -372,6 +377,9 @@ pub fn shrink_ball(
 /// A shrink that keeps more than this fraction of the radius: the ball is
 /// near its fixed point, where the queries' centres lie near the axis.
 const NEAR_FIXED_POINT: f64 = 0.7;
+
+/// Most points a ball's range query may hand the later steps.
+const MAX_CANDIDATES: usize = 4096;
 
 /// [`PointIndex::nearest`] to `c` when the nearest point lies among
 /// `candidates` (or no candidate is nearer than the points outside them):
