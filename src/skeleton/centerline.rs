@@ -359,11 +359,15 @@ pub fn shrink_ball(
         let near_fixed_point = r_new > NEAR_FIXED_POINT * r;
         r = r_new;
         accepted = Some((c_new, r_new));
-        if !range_queried && near_fixed_point {
-            // Later centres move toward p by |n| a unit of radius (so the
-            // later balls stay inside this one scaled by |n| when n is not
-            // quite unit); the margins are far above their rounding.
-            let reach = r_new * n.norm().max(1.0) * (1.0 + 1e-6) + 1e-9 * c_new.coords.amax();
+        // Later centres move toward p by |n| a unit of radius (so the later
+        // balls stay inside this one scaled by |n| when n is not quite
+        // unit); the margins are far above their rounding.
+        let reach = r_new * n.norm().max(1.0) * (1.0 + 1e-6) + 1e-9 * c_new.coords.amax();
+        if let Some(candidates) = &mut inside {
+            // The next balls lie inside this smaller one too.
+            let reach2 = reach * reach;
+            candidates.retain(|&i| (positions[i] - c_new).norm_squared() <= reach2);
+        } else if !range_queried && near_fixed_point {
             let found = index.within(&c_new, reach);
             // A ball still full of points (a bumpy wall) stays with the
             // tree, whose queries prune them better than scans would.
@@ -376,7 +380,7 @@ pub fn shrink_ball(
 
 /// A shrink that keeps more than this fraction of the radius: the ball is
 /// near its fixed point, where the queries' centres lie near the axis.
-const NEAR_FIXED_POINT: f64 = 0.7;
+const NEAR_FIXED_POINT: f64 = 0.8;
 
 /// Most points a ball's range query may hand the later steps.
 const MAX_CANDIDATES: usize = 4096;
