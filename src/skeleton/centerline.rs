@@ -327,6 +327,20 @@ pub fn shrink_ball(
     n: &Vector3<f64>,
     r0: f64,
 ) -> Option<(Point3<f64>, f64)> {
+    shrink(index, positions, self_index, p, n, r0, true)
+}
+
+/// [`shrink_ball`], with the range query near the fixed point or
+/// (`range_query` false) every step asking the tree.
+fn shrink(
+    index: &PointIndex,
+    positions: &[Point3<f64>],
+    self_index: usize,
+    p: &Point3<f64>,
+    n: &Vector3<f64>,
+    r0: f64,
+    range_query: bool,
+) -> Option<(Point3<f64>, f64)> {
     let mut r = r0;
     let mut accepted: Option<(Point3<f64>, f64)> = None;
     let mut inside: Option<Vec<usize>> = None;
@@ -367,7 +381,7 @@ pub fn shrink_ball(
             // The next balls lie inside this smaller one too.
             let reach2 = reach * reach;
             candidates.retain(|&i| (positions[i] - c_new).norm_squared() <= reach2);
-        } else if !range_queried && near_fixed_point {
+        } else if range_query && !range_queried && near_fixed_point {
             let found = index.within(&c_new, reach);
             // A ball still full of points (a bumpy wall) stays with the
             // tree, whose queries prune them better than scans would.
@@ -786,83 +800,74 @@ mod tests {
     use crate::mesh::procedural;
     use crate::util::splitmix::SplitMix64;
 
-    /// The loop as it was before the range query: every step asks the tree.
-    fn shrink_ball_by_tree(
-        index: &PointIndex,
-        positions: &[Point3<f64>],
-        self_index: usize,
-        p: &Point3<f64>,
-        n: &Vector3<f64>,
-        r0: f64,
-    ) -> Option<(Point3<f64>, f64)> {
-        let mut r = r0;
-        let mut accepted = None;
-        for _ in 0..40 {
-            let c = p + n * r;
-            let (q_i, dist) = index.nearest(&c)?;
-            if q_i == self_index || dist >= r * (1.0 - 1e-9) {
-                return Some((c, r));
+    /// The balls of every step shrinking against `points`, with the range
+    /// query and without, bit for bit; how many of them span a tube of
+    /// radius ~1.
+    fn compare_balls(points: &[Point3<f64>], inward: &[Vector3<f64>], what: &str) -> usize {
+        let index = PointIndex::new(points);
+        let bits =
+            |b: Option<(Point3<f64>, f64)>| b.map(|(c, r)| [c.x, c.y, c.z, r].map(f64::to_bits));
+        let mut wall_to_wall = 0;
+        for (k, p) in points.iter().enumerate().step_by(5) {
+            for r0 in [0.3, 1.05, 1.2, 1.5, 2.0, 4.0, 40.0] {
+                let want = shrink(&index, points, k, p, &inward[k], r0, false);
+                let got = shrink_ball(&index, points, k, p, &inward[k], r0);
+                assert_eq!(bits(got), bits(want), "{what}, vertex {k}, r0 {r0}");
+                wall_to_wall += usize::from(got.is_some_and(|(_, r)| (r - 1.0).abs() < 0.15));
             }
-            let q = positions[q_i];
-            let d = q - p;
-            let denom = 2.0 * n.dot(&d);
-            if denom <= 0.0 {
-                return accepted;
-            }
-            let r_new = d.norm_squared() / denom;
-            if r_new.is_nan() || r_new >= r || !r_new.is_finite() {
-                return Some((c, r));
-            }
-            let c_new = p + n * r_new;
-            let cos_sep = (p - c_new).normalize().dot(&(q - c_new).normalize());
-            if cos_sep > 0.94 {
-                return accepted;
-            }
-            r = r_new;
-            accepted = Some((c_new, r_new));
         }
-        accepted
+        wall_to_wall
     }
 
-    /// The balls are bit for bit the tree-only loop's, on a tube of exactly
-    /// circular rings (whole rings of equally far points, exact ties) and on
-    /// noisy copies of it, from several start radii.
+    /// The balls are bit for bit the tree-only loop's: on a tube of exactly
+    /// circular rings (whole rings of equally far points, exact ties), on
+    /// noisy copies of it and on a bumpy S-bend, from several start radii.
     #[test]
     fn range_query_balls_are_the_tree_balls() {
-        let tube = procedural::straight_tube(1.0, 6.0, 48, 60, true);
-        let normals = tube.vertex_normals();
+        let straight = procedural::straight_tube(1.0, 6.0, 48, 60, true);
+        let normals = straight.vertex_normals();
         let mut rng = SplitMix64::new(5);
         for noise in [0.0, 1e-3, 3e-2] {
-            let points: Vec<Point3<f64>> = tube
+            let points: Vec<Point3<f64>> = straight
                 .positions
                 .iter()
                 .map(|p| p + Vector3::new(rng.uniform(), rng.uniform(), rng.uniform()) * noise)
                 .collect();
-            let index = PointIndex::new(&points);
-            let mut wall_to_wall = 0;
-            for (k, p) in points.iter().enumerate().step_by(7) {
-                // Inward: toward the axis (the x axis).
-                let towards_axis = Point3::new(p.x, 0.0, 0.0) - p;
-                let n = if normals[k].dot(&towards_axis) >= 0.0 {
-                    normals[k]
-                } else {
-                    -normals[k]
-                };
-                for r0 in [0.3, 1.2, 4.0, 40.0] {
-                    let want = shrink_ball_by_tree(&index, &points, k, p, &n, r0);
-                    let got = shrink_ball(&index, &points, k, p, &n, r0);
-                    let bits = |b: Option<(Point3<f64>, f64)>| {
-                        b.map(|(c, r)| [c.x, c.y, c.z, r].map(f64::to_bits))
-                    };
-                    assert_eq!(bits(got), bits(want), "noise {noise}, vertex {k}, r0 {r0}");
-                    wall_to_wall += usize::from(got.is_some_and(|(_, r)| (r - 1.0).abs() < 0.1));
-                }
-            }
-            // Most balls from a start beyond the axis span the tube.
+            // Inward: toward the axis (the x axis).
+            let inward: Vec<Vector3<f64>> = points
+                .iter()
+                .zip(&normals)
+                .map(|(p, n)| {
+                    if n.dot(&(Point3::new(p.x, 0.0, 0.0) - p)) >= 0.0 {
+                        *n
+                    } else {
+                        -n
+                    }
+                })
+                .collect();
+            let spanning = compare_balls(&points, &inward, &format!("straight, noise {noise}"));
             assert!(
-                wall_to_wall > 300,
-                "noise {noise}: {wall_to_wall} balls of radius ~1"
+                spanning > 1000,
+                "noise {noise}: {spanning} balls of radius ~1"
             );
         }
+        let bumpy = procedural::s_bend_bumpy(1.0, 12.0, 40, 150, true);
+        let normals = bumpy.mesh.vertex_normals();
+        let axis = PointIndex::new(&bumpy.axis);
+        let points = bumpy.mesh.positions.clone();
+        let inward: Vec<Vector3<f64>> = points
+            .iter()
+            .zip(&normals)
+            .map(|(p, n)| {
+                let c = bumpy.axis[axis.nearest(p).map_or(0, |x| x.0)];
+                if n.dot(&(c - p)) >= 0.0 {
+                    *n
+                } else {
+                    -n
+                }
+            })
+            .collect();
+        let spanning = compare_balls(&points, &inward, "bumpy S-bend");
+        assert!(spanning > 1000, "bumpy: {spanning} balls of radius ~1");
     }
 }
