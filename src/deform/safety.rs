@@ -163,7 +163,7 @@ impl LoopBalls {
         };
         let bounds: Vec<f64> = balls.iter().map(bound).collect();
         let run = |k: usize| &points[k * BALL_POINTS..((k + 1) * BALL_POINTS).min(points.len())];
-        if balls.len() * BALL_POINTS < points.len()
+        if balls.len() != points.len().div_ceil(BALL_POINTS)
             || kappa.is_nan()
             || kappa <= 0.0
             || !bounds.iter().all(|b| b.is_finite())
