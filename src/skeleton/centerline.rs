@@ -313,12 +313,13 @@ fn inward_normals(
 /// Every later ball touches `p` with the same normal and is smaller, so it
 /// lies inside the current one: once the ball is near its fixed point
 /// ([`NEAR_FIXED_POINT`]), the points within it, found by one range query,
-/// answer all later nearest queries (the same points, see
-/// [`nearest_among`]; unless there are more than [`MAX_CANDIDATES`]). Near the fixed point a centre lies near the axis,
-/// where a whole ring of points is almost equally far (exactly so on a
-/// tube of circular rings), and a query of the whole surface visits all of
-/// them each time; earlier, the ball still holds many points that a query
-/// prunes cheaply, so the tree answers those.
+/// answer all later nearest queries (the same answers, see
+/// [`nearest_among`]), unless there are more than [`MAX_CANDIDATES`].
+/// Near the fixed point a centre lies near the axis, where a whole ring of
+/// points is almost equally far (exactly so on a tube of circular rings),
+/// and a query of the whole surface visits all of them each time; earlier,
+/// the ball still holds many points that a query prunes cheaply, so the
+/// tree answers those.
 pub fn shrink_ball(
     index: &PointIndex,
     positions: &[Point3<f64>],
