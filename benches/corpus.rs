@@ -59,7 +59,7 @@ fn main() {
             let t = Instant::now();
             let mut out = rig.deform(&tgt, &|_| 0.0, 1.0).unwrap();
             frame_ms = t.elapsed().as_secs_f64() * 1e3;
-            rig.audit(&mut out, tubemorph::mesh::intersect::Threads::All);
+            rig.audit(&mut out, intersect::Threads::All);
             let n = intersect::new_self_intersecting_faces(
                 loaded.mesh.positions(),
                 &out.positions,

@@ -56,6 +56,28 @@ impl Aabb {
     }
 }
 
+/// Where a walk (and the audit around it) runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Threads {
+    /// On rayon's workers (one big mesh: `deform`, the rest mesh).
+    All,
+    /// All on the calling thread: a sequence's frames already run side by
+    /// side on the workers, and an audit that never waits on another
+    /// thread never takes up a second frame meanwhile (whose memory it
+    /// would hold) nor counts that frame's work as its own time.
+    One,
+}
+
+impl Threads {
+    /// The least items a parallel iterator hands one job.
+    pub(crate) fn min_len(self) -> usize {
+        match self {
+            Threads::All => 1,
+            Threads::One => usize::MAX,
+        }
+    }
+}
+
 /// One node: the faces `order[start..end]`; an inner node's left child is
 /// the next node (pre-order), its right child `right`.
 #[derive(Clone, Copy, Debug)]
@@ -104,9 +126,8 @@ impl FaceBvh {
 
     /// Every pair of faces `(f, g)`, `f < g` (face numbers), whose boxes
     /// overlap and which pass `test`, sorted. `face_box(i)` and
-    /// `test(i, j)` take leaf places (see [`FaceBvh::order`]). `parallel`:
-    /// on rayon's workers, else all on the calling thread.
-    pub fn overlapping_pairs<B, T>(&self, face_box: B, test: T, parallel: bool) -> Vec<(u32, u32)>
+    /// `test(i, j)` take leaf places (see [`FaceBvh::order`]).
+    pub fn overlapping_pairs<B, T>(&self, face_box: B, test: T, threads: Threads) -> Vec<(u32, u32)>
     where
         B: Fn(usize) -> Aabb + Sync,
         T: Fn(usize, usize) -> bool + Sync,
@@ -116,27 +137,29 @@ impl FaceBvh {
         }
         let walk = Walk {
             bvh: self,
-            node_boxes: self.refit(&face_box, parallel),
+            node_boxes: self.refit(&face_box, threads),
             face_box,
             test,
-            parallel_faces: if parallel { PARALLEL_FACES } else { u32::MAX },
+            parallel_faces: match threads {
+                Threads::All => PARALLEL_FACES,
+                Threads::One => u32::MAX,
+            },
         };
         let mut pairs = walk.within(0);
-        if parallel {
-            pairs.par_sort_unstable();
-        } else {
-            pairs.sort_unstable();
+        match threads {
+            Threads::All => pairs.par_sort_unstable(),
+            Threads::One => pairs.sort_unstable(),
         }
         pairs
     }
 
     /// Every node's box from the faces' boxes: leaves from their faces,
     /// inner nodes from their children (children come after their parent).
-    fn refit(&self, face_box: &(impl Fn(usize) -> Aabb + Sync), parallel: bool) -> Vec<Aabb> {
+    fn refit(&self, face_box: &(impl Fn(usize) -> Aabb + Sync), threads: Threads) -> Vec<Aabb> {
         let mut out: Vec<Aabb> = self
             .nodes
             .par_iter()
-            .with_min_len(if parallel { 1 } else { usize::MAX })
+            .with_min_len(threads.min_len())
             .map(|n| {
                 if n.is_leaf() {
                     (n.start..n.end).fold(Aabb::EMPTY, |b, i| b.union(&face_box(i as usize)))
@@ -377,15 +400,15 @@ mod tests {
                 .collect();
             for set in [&boxes, &moved] {
                 let order = bvh.order();
-                let walk = |parallel| {
+                let walk = |threads| {
                     bvh.overlapping_pairs(
                         |i| set[order[i] as usize],
                         |i, j| !(order[i] + order[j]).is_multiple_of(5),
-                        parallel,
+                        threads,
                     )
                 };
-                let found = walk(true);
-                assert_eq!(walk(false), found, "{n} boxes, one thread");
+                let found = walk(Threads::All);
+                assert_eq!(walk(Threads::One), found, "{n} boxes, one thread");
                 let mut expected = Vec::new();
                 for f in 0..n {
                     for g in f + 1..n {

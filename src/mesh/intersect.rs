@@ -33,6 +33,7 @@
 use nalgebra::{Point3, Vector3};
 use rayon::prelude::*;
 
+pub use super::face_bvh::Threads;
 use super::face_bvh::{Aabb, FaceBvh};
 
 /// For each face, whether it crosses another face of the mesh (`#F` flags,
@@ -115,28 +116,6 @@ pub fn new_self_intersecting_faces_from(
         .zip(rest_flags)
         .filter(|(&now, &before)| now && !before)
         .count()
-}
-
-/// Where an audit call runs.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Threads {
-    /// On rayon's workers (one big mesh: `deform`, the rest mesh).
-    All,
-    /// All on the calling thread: a sequence's frames already run side by
-    /// side on the workers, and an audit that never waits on another
-    /// thread never takes up a second frame meanwhile (whose memory it
-    /// would hold) nor counts that frame's work as its own time.
-    One,
-}
-
-impl Threads {
-    /// The least items a parallel iterator hands one job.
-    fn min_len(self) -> usize {
-        match self {
-            Threads::All => 1,
-            Threads::One => usize::MAX,
-        }
-    }
 }
 
 /// One face prepared for the narrow phase.
@@ -261,7 +240,7 @@ impl Audit {
             self.bvh.overlapping_pairs(
                 |i| narrow.faces.boxes[i],
                 |i, j| narrow.crosses(i, j),
-                threads == Threads::All,
+                threads,
             )
         })
     }
