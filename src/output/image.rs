@@ -18,6 +18,7 @@
 
 use super::OutputError;
 use crate::output::atomic::{write_atomic, write_atomic_with};
+use crate::output::exr_lines;
 use crate::render::colormap::linear_to_srgb;
 use crate::render::Image;
 use image::{ImageEncoder, RgbaImage};
@@ -102,29 +103,40 @@ pub fn encode_exr_with(
     path: &Path,
     encoding: &ImageEncoding,
 ) -> Result<Vec<u8>, OutputError> {
+    match encoding.exr {
+        ExrCompression::Rle | ExrCompression::None => encode_exr_lines(image, path, encoding),
+        _ => encode_exr_by_crate(image, path, encoding),
+    }
+}
+
+/// The exr crate's compression of `compression`.
+fn exr_compression(compression: ExrCompression) -> exr::prelude::Compression {
+    use exr::prelude::Compression;
+    match compression {
+        ExrCompression::None => Compression::Uncompressed,
+        ExrCompression::Rle => Compression::RLE,
+        ExrCompression::Zips => Compression::ZIP1,
+        ExrCompression::Zip => Compression::ZIP16,
+        ExrCompression::Piz => Compression::PIZ,
+    }
+}
+
+/// The EXR image of `image` for the exr crate, its channels filled by
+/// `samples` (given the channel's index in the module docs' list).
+fn exr_image(
+    image: &Image,
+    compression: ExrCompression,
+    samples: impl Fn(usize) -> exr::prelude::FlatSamples,
+) -> exr::prelude::Image<exr::prelude::Layer<exr::prelude::AnyChannels<exr::prelude::FlatSamples>>>
+{
     use exr::prelude::*;
     let size = (image.width as usize, image.height as usize);
-    let half = |k: usize| -> FlatSamples {
-        FlatSamples::F16(
-            image
-                .rgba_clear
-                .iter()
-                .map(|p| f16::from_f32(p[k]))
-                .collect(),
-        )
-    };
-    let normal =
-        |k: usize| -> FlatSamples { FlatSamples::F32(image.normal.iter().map(|n| n[k]).collect()) };
-    let channels = SmallVec::from_vec(vec![
-        AnyChannel::new("R", half(0)),
-        AnyChannel::new("G", half(1)),
-        AnyChannel::new("B", half(2)),
-        AnyChannel::new("A", half(3)),
-        AnyChannel::new("Z", FlatSamples::F32(image.depth.clone())),
-        AnyChannel::new("N.X", normal(0)),
-        AnyChannel::new("N.Y", normal(1)),
-        AnyChannel::new("N.Z", normal(2)),
-    ]);
+    let names = ["R", "G", "B", "A", "Z", "N.X", "N.Y", "N.Z"];
+    let channels = names
+        .iter()
+        .enumerate()
+        .map(|(k, name)| AnyChannel::new(*name, samples(k)))
+        .collect();
     let attributes = LayerAttributes {
         software_name: Some(Text::from("tubemorph")),
         world_to_camera: Some(
@@ -139,29 +151,92 @@ pub fn encode_exr_with(
         ),
         ..LayerAttributes::default()
     };
-    let compression = match encoding.exr {
-        ExrCompression::None => Compression::Uncompressed,
-        ExrCompression::Rle => Compression::RLE,
-        ExrCompression::Zips => Compression::ZIP1,
-        ExrCompression::Zip => Compression::ZIP16,
-        ExrCompression::Piz => Compression::PIZ,
-    };
     let blocks = Encoding {
-        compression,
+        compression: exr_compression(compression),
         blocks: Blocks::ScanLines,
         line_order: LineOrder::Increasing,
     };
     let layer = Layer::new(size, attributes, blocks, AnyChannels::sort(channels));
+    exr::image::Image::from_layer(layer)
+}
+
+/// [`encode_exr_with`] through the exr crate's own sample path (every
+/// compression).
+fn encode_exr_by_crate(
+    image: &Image,
+    path: &Path,
+    encoding: &ImageEncoding,
+) -> Result<Vec<u8>, OutputError> {
+    use exr::prelude::*;
+    let samples = |k: usize| -> FlatSamples {
+        match k {
+            0..=3 => FlatSamples::F16(
+                image
+                    .rgba_clear
+                    .iter()
+                    .map(|p| f16::from_f32(p[k]))
+                    .collect(),
+            ),
+            4 => FlatSamples::F32(image.depth.clone()),
+            _ => FlatSamples::F32(image.normal.iter().map(|n| n[k - 5]).collect()),
+        }
+    };
+    let exr = exr_image(image, encoding.exr, samples);
     // Room for the uncompressed pixels (8 channels: 4 half, 4 float) and
     // the header, so the buffer is not copied as it grows.
-    let mut bytes = std::io::Cursor::new(Vec::with_capacity(24 * size.0 * size.1 + (1 << 16)));
-    let image = exr::image::Image::from_layer(layer);
+    let pixels = image.width as usize * image.height as usize;
+    let mut bytes = std::io::Cursor::new(Vec::with_capacity(24 * pixels + (1 << 16)));
     let written = if encoding.exr_threads {
-        image.write().to_buffered(&mut bytes)
+        exr.write().to_buffered(&mut bytes)
     } else {
-        image.write().non_parallel().to_buffered(&mut bytes)
+        exr.write().non_parallel().to_buffered(&mut bytes)
     };
     written.map_err(|e| output_error(path, format!("encoding EXR: {e}")))?;
+    Ok(bytes.into_inner())
+}
+
+/// [`encode_exr_with`] for run lengths or no compression: the exr crate's
+/// header and chunk writer, the scan lines from [`exr_lines`] (the same
+/// bytes as [`encode_exr_by_crate`], tested).
+fn encode_exr_lines(
+    image: &Image,
+    path: &Path,
+    encoding: &ImageEncoding,
+) -> Result<Vec<u8>, OutputError> {
+    use exr::block::chunk::{Chunk, CompressedBlock, CompressedScanLineBlock};
+    use exr::block::writer::ChunksWriter;
+    use exr::prelude::*;
+    let fail = |e: exr::error::Error| output_error(path, format!("encoding EXR: {e}"));
+    // Only the channels' names and sample types go into the header.
+    let empty = |k: usize| match k {
+        0..=3 => FlatSamples::F16(Vec::new()),
+        _ => FlatSamples::F32(Vec::new()),
+    };
+    let headers = exr_image(image, encoding.exr, empty)
+        .write()
+        .infer_meta_data();
+    let rle = encoding.exr == ExrCompression::Rle;
+    let Some(lines) =
+        exr_lines::stored_lines(image, &headers[0].channels.list, rle, encoding.exr_threads)
+    else {
+        return encode_exr_by_crate(image, path, encoding);
+    };
+    let total: usize = lines.iter().map(Vec::len).sum();
+    let mut bytes = std::io::Cursor::new(Vec::with_capacity(total + 16 * lines.len() + (1 << 16)));
+    exr::block::write(&mut bytes, headers, true, |_, writer| {
+        for (y, line) in lines.into_iter().enumerate() {
+            let chunk = Chunk {
+                layer_index: 0,
+                compressed_block: CompressedBlock::ScanLine(CompressedScanLineBlock {
+                    y_coordinate: y as i32,
+                    compressed_pixels_le: line,
+                }),
+            };
+            writer.write_chunk(y, chunk)?;
+        }
+        Ok(())
+    })
+    .map_err(fail)?;
     Ok(bytes.into_inner())
 }
 
@@ -655,6 +730,90 @@ pub fn decode_rgba8(path: &Path, bytes: &[u8], exr: bool) -> Result<(u32, u32, V
 mod tests {
     use super::*;
     use rayon::prelude::*;
+
+    /// A frame-like image: a shaded disc (smooth colour, depth and normals)
+    /// on a transparent background, a band of noise, and NaN, infinite and
+    /// subnormal samples.
+    fn synthetic_image(width: u32, height: u32, seed: u32) -> Image {
+        let n = (width * height) as usize;
+        let mut image = Image {
+            width,
+            height,
+            rgba: vec![[0.0; 4]; n],
+            rgba_clear: vec![[0.0; 4]; n],
+            depth: vec![f32::INFINITY; n],
+            normal: vec![[0.0; 3]; n],
+            world_to_camera: [[0.5; 4]; 4],
+            world_to_ndc: [[0.25; 4]; 4],
+        };
+        let mut s = seed.wrapping_mul(2_654_435_761) | 1;
+        let mut noise = move || {
+            s ^= s << 13;
+            s ^= s >> 17;
+            s ^= s << 5;
+            s as f32 / u32::MAX as f32
+        };
+        let (cx, cy, r) = (
+            width as f32 * 0.45,
+            height as f32 * 0.5,
+            height.min(width) as f32 * 0.4,
+        );
+        for y in 0..height {
+            for x in 0..width {
+                let i = (y * width + x) as usize;
+                let (dx, dy) = ((x as f32 - cx) / r, (y as f32 - cy) / r);
+                let q = dx * dx + dy * dy;
+                if q < 1.0 {
+                    let nz = (1.0 - q).sqrt();
+                    image.rgba_clear[i] = [0.8 * nz, 0.6 * nz, 0.5 * nz + 0.1 * dx, 1.0];
+                    image.depth[i] = 10.0 - nz;
+                    image.normal[i] = [dx, dy, nz];
+                }
+                if y == height / 3 {
+                    image.rgba_clear[i] = [noise(), noise() * 4.0, -noise(), noise()];
+                    image.depth[i] = noise() * 100.0;
+                    image.normal[i] = [noise(), -noise(), noise()];
+                }
+            }
+        }
+        if n > 3 {
+            image.rgba_clear[1] = [f32::NAN, f32::INFINITY, 1e-40, 65504.0 * 2.0];
+            image.depth[2] = f32::NAN;
+            image.normal[3] = [1e-42, f32::NEG_INFINITY, -0.0];
+        }
+        image
+    }
+
+    #[test]
+    fn run_length_and_raw_exrs_are_the_exr_crates_bytes() {
+        let path = Path::new("x.exr");
+        for (k, (w, h)) in [
+            (1, 1),
+            (2, 3),
+            (5, 4),
+            (64, 40),
+            (127, 9),
+            (200, 120),
+            (1280, 16),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let image = synthetic_image(w, h, k as u32 + 1);
+            for exr in [ExrCompression::Rle, ExrCompression::None] {
+                for exr_threads in [false, true] {
+                    let encoding = ImageEncoding {
+                        exr,
+                        exr_threads,
+                        ..ImageEncoding::default()
+                    };
+                    let ours = encode_exr_lines(&image, path, &encoding).unwrap();
+                    let crates = encode_exr_by_crate(&image, path, &encoding).unwrap();
+                    assert!(ours == crates, "{w}×{h} {exr:?} threads {exr_threads}");
+                }
+            }
+        }
+    }
 
     #[test]
     fn tone_map_is_continuous_and_bounded() {

@@ -7,6 +7,7 @@
 pub mod atomic;
 pub mod check_html;
 pub mod cleanup;
+pub mod exr_lines;
 pub mod gltf;
 pub mod image;
 pub mod lock;
