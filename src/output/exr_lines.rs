@@ -14,6 +14,7 @@
 
 use crate::render::Image;
 use exr::meta::attribute::{ChannelDescription, SampleType};
+use half::{f16, slice::HalfFloatSliceExt};
 
 /// Channel samples of one scan line, in the file's order.
 enum Channel {
@@ -51,29 +52,87 @@ fn channels(list: &[ChannelDescription]) -> Option<Vec<Channel>> {
         .collect()
 }
 
-/// Append scan line `y` of `image`, uncompressed, to `out`: each channel's
-/// `width` samples in turn, little-endian.
-fn raw_line(image: &Image, channels: &[Channel], y: usize, out: &mut Vec<u8>) {
+/// Buffers kept across the lines of a file.
+#[derive(Default)]
+struct LineScratch {
+    floats: Vec<f32>,
+    halves: Vec<f16>,
+    separated: Vec<u8>,
+    predicted: Vec<u8>,
+}
+
+impl LineScratch {
+    /// Component `k` of the clear colour over pixels `row`, as halves:
+    /// converted a row at a time, which uses the CPU's vector conversion
+    /// (the same values as converting one at a time).
+    fn halves(&mut self, image: &Image, row: std::ops::Range<usize>, k: usize) -> &[f16] {
+        self.floats.clear();
+        self.floats
+            .extend(image.rgba_clear[row].iter().map(|p| p[k]));
+        self.halves.clear();
+        self.halves.resize(self.floats.len(), f16::ZERO);
+        self.halves.convert_from_f32_slice(&self.floats);
+        &self.halves
+    }
+}
+
+/// Bytes per pixel of a line with these channels.
+fn pixel_bytes(channels: &[Channel]) -> usize {
+    channels
+        .iter()
+        .map(|c| match c {
+            Channel::Colour(_) => 2,
+            _ => 4,
+        })
+        .sum()
+}
+
+/// Scan line `y` of `image`, uncompressed, into `out` (its exact length):
+/// each channel's `width` samples in turn, little-endian.
+fn raw_line(
+    image: &Image,
+    channels: &[Channel],
+    y: usize,
+    scratch: &mut LineScratch,
+    out: &mut [u8],
+) {
     let w = image.width as usize;
     let row = y * w..(y + 1) * w;
+    let mut at = 0;
     for channel in channels {
         match *channel {
-            Channel::Colour(k) => out.extend(
-                image.rgba_clear[row.clone()]
-                    .iter()
-                    .flat_map(|p| exr::prelude::f16::from_f32(p[k]).to_le_bytes()),
-            ),
-            Channel::Depth => out.extend(
-                image.depth[row.clone()]
-                    .iter()
-                    .flat_map(|d| d.to_le_bytes()),
-            ),
-            Channel::Normal(k) => out.extend(
-                image.normal[row.clone()]
-                    .iter()
-                    .flat_map(|n| n[k].to_le_bytes()),
-            ),
+            Channel::Colour(k) => {
+                let out = &mut out[at..at + 2 * w];
+                for (o, h) in out
+                    .chunks_exact_mut(2)
+                    .zip(scratch.halves(image, row.clone(), k))
+                {
+                    o.copy_from_slice(&h.to_le_bytes());
+                }
+                at += 2 * w;
+            }
+            Channel::Depth => {
+                put_floats(
+                    image.depth[row.clone()].iter().copied(),
+                    &mut out[at..at + 4 * w],
+                );
+                at += 4 * w;
+            }
+            Channel::Normal(k) => {
+                put_floats(
+                    image.normal[row.clone()].iter().map(|n| n[k]),
+                    &mut out[at..at + 4 * w],
+                );
+                at += 4 * w;
+            }
         }
+    }
+}
+
+/// Float samples' little-endian bytes into `out`.
+fn put_floats(samples: impl Iterator<Item = f32>, out: &mut [u8]) {
+    for (o, x) in out.chunks_exact_mut(4).zip(samples) {
+        o.copy_from_slice(&x.to_le_bytes());
     }
 }
 
@@ -84,6 +143,7 @@ fn separated_line(
     image: &Image,
     channels: &[Channel],
     y: usize,
+    scratch: &mut LineScratch,
     evens: &mut [u8],
     odds: &mut [u8],
 ) {
@@ -94,13 +154,12 @@ fn separated_line(
         match *channel {
             Channel::Colour(k) => {
                 let (e, o) = (&mut evens[at..at + w], &mut odds[at..at + w]);
-                for ((e, o), p) in e
-                    .iter_mut()
-                    .zip(o.iter_mut())
-                    .zip(&image.rgba_clear[row.clone()])
+                for ((e, o), h) in
+                    e.iter_mut()
+                        .zip(o.iter_mut())
+                        .zip(scratch.halves(image, row.clone(), k))
                 {
-                    let [lo, hi] = exr::prelude::f16::from_f32(p[k]).to_le_bytes();
-                    (*e, *o) = (lo, hi);
+                    [*e, *o] = h.to_le_bytes();
                 }
                 at += w;
             }
@@ -136,25 +195,18 @@ fn split_floats(samples: impl Iterator<Item = f32>, evens: &mut [u8], odds: &mut
     }
 }
 
-/// Scratch buffers for a line's RLE, kept across the lines of a file.
-#[derive(Default)]
-pub struct RleScratch {
-    separated: Vec<u8>,
-    predicted: Vec<u8>,
-}
-
 /// The RLE of a block already split into its even- and odd-offset bytes
 /// (`separated`), appended to `out`: true if it is shorter than the block,
 /// else false (and `out` holds a partial result to discard).
 fn rle_separated(separated: &[u8], predicted: &mut Vec<u8>, out: &mut Vec<u8>) -> bool {
     predicted.clear();
-    if let Some(&first) = separated.first() {
-        predicted.push(first);
-        predicted.extend(
-            separated
-                .windows(2)
-                .map(|w| w[1].wrapping_sub(w[0]).wrapping_add(128)),
-        );
+    predicted.resize(separated.len(), 0);
+    if let (Some(p), Some(&first)) = (predicted.first_mut(), separated.first()) {
+        *p = first;
+    }
+    let pairs = separated.iter().zip(&separated[1.min(separated.len())..]);
+    for (p, (before, here)) in predicted.iter_mut().skip(1).zip(pairs) {
+        *p = here.wrapping_sub(*before).wrapping_add(128);
     }
     let start = out.len();
     pack_runs(predicted, out);
@@ -262,44 +314,34 @@ pub fn stored_lines(
 ) -> Option<Vec<Vec<u8>>> {
     use rayon::prelude::*;
     let channels = channels(list)?;
-    let line_bytes: usize = channels
-        .iter()
-        .map(|c| match c {
-            Channel::Colour(_) => 2,
-            _ => 4,
-        })
-        .sum::<usize>()
-        * image.width as usize;
-    let line = |y: usize, raw: &mut Vec<u8>, scratch: &mut RleScratch| -> Vec<u8> {
+    let line_bytes = pixel_bytes(&channels) * image.width as usize;
+    let line = |y: usize, scratch: &mut LineScratch| -> Vec<u8> {
         if !rle {
-            raw.clear();
-            raw_line(image, &channels, y, raw);
-            return raw.clone();
+            let mut out = vec![0; line_bytes];
+            raw_line(image, &channels, y, scratch, &mut out);
+            return out;
         }
-        let separated = &mut scratch.separated;
-        separated.clear();
+        let mut separated = std::mem::take(&mut scratch.separated);
         separated.resize(line_bytes, 0);
         let (evens, odds) = separated.split_at_mut(line_bytes / 2);
-        separated_line(image, &channels, y, evens, odds);
-        let mut out = Vec::with_capacity(line_bytes / 2);
-        if !rle_separated(&scratch.separated, &mut scratch.predicted, &mut out) {
+        separated_line(image, &channels, y, scratch, evens, odds);
+        let mut out = Vec::with_capacity(line_bytes);
+        if !rle_separated(&separated, &mut scratch.predicted, &mut out) {
             out.clear();
-            interleave(&scratch.separated, &mut out);
+            interleave(&separated, &mut out);
         }
+        scratch.separated = separated;
         out
     };
     let h = image.height as usize;
     Some(if threads {
         (0..h)
             .into_par_iter()
-            .map_init(
-                || (Vec::with_capacity(line_bytes), RleScratch::default()),
-                |(raw, scratch), y| line(y, raw, scratch),
-            )
+            .map_init(LineScratch::default, |scratch, y| line(y, scratch))
             .collect()
     } else {
-        let (mut raw, mut scratch) = (Vec::with_capacity(line_bytes), RleScratch::default());
-        (0..h).map(|y| line(y, &mut raw, &mut scratch)).collect()
+        let mut scratch = LineScratch::default();
+        (0..h).map(|y| line(y, &mut scratch)).collect()
     })
 }
 
