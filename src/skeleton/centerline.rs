@@ -536,6 +536,41 @@ fn medial_path(
     })
 }
 
+/// The surface the medial balls shrink against: at most
+/// [`BallSurface::MAX_POINTS`] of the tube's vertices (every `thin`-th
+/// member) and their k-d tree. Independent of the ends, so it is built
+/// while they are searched for.
+pub struct BallSurface {
+    thin: usize,
+    positions: Vec<Point3<f64>>,
+    index: PointIndex,
+}
+
+impl BallSurface {
+    /// A ball's centre lies near the axis, where a whole ring of points is
+    /// almost equally far, so a nearest query costs about the ring's size;
+    /// on a dense mesh a thinned surface gives the same balls to a fraction
+    /// of the wall's spacing (the centerline is re-centred on the full
+    /// surface afterwards).
+    pub const MAX_POINTS: usize = 250_000;
+
+    /// The thinned surface of the tube whose vertices are `members`.
+    pub fn new(positions: &[Point3<f64>], members: &[usize]) -> BallSurface {
+        let thin = members.len().div_ceil(Self::MAX_POINTS).max(1);
+        let positions: Vec<Point3<f64>> = members
+            .iter()
+            .step_by(thin)
+            .map(|&v| positions[v])
+            .collect();
+        let index = PointIndex::new(&positions);
+        BallSurface {
+            thin,
+            positions,
+            index,
+        }
+    }
+}
+
 /// Extract the initial centerline of the tube whose vertices are `members`
 /// (the largest component), between `ends`.
 pub fn initial_centerline(
@@ -546,6 +581,7 @@ pub fn initial_centerline(
     members: &[usize],
     ends: [TubeEnd; 2],
     fields: &mut GeodesicFields,
+    surface: &BallSurface,
 ) -> Result<InitialCenterline, SkeletonError> {
     let nearest_member = |p: &Point3<f64>| {
         members
@@ -569,24 +605,11 @@ pub fn initial_centerline(
     let axis = coarse_axis(positions, members, from_first, 64);
     let inward = inward_normals(positions, normals, members, &axis);
     let axis_index = PointIndex::new(&axis);
-    // The balls shrink against at most MAX_BALL_SURFACE surface points (a
-    // deterministic stride): a ball's centre lies near the axis, where a
-    // whole ring of points is almost equally far, so a nearest query costs
-    // about the ring's size; on a dense mesh a thinned surface gives the
-    // same balls to a fraction of the wall's spacing (the centerline is
-    // re-centred on the full surface afterwards). Sample at most 12k of
-    // those points for medial balls.
-    const MAX_BALL_SURFACE: usize = 250_000;
-    let thin = members.len().div_ceil(MAX_BALL_SURFACE).max(1);
-    let member_positions: Vec<Point3<f64>> = members
-        .iter()
-        .step_by(thin)
-        .map(|&v| positions[v])
-        .collect();
+    let (thin, member_positions, index) = (surface.thin, &surface.positions, &surface.index);
     let inward: Vec<Vector3<f64>> = inward.iter().step_by(thin).copied().collect();
+    // Sample at most 12k of the surface points for medial balls.
     let stride = member_positions.len().div_ceil(12_000).max(1);
     let samples: Vec<usize> = (0..member_positions.len()).step_by(stride).collect();
-    let index = PointIndex::new(&member_positions);
     let diag = {
         let (lo, hi) = member_positions
             .iter()
@@ -607,7 +630,7 @@ pub fn initial_centerline(
                 .nearest(&p)
                 .map_or(diag, |(_, d)| (4.0 * d).max(1e-9 * diag))
                 .min(diag);
-            shrink_ball(&index, &member_positions, k, &p, &n, r0)
+            shrink_ball(index, member_positions, k, &p, &n, r0)
         })
         .filter(|(_, r)| *r > 1e-9 * diag && r.is_finite())
         .collect();

@@ -245,30 +245,33 @@ pub fn extract_skeleton_of_welded(
             }
         }
         (None, ends) => {
-            let mut fields = centerline::GeodesicFields::default();
-            let ends = match ends {
-                Some([a, b]) => {
-                    let ends = [
-                        snap_end(&tube, &members, &loops, a)?,
-                        snap_end(&tube, &members, &loops, b)?,
-                    ];
-                    if (ends[0].point - ends[1].point).norm() <= 1e-9 * mesh.diagonal().max(1e-300)
-                    {
-                        return Err(SkeletonError::Input(
-                            "--ends: both points snap to the same place on the tube; give one point near each end".into(),
-                        ));
-                    }
-                    ends
-                }
-                None => centerline::find_ends(
-                    &tube.positions,
-                    &adjacency,
-                    &members,
-                    &loops,
-                    &mut fields,
-                )?,
-            };
-            let normals = tube.vertex_normals();
+            // The balls' surface and the normals do not depend on the ends:
+            // built on the other thread while the end search sweeps on one.
+            let ((ends, mut fields), (surface, normals)) = rayon::join(
+                || {
+                    let mut fields = centerline::GeodesicFields::default();
+                    let ends = match ends {
+                        Some(given) => {
+                            snapped_ends(&tube, &members, &loops, *given, mesh.diagonal())
+                        }
+                        None => centerline::find_ends(
+                            &tube.positions,
+                            &adjacency,
+                            &members,
+                            &loops,
+                            &mut fields,
+                        ),
+                    };
+                    (ends, fields)
+                },
+                || {
+                    (
+                        centerline::BallSurface::new(&tube.positions, &members),
+                        tube.vertex_normals(),
+                    )
+                },
+            );
+            let ends = ends?;
             centerline::initial_centerline(
                 &tube.positions,
                 &tube.triangles,
@@ -277,6 +280,7 @@ pub fn extract_skeleton_of_welded(
                 &members,
                 ends,
                 &mut fields,
+                &surface,
             )?
         }
     };
@@ -537,6 +541,28 @@ fn estimate_radius(tube: &TriMesh, centerline: &[Point3<f64>]) -> f64 {
         .collect();
     d.sort_by(f64::total_cmp);
     d.get(d.len() / 2).copied().unwrap_or(1.0).max(1e-12)
+}
+
+/// `--ends`: each given point snapped onto the tube; both on the same
+/// place is an input error (`diagonal` the mesh's, for the tolerance).
+fn snapped_ends(
+    tube: &TriMesh,
+    members: &[usize],
+    loops: &[Vec<u32>],
+    [a, b]: [Point3<f64>; 2],
+    diagonal: f64,
+) -> Result<[centerline::TubeEnd; 2], SkeletonError> {
+    let ends = [
+        snap_end(tube, members, loops, &a)?,
+        snap_end(tube, members, loops, &b)?,
+    ];
+    if (ends[0].point - ends[1].point).norm() <= 1e-9 * diagonal.max(1e-300) {
+        return Err(SkeletonError::Input(
+            "--ends: both points snap to the same place on the tube; give one point near each end"
+                .into(),
+        ));
+    }
+    Ok(ends)
 }
 
 /// A user-given end: on an open boundary loop (its centroid within the loop's size) or at the nearest vertex.
