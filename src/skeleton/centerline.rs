@@ -538,12 +538,14 @@ fn medial_path(
 
 /// The surface the medial balls shrink against: at most
 /// [`BallSurface::MAX_POINTS`] of the tube's vertices (every `thin`-th
-/// member) and their k-d tree. Independent of the ends, so it is built
-/// while they are searched for.
+/// member, a deterministic stride), their k-d tree, and the mesh's vertex
+/// normals. Independent of the ends, so it is built while they are
+/// searched for.
 pub struct BallSurface {
-    thin: usize,
+    vertices: Vec<usize>,
     positions: Vec<Point3<f64>>,
     index: PointIndex,
+    normals: Vec<Vector3<f64>>,
 }
 
 impl BallSurface {
@@ -554,29 +556,29 @@ impl BallSurface {
     /// surface afterwards).
     pub const MAX_POINTS: usize = 250_000;
 
-    /// The thinned surface of the tube whose vertices are `members`.
-    pub fn new(positions: &[Point3<f64>], members: &[usize]) -> BallSurface {
+    /// The thinned surface of the tube whose vertices are `members`;
+    /// `normals` are the mesh's vertex normals (`#V`).
+    pub fn new(
+        positions: &[Point3<f64>],
+        members: &[usize],
+        normals: Vec<Vector3<f64>>,
+    ) -> BallSurface {
         let thin = members.len().div_ceil(Self::MAX_POINTS).max(1);
-        let positions: Vec<Point3<f64>> = members
-            .iter()
-            .step_by(thin)
-            .map(|&v| positions[v])
-            .collect();
+        let vertices: Vec<usize> = members.iter().step_by(thin).copied().collect();
+        let positions: Vec<Point3<f64>> = vertices.iter().map(|&v| positions[v]).collect();
         let index = PointIndex::new(&positions);
         BallSurface {
-            thin,
+            vertices,
             positions,
             index,
+            normals,
         }
     }
 }
 
-/// Extract the initial centerline of the tube whose vertices are `members`
-/// (the largest component), between `ends`.
 pub fn initial_centerline(
     positions: &[Point3<f64>],
     triangles: &[[u32; 3]],
-    normals: &[Vector3<f64>],
     adj: &Adjacency,
     members: &[usize],
     ends: [TubeEnd; 2],
@@ -603,10 +605,9 @@ pub fn initial_centerline(
     let from_first = fields.from_source(positions, adj, first);
     let along_surface = from_first[last];
     let axis = coarse_axis(positions, members, from_first, 64);
-    let inward = inward_normals(positions, normals, members, &axis);
+    let inward = inward_normals(positions, &surface.normals, &surface.vertices, &axis);
     let axis_index = PointIndex::new(&axis);
-    let (thin, member_positions, index) = (surface.thin, &surface.positions, &surface.index);
-    let inward: Vec<Vector3<f64>> = inward.iter().step_by(thin).copied().collect();
+    let (member_positions, index) = (&surface.positions, &surface.index);
     // Sample at most 12k of the surface points for medial balls.
     let stride = member_positions.len().div_ceil(12_000).max(1);
     let samples: Vec<usize> = (0..member_positions.len()).step_by(stride).collect();

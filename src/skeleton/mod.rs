@@ -247,7 +247,7 @@ pub fn extract_skeleton_of_welded(
         (None, ends) => {
             // The balls' surface and the normals do not depend on the ends:
             // built on the other thread while the end search sweeps on one.
-            let ((ends, mut fields), (surface, normals)) = rayon::join(
+            let ((ends, mut fields), surface) = rayon::join(
                 || {
                     let mut fields = centerline::GeodesicFields::default();
                     let ends = match ends {
@@ -264,18 +264,12 @@ pub fn extract_skeleton_of_welded(
                     };
                     (ends, fields)
                 },
-                || {
-                    (
-                        centerline::BallSurface::new(&tube.positions, &members),
-                        tube.vertex_normals(),
-                    )
-                },
+                || centerline::BallSurface::new(&tube.positions, &members, tube.vertex_normals()),
             );
             let ends = ends?;
             centerline::initial_centerline(
                 &tube.positions,
                 &tube.triangles,
-                &normals,
                 &adjacency,
                 &members,
                 ends,
