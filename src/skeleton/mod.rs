@@ -209,8 +209,11 @@ pub fn extract_skeleton_of_welded(
             tube.triangles.len()
         )));
     }
-    let adjacency = topology::vertex_adjacency(&tube);
-    let loops = topology::boundary_loops(&tube);
+    // Independent passes over the triangles, one on each core.
+    let (adjacency, loops) = rayon::join(
+        || topology::vertex_adjacency(&tube),
+        || topology::boundary_loops(&tube),
+    );
     stats.timings_ms.push(("topology".into(), ms(t)));
 
     // Initial centerline.
