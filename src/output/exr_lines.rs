@@ -61,18 +61,41 @@ struct LineScratch {
     predicted: Vec<u8>,
 }
 
-impl LineScratch {
-    /// Component `k` of the clear colour over pixels `row`, as halves:
-    /// converted a row at a time, which uses the CPU's vector conversion
-    /// (the same values as converting one at a time).
-    fn halves(&mut self, image: &Image, row: std::ops::Range<usize>, k: usize) -> &[f16] {
-        self.floats.clear();
-        self.floats
-            .extend(image.rgba_clear[row].iter().map(|p| p[k]));
-        self.halves.clear();
-        self.halves.resize(self.floats.len(), f16::ZERO);
-        self.halves.convert_from_f32_slice(&self.floats);
-        &self.halves
+/// Where a scan line's samples go, channel by channel.
+trait LineSink {
+    /// A half channel's samples.
+    fn halves(&mut self, samples: &[f16]);
+    /// A float channel's samples.
+    fn floats(&mut self, samples: impl Iterator<Item = f32>);
+}
+
+/// Hand `sink` each channel's samples over scan line `y` of `image`, in
+/// the file's channel order. Halves are converted a row at a time, which
+/// uses the CPU's vector conversion (the same values as one at a time).
+fn line_samples(
+    image: &Image,
+    channels: &[Channel],
+    y: usize,
+    scratch: &mut LineScratch,
+    sink: &mut impl LineSink,
+) {
+    let w = image.width as usize;
+    let row = y * w..(y + 1) * w;
+    for channel in channels {
+        match *channel {
+            Channel::Colour(k) => {
+                scratch.floats.clear();
+                scratch
+                    .floats
+                    .extend(image.rgba_clear[row.clone()].iter().map(|p| p[k]));
+                scratch.halves.clear();
+                scratch.halves.resize(w, f16::ZERO);
+                scratch.halves.convert_from_f32_slice(&scratch.floats);
+                sink.halves(&scratch.halves);
+            }
+            Channel::Depth => sink.floats(image.depth[row.clone()].iter().copied()),
+            Channel::Normal(k) => sink.floats(image.normal[row.clone()].iter().map(|n| n[k])),
+        }
     }
 }
 
@@ -87,111 +110,58 @@ fn pixel_bytes(channels: &[Channel]) -> usize {
         .sum()
 }
 
-/// Scan line `y` of `image`, uncompressed, into `out` (its exact length):
-/// each channel's `width` samples in turn, little-endian.
-fn raw_line(
-    image: &Image,
-    channels: &[Channel],
-    y: usize,
-    scratch: &mut LineScratch,
-    out: &mut [u8],
-) {
-    let w = image.width as usize;
-    let row = y * w..(y + 1) * w;
-    let mut at = 0;
-    for channel in channels {
-        match *channel {
-            Channel::Colour(k) => {
-                let out = &mut out[at..at + 2 * w];
-                for (o, h) in out
-                    .chunks_exact_mut(2)
-                    .zip(scratch.halves(image, row.clone(), k))
-                {
-                    o.copy_from_slice(&h.to_le_bytes());
-                }
-                at += 2 * w;
-            }
-            Channel::Depth => {
-                put_floats(
-                    image.depth[row.clone()].iter().copied(),
-                    &mut out[at..at + 4 * w],
-                );
-                at += 4 * w;
-            }
-            Channel::Normal(k) => {
-                put_floats(
-                    image.normal[row.clone()].iter().map(|n| n[k]),
-                    &mut out[at..at + 4 * w],
-                );
-                at += 4 * w;
-            }
+/// A raw line: each channel's `width` samples in turn, little-endian.
+struct RawLine<'a> {
+    out: &'a mut [u8],
+    at: usize,
+}
+
+impl LineSink for RawLine<'_> {
+    fn halves(&mut self, samples: &[f16]) {
+        let out = &mut self.out[self.at..self.at + 2 * samples.len()];
+        for (o, h) in out.chunks_exact_mut(2).zip(samples) {
+            o.copy_from_slice(&h.to_le_bytes());
+        }
+        self.at += 2 * samples.len();
+    }
+
+    fn floats(&mut self, samples: impl Iterator<Item = f32>) {
+        for (o, x) in self.out[self.at..].chunks_exact_mut(4).zip(samples) {
+            o.copy_from_slice(&x.to_le_bytes());
+            self.at += 4;
         }
     }
 }
 
-/// Float samples' little-endian bytes into `out`.
-fn put_floats(samples: impl Iterator<Item = f32>, out: &mut [u8]) {
-    for (o, x) in out.chunks_exact_mut(4).zip(samples) {
-        o.copy_from_slice(&x.to_le_bytes());
-    }
+/// A raw line split as the RLE splits it: the bytes at its even offsets
+/// in `evens`, those at odd offsets in `odds` (each half its length).
+struct SplitLine<'a> {
+    evens: &'a mut [u8],
+    odds: &'a mut [u8],
+    at: usize,
 }
 
-/// Scan line `y` of `image` as [`raw_line`] lays it out, split as the RLE
-/// splits it: `evens` gets the bytes at even offsets of the raw line,
-/// `odds` those at odd offsets (each half the raw line's length).
-fn separated_line(
-    image: &Image,
-    channels: &[Channel],
-    y: usize,
-    scratch: &mut LineScratch,
-    evens: &mut [u8],
-    odds: &mut [u8],
-) {
-    let w = image.width as usize;
-    let row = y * w..(y + 1) * w;
-    let mut at = 0;
-    for channel in channels {
-        match *channel {
-            Channel::Colour(k) => {
-                let (e, o) = (&mut evens[at..at + w], &mut odds[at..at + w]);
-                for ((e, o), h) in
-                    e.iter_mut()
-                        .zip(o.iter_mut())
-                        .zip(scratch.halves(image, row.clone(), k))
-                {
-                    [*e, *o] = h.to_le_bytes();
-                }
-                at += w;
-            }
-            Channel::Depth => {
-                split_floats(
-                    image.depth[row.clone()].iter().copied(),
-                    &mut evens[at..at + 2 * w],
-                    &mut odds[at..at + 2 * w],
-                );
-                at += 2 * w;
-            }
-            Channel::Normal(k) => {
-                split_floats(
-                    image.normal[row.clone()].iter().map(|n| n[k]),
-                    &mut evens[at..at + 2 * w],
-                    &mut odds[at..at + 2 * w],
-                );
-                at += 2 * w;
-            }
+impl LineSink for SplitLine<'_> {
+    fn halves(&mut self, samples: &[f16]) {
+        let range = self.at..self.at + samples.len();
+        let (e, o) = (&mut self.evens[range.clone()], &mut self.odds[range]);
+        for ((e, o), h) in e.iter_mut().zip(o.iter_mut()).zip(samples) {
+            [*e, *o] = h.to_le_bytes();
         }
+        self.at += samples.len();
     }
-}
 
-/// Float samples' little-endian bytes 0 and 2 into `evens`, 1 and 3 into `odds`.
-fn split_floats(samples: impl Iterator<Item = f32>, evens: &mut [u8], odds: &mut [u8]) {
-    for ((e, o), x) in evens
-        .chunks_exact_mut(2)
-        .zip(odds.chunks_exact_mut(2))
-        .zip(samples)
-    {
-        let [b0, b1, b2, b3] = x.to_le_bytes();
-        (e[0], e[1], o[0], o[1]) = (b0, b2, b1, b3);
+    fn floats(&mut self, samples: impl Iterator<Item = f32>) {
+        let (e, o) = (&mut self.evens[self.at..], &mut self.odds[self.at..]);
+        for ((e, o), x) in e
+            .chunks_exact_mut(2)
+            .zip(o.chunks_exact_mut(2))
+            .zip(samples)
+        {
+            let [b0, b1, b2, b3] = x.to_le_bytes();
+            (e[0], e[1], o[0], o[1]) = (b0, b2, b1, b3);
+            self.at += 2;
+        }
     }
 }
 
@@ -318,13 +288,28 @@ pub fn stored_lines(
     let line = |y: usize, scratch: &mut LineScratch| -> Vec<u8> {
         if !rle {
             let mut out = vec![0; line_bytes];
-            raw_line(image, &channels, y, scratch, &mut out);
+            line_samples(
+                image,
+                &channels,
+                y,
+                scratch,
+                &mut RawLine {
+                    out: &mut out,
+                    at: 0,
+                },
+            );
             return out;
         }
         let mut separated = std::mem::take(&mut scratch.separated);
         separated.resize(line_bytes, 0);
         let (evens, odds) = separated.split_at_mut(line_bytes / 2);
-        separated_line(image, &channels, y, scratch, evens, odds);
+        line_samples(
+            image,
+            &channels,
+            y,
+            scratch,
+            &mut SplitLine { evens, odds, at: 0 },
+        );
         let mut out = Vec::with_capacity(line_bytes);
         if !rle_separated(&separated, &mut scratch.predicted, &mut out) {
             out.clear();
