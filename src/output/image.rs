@@ -362,16 +362,34 @@ fn preview_code_fast(table: &[f32; 255], buckets: &[u8], x: f32) -> u8 {
 pub fn to_rgba8(image: &Image) -> RgbaImage {
     use rayon::prelude::*;
     let (table, buckets) = (preview_thresholds(), preview_buckets());
+    let code = |p: &[f32; 4]| -> [u8; 4] {
+        let a = p[3].clamp(0.0, 1.0);
+        let q = |v: f32| -> u8 {
+            let straight = if a > 0.0 { v / a } else { 0.0 };
+            preview_code_fast(table, buckets, straight)
+        };
+        [q(p[0]), q(p[1]), q(p[2]), (a * 255.0 + 0.5) as u8]
+    };
     let mut out = RgbaImage::new(image.width, image.height);
-    out.par_chunks_mut(4)
-        .zip(image.rgba.par_iter())
-        .for_each(|(dst, p)| {
-            let a = p[3].clamp(0.0, 1.0);
-            let q = |v: f32| -> u8 {
-                let straight = if a > 0.0 { v / a } else { 0.0 };
-                preview_code_fast(table, buckets, straight)
-            };
-            dst.copy_from_slice(&[q(p[0]), q(p[1]), q(p[2]), (a * 255.0 + 0.5) as u8]);
+    let w = image.width.max(1) as usize;
+    // A row at a time, and a pixel equal (bit for bit) to the one before
+    // it — the background, most of a frame — takes that one's code.
+    out.par_chunks_mut(4 * w)
+        .zip(image.rgba.par_chunks(w))
+        .for_each(|(dst, row)| {
+            let mut last: Option<([u32; 4], [u8; 4])> = None;
+            for (d, p) in dst.chunks_exact_mut(4).zip(row) {
+                let bits = p.map(f32::to_bits);
+                let c = match last {
+                    Some((b, c)) if b == bits => c,
+                    _ => {
+                        let c = code(p);
+                        last = Some((bits, c));
+                        c
+                    }
+                };
+                d.copy_from_slice(&c);
+            }
         });
     out
 }
@@ -782,6 +800,27 @@ mod tests {
             image.normal[3] = [1e-42, f32::NEG_INFINITY, -0.0];
         }
         image
+    }
+
+    #[test]
+    fn previews_are_each_pixels_code() {
+        // Runs of equal pixels (the background), edges, noise and NaN.
+        let mut image = synthetic_image(97, 31, 7);
+        let bg = [0.2, 0.3, 0.4, 1.0];
+        image.rgba = image
+            .rgba_clear
+            .iter()
+            .map(|p| [0, 1, 2, 3].map(|k| p[k] + bg[k] * (1.0 - p[3].clamp(0.0, 1.0))))
+            .collect();
+        image.rgba[5] = [f32::NAN, 0.5, 0.5, 0.5];
+        image.rgba[6] = [0.5, 0.5, 0.5, 0.0];
+        let preview = to_rgba8(&image);
+        for (p, q) in image.rgba.iter().zip(preview.pixels()) {
+            let a = p[3].clamp(0.0, 1.0);
+            let code = |v: f32| preview_code(if a > 0.0 { v / a } else { 0.0 });
+            let want = [code(p[0]), code(p[1]), code(p[2]), (a * 255.0 + 0.5) as u8];
+            assert_eq!(q.0, want, "{p:?}");
+        }
     }
 
     #[test]
