@@ -110,10 +110,7 @@ pub fn write_surface(
                 super::gltf::write_external_images(m, dir, &stem)
                     .map_err(|(file, error)| MeshError::Io { path: file, error })?;
             }
-            super::atomic::write_atomic(
-                path,
-                &super::gltf::surface_glb_bytes(surface, positions, &stem),
-            )
+            super::gltf::write_surface_glb(path, surface, positions, &stem)
         }
         Format::Gltf => return Err(unsupported()),
     }

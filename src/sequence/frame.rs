@@ -116,9 +116,9 @@ impl Prepared {
         } else {
             let t = Instant::now();
             if scene.outputs.frame_meshes {
-                let bytes = surface_glb_bytes(&self.surface, &d.positions, name);
                 guard(job, &mesh_path)?;
-                write_atomic(&mesh_path, &bytes).map_err(io_err(&mesh_path))?;
+                write_surface_glb(&mesh_path, &self.surface, &d.positions, name)
+                    .map_err(io_err(&mesh_path))?;
                 wrote(job, &mesh_path);
             }
             timings.write = ms(t);

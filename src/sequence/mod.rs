@@ -125,7 +125,7 @@ use crate::deform::{DeformError, Deformed, Rig};
 use crate::mesh::intersect::{self, Threads};
 use crate::mesh::{MeshError, Surface, TriMesh};
 use crate::output::atomic::write_atomic;
-use crate::output::gltf::{surface_glb_bytes, write_external_images};
+use crate::output::gltf::{write_external_images, write_surface_glb};
 use crate::output::image::{
     frame_file_name, to_rgba8, write_exr_with, write_rgba8_png_with, ImageEncoding,
 };

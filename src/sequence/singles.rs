@@ -8,8 +8,7 @@
 
 use super::{guard, io_err, wrote, Job, SequenceError};
 use crate::mesh::Surface;
-use crate::output::atomic::write_atomic;
-use crate::output::gltf::{surface_glb_bytes, write_external_images, MorphSequenceWriter};
+use crate::output::gltf::{write_external_images, write_surface_glb, MorphSequenceWriter};
 use crate::output::image::contact_sheet;
 use crate::output::pc2::{yup_to_blender, Pc2Writer};
 use crate::output::usd::UsdaWriter;
@@ -234,11 +233,8 @@ impl Singles {
         if let Some(w) = pc2 {
             w.finish().map_err(io_err(&paths.pc2))?;
             wrote(job, &paths.pc2);
-            write_atomic(
-                &paths.rest,
-                &surface_glb_bytes(sink.surface, sink.rest, name),
-            )
-            .map_err(io_err(&paths.rest))?;
+            write_surface_glb(&paths.rest, sink.surface, sink.rest, name)
+                .map_err(io_err(&paths.rest))?;
             wrote(job, &paths.rest);
             files.push(paths.pc2);
             files.push(paths.rest);

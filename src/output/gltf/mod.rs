@@ -105,6 +105,36 @@ pub fn surface_glb_bytes(
     positions: &[Point3<f64>],
     image_stem: &str,
 ) -> Vec<u8> {
+    let (b, nodes) = surface_builder(surface, positions, image_stem);
+    b.finish(nodes)
+}
+
+/// [`surface_glb_bytes`] written straight to `path` (atomically), without
+/// the whole file's copy in memory: a sequence's frame GLBs.
+///
+/// # Errors
+/// The I/O error.
+///
+/// # Panics
+/// If `positions.len() != surface.vertex_count` (a caller bug).
+#[track_caller]
+pub fn write_surface_glb(
+    path: &Path,
+    surface: &Surface,
+    positions: &[Point3<f64>],
+    image_stem: &str,
+) -> std::io::Result<()> {
+    let (b, nodes) = surface_builder(surface, positions, image_stem);
+    crate::output::atomic::write_atomic_with(path, |w| b.write_to(nodes, w))
+}
+
+/// The GLB of `surface` at `positions`, built up to its nodes.
+#[track_caller]
+fn surface_builder(
+    surface: &Surface,
+    positions: &[Point3<f64>],
+    image_stem: &str,
+) -> (Builder, Vec<Index<json::Node>>) {
     // Room for every vertex attribute (positions, normals, texture
     // coordinates, colours: at most 64 bytes a vertex) and the indices, so
     // the binary chunk is not copied as it grows.
@@ -114,7 +144,7 @@ pub fn surface_glb_bytes(
     if let Some(mesh) = b.surface_mesh("mesh", surface, positions, image_stem, None) {
         nodes.push(b.node("mesh", mesh));
     }
-    b.finish(nodes)
+    (b, nodes)
 }
 
 /// Copy the external images of `materials` into `dir`, each named
@@ -1109,17 +1139,32 @@ impl Builder {
     }
 
     fn finish(self, nodes: Vec<Index<json::Node>>) -> Vec<u8> {
+        let mut out = Vec::new();
+        self.write_to(nodes, &mut out)
+            .expect("writing a GLB into memory cannot fail");
+        out
+    }
+
+    /// The GLB file (header, JSON chunk, binary chunk) into `w`.
+    fn write_to(
+        self,
+        nodes: Vec<Index<json::Node>>,
+        w: &mut impl std::io::Write,
+    ) -> std::io::Result<()> {
         let (json_bytes, bin) = self.into_parts(nodes);
         let glb = gltf::binary::Glb {
             header: gltf::binary::Header {
                 magic: *b"glTF",
                 version: 2,
-                length: 0, // to_vec computes the real length
+                length: 0, // to_writer computes the real length
             },
             json: json_bytes.into(),
             bin: (!bin.is_empty()).then(|| bin.into()),
         };
-        glb.to_vec().expect("writing a GLB into memory cannot fail")
+        glb.to_writer(w).map_err(|e| match e {
+            gltf::Error::Io(e) => e,
+            other => std::io::Error::other(other.to_string()),
+        })
     }
 }
 
