@@ -274,7 +274,8 @@ fn word(data: &[u8], at: usize) -> u64 {
 /// The stored bytes of every scan line of `image` for a file whose channels
 /// are `list` and whose compression is run lengths (`rle`) or none, in
 /// order of increasing y; `None` if the channels are not this module's
-/// (the caller then goes through the exr crate). On rayon's threads when
+/// (the caller then goes through the exr crate). The image's buffers are
+/// `width × height` long (checked by the caller). On rayon's threads when
 /// `threads`.
 pub fn stored_lines(
     image: &Image,

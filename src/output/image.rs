@@ -103,6 +103,21 @@ pub fn encode_exr_with(
     path: &Path,
     encoding: &ImageEncoding,
 ) -> Result<Vec<u8>, OutputError> {
+    let pixels = image.width as usize * image.height as usize;
+    let lengths = [
+        image.rgba_clear.len(),
+        image.depth.len(),
+        image.normal.len(),
+    ];
+    if lengths.iter().any(|&n| n != pixels) {
+        return Err(output_error(
+            path,
+            format!(
+                "encoding EXR: a {}×{} image needs {pixels} samples a channel, its colour, depth and normal buffers hold {lengths:?}",
+                image.width, image.height
+            ),
+        ));
+    }
     match encoding.exr {
         ExrCompression::Rle | ExrCompression::None => encode_exr_lines(image, path, encoding),
         _ => encode_exr_by_crate(image, path, encoding),
@@ -820,6 +835,24 @@ mod tests {
             let code = |v: f32| preview_code(if a > 0.0 { v / a } else { 0.0 });
             let want = [code(p[0]), code(p[1]), code(p[2]), (a * 255.0 + 0.5) as u8];
             assert_eq!(q.0, want, "{p:?}");
+        }
+    }
+
+    #[test]
+    fn an_image_whose_buffers_are_short_is_an_error_not_a_panic() {
+        let mut image = synthetic_image(8, 4, 1);
+        image.depth.truncate(5);
+        for exr in [
+            ExrCompression::Rle,
+            ExrCompression::None,
+            ExrCompression::Zip,
+        ] {
+            let encoding = ImageEncoding {
+                exr,
+                ..ImageEncoding::default()
+            };
+            let error = encode_exr_with(&image, Path::new("x.exr"), &encoding).unwrap_err();
+            assert!(error.to_string().contains("x.exr"), "{error}");
         }
     }
 
