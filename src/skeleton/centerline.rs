@@ -576,6 +576,9 @@ impl BallSurface {
     }
 }
 
+/// Extract the initial centerline of the tube whose vertices are `members`
+/// (the largest component), between `ends`; the balls shrink against
+/// `surface` ([`BallSurface::new`] of the same tube).
 pub fn initial_centerline(
     positions: &[Point3<f64>],
     triangles: &[[u32; 3]],
