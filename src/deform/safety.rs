@@ -102,7 +102,7 @@ impl Safety {
 /// Consecutive loop points a [`LoopBalls`] ball holds.
 const BALL_POINTS: usize = 16;
 
-/// Every section loop's points in runs of [`BALL_POINTS`], each run's
+/// Every section loop's points in runs of 16 (`BALL_POINTS`), each run's
 /// bounding ball: the largest value of a linear function over a loop is
 /// found by evaluating only the runs whose ball could reach it (a few per
 /// loop instead of all its points; at a million vertices the loops are

@@ -311,10 +311,10 @@ fn inward_normals(
 /// the centre and radius of the largest empty ball touching `p`.
 ///
 /// Every later ball touches `p` with the same normal and is smaller, so it
-/// lies inside the current one: once the ball is near its fixed point
-/// ([`NEAR_FIXED_POINT`]), the points within it, found by one range query,
-/// answer all later nearest queries (the same answers, see
-/// [`nearest_among`]), unless there are more than [`MAX_CANDIDATES`].
+/// lies inside the current one: once the ball is near its fixed point (a
+/// shrink kept more than 80 % of the radius), the points within it, found
+/// by one range query, answer all later nearest queries (the same answers,
+/// see `nearest_among`), unless there are more than 4096 of them.
 /// Near the fixed point a centre lies near the axis, where a whole ring of
 /// points is almost equally far (exactly so on a tube of circular rings),
 /// and a query of the whole surface visits all of them each time; earlier,
