@@ -124,13 +124,41 @@ impl FaceBvh {
         &self.order
     }
 
+    /// Number of nodes (node `0` is the root; see [`FaceBvh::node_faces`]).
+    pub fn node_count(&self) -> usize {
+        self.nodes.len()
+    }
+
+    /// The leaf places of node `i`'s faces (a range of [`FaceBvh::order`]).
+    pub fn node_faces(&self, i: u32) -> std::ops::Range<usize> {
+        let n = self.nodes[i as usize];
+        n.start as usize..n.end as usize
+    }
+
+    /// Node `i`'s two children (each after `i`: a parent comes before its
+    /// children), or `None` for a leaf.
+    pub fn node_children(&self, i: u32) -> Option<(u32, u32)> {
+        let n = self.nodes[i as usize];
+        (!n.is_leaf()).then_some((i + 1, n.right))
+    }
+
     /// Every pair of faces `(f, g)`, `f < g` (face numbers), whose boxes
     /// overlap and which pass `test`, sorted. `face_box(i)` and
-    /// `test(i, j)` take leaf places (see [`FaceBvh::order`]).
-    pub fn overlapping_pairs<B, T>(&self, face_box: B, test: T, threads: Threads) -> Vec<(u32, u32)>
+    /// `test(i, j)` take leaf places (see [`FaceBvh::order`]);
+    /// `no_pair_within(node)` may say that no two faces of a node pass
+    /// `test` (a certificate, such as [`super::embedded`]'s), and the walk
+    /// then skips the pairs within that node.
+    pub fn overlapping_pairs<B, T, S>(
+        &self,
+        face_box: B,
+        test: T,
+        no_pair_within: S,
+        threads: Threads,
+    ) -> Vec<(u32, u32)>
     where
         B: Fn(usize) -> Aabb + Sync,
         T: Fn(usize, usize) -> bool + Sync,
+        S: Fn(u32) -> bool + Sync,
     {
         if self.nodes.is_empty() {
             return Vec::new();
@@ -140,6 +168,7 @@ impl FaceBvh {
             node_boxes: self.refit(&face_box, threads),
             face_box,
             test,
+            no_pair_within,
             parallel_faces: match threads {
                 Threads::All => PARALLEL_FACES,
                 Threads::One => u32::MAX,
@@ -246,19 +275,21 @@ fn order_len_is_large(faces: usize) -> bool {
 }
 
 /// One frame's walk of the tree against itself.
-struct Walk<'a, B, T> {
+struct Walk<'a, B, T, S> {
     bvh: &'a FaceBvh,
     node_boxes: Vec<Aabb>,
     face_box: B,
     test: T,
+    no_pair_within: S,
     /// Below this many faces a subtree is walked on one thread.
     parallel_faces: u32,
 }
 
-impl<B, T> Walk<'_, B, T>
+impl<B, T, S> Walk<'_, B, T, S>
 where
     B: Fn(usize) -> Aabb + Sync,
     T: Fn(usize, usize) -> bool + Sync,
+    S: Fn(u32) -> bool + Sync,
 {
     fn node(&self, i: u32) -> Node {
         self.bvh.nodes[i as usize]
@@ -267,6 +298,9 @@ where
     /// The pairs within node `i`'s faces.
     fn within(&self, i: u32) -> Vec<(u32, u32)> {
         let n = self.node(i);
+        if (self.no_pair_within)(i) {
+            return Vec::new();
+        }
         if n.is_leaf() {
             let mut hits = Vec::new();
             let mut boxes = [Aabb::EMPTY; LEAF];
@@ -404,6 +438,7 @@ mod tests {
                     bvh.overlapping_pairs(
                         |i| set[order[i] as usize],
                         |i, j| !(order[i] + order[j]).is_multiple_of(5),
+                        |_| false,
                         threads,
                     )
                 };
@@ -419,6 +454,64 @@ mod tests {
                 }
                 assert_eq!(found, expected, "{n} boxes");
             }
+        }
+    }
+
+    /// A node said to hold no pair loses exactly the pairs within it.
+    #[test]
+    fn a_skipped_node_loses_only_its_own_pairs() {
+        let mut rng = crate::util::splitmix::SplitMix64::new(3);
+        let boxes: Vec<Aabb> = (0..2000)
+            .map(|_| {
+                let lo = Vector3::new(rng.uniform(), rng.uniform(), rng.uniform()) * 20.0;
+                Aabb {
+                    lo,
+                    hi: lo + Vector3::repeat(1.5),
+                }
+            })
+            .collect();
+        let centroids: Vec<Vector3<f64>> = boxes.iter().map(|b| (b.lo + b.hi) / 2.0).collect();
+        let bvh = FaceBvh::new(&centroids);
+        let order = bvh.order();
+        let all = bvh.overlapping_pairs(
+            |i| boxes[order[i] as usize],
+            |_, _| true,
+            |_| false,
+            Threads::All,
+        );
+        // Skip the root's left child and a leaf under its right child.
+        let (left, right) = bvh.node_children(0).unwrap();
+        let mut leaf = right;
+        while let Some((l, _)) = bvh.node_children(leaf) {
+            leaf = l;
+        }
+        let skipped = [bvh.node_faces(left), bvh.node_faces(leaf)];
+        let place: Vec<usize> = {
+            let mut p = vec![0; order.len()];
+            for (i, &f) in order.iter().enumerate() {
+                p[f as usize] = i;
+            }
+            p
+        };
+        let inside = |f: u32, g: u32| {
+            skipped
+                .iter()
+                .any(|r| r.contains(&place[f as usize]) && r.contains(&place[g as usize]))
+        };
+        let expected: Vec<(u32, u32)> = all
+            .iter()
+            .copied()
+            .filter(|&(f, g)| !inside(f, g))
+            .collect();
+        assert!(expected.len() < all.len());
+        for threads in [Threads::All, Threads::One] {
+            let found = bvh.overlapping_pairs(
+                |i| boxes[order[i] as usize],
+                |_, _| true,
+                |n| n == left || n == leaf,
+                threads,
+            );
+            assert_eq!(found, expected);
         }
     }
 

@@ -10,7 +10,10 @@
 //! Broad phase: a hierarchy of face boxes ([`super::face_bvh`]) shaped once
 //! from the rest positions and refitted for each frame ([`Audit`] keeps it,
 //! with the faces around each vertex, for a sequence's frames), walked
-//! against itself in parallel (rayon). Narrow phase, with margins so
+//! against itself in parallel (rayon), skipping the nodes that the frame
+//! certifies as embedded patches ([`super::embedded`]: faces turned one
+//! way whose boundary, seen along that way, is a simple loop — most of a
+//! smoothly bent tube), which changes no result. Narrow phase, with margins so
 //! that touching, rounding and rigid motions never count:
 //! - faces that share an edge intersect only when folded back onto each
 //!   other (unit normals' dot below −0.99);
@@ -30,9 +33,12 @@
 //! rounding) are never marked. The result is a set of flags, independent of
 //! the number of threads.
 
+use std::sync::atomic::{AtomicU8, Ordering};
+
 use nalgebra::{Point3, Vector3};
 use rayon::prelude::*;
 
+use super::embedded::{normal_is_sure, PatchLoops, Patches};
 pub use super::face_bvh::Threads;
 use super::face_bvh::{Aabb, FaceBvh};
 
@@ -181,6 +187,9 @@ pub struct Audit {
     welded: Option<Vec<[u32; 3]>>,
     /// The faces (leaf places) around each class.
     stars: Stars,
+    /// The boundary loops of the hierarchy's nodes (through the classes):
+    /// the walk skips a node that a frame certifies as an embedded patch.
+    loops: PatchLoops,
 }
 
 impl Audit {
@@ -215,10 +224,10 @@ impl Audit {
         let classes = same_position_classes(rest, Threads::All);
         let singletons = classes.iter().enumerate().all(|(v, &c)| c as usize == v);
         let welded = (!singletons).then(|| weld_triangles(&triangles, &classes));
-        let stars = Stars::new(
-            rest.len(),
-            welded.as_deref().unwrap_or(&triangles),
-            Threads::All,
+        let through_classes = welded.as_deref().unwrap_or(&triangles);
+        let (stars, loops) = rayon::join(
+            || Stars::new(rest.len(), through_classes, Threads::All),
+            || PatchLoops::new(&bvh, through_classes),
         );
         Audit {
             bvh,
@@ -226,6 +235,7 @@ impl Audit {
             classes,
             welded,
             stars,
+            loops,
         }
     }
 
@@ -240,6 +250,7 @@ impl Audit {
             self.bvh.overlapping_pairs(
                 |i| narrow.faces.boxes[i],
                 |i, j| narrow.crosses(i, j),
+                |node| narrow.patches.as_ref().is_some_and(|p| p.embedded(node)),
                 threads,
             )
         })
@@ -307,13 +318,15 @@ impl Audit {
         }
         // Degenerate if twice the area is below this (relative to the mesh size).
         let area_floor = 1e-26 * diag * diag;
-        let (normals, boxes): (Vec<Vector3<f64>>, Vec<Aabb>) = self
+        type PerFace = (Vec<Vector3<f64>>, (Vec<Aabb>, Vec<bool>));
+        let (normals, (boxes, sure)): PerFace = self
             .triangles
             .par_iter()
             .with_min_len(threads.min_len())
             .map(|t| {
                 let f = Face::at(t, positions, area_floor);
-                (f.n, f.aabb())
+                let sure = normal_is_sure(&(f.p[1] - f.p[0]), &(f.p[2] - f.p[0]));
+                (f.n, (f.aabb(), sure))
             })
             .unzip();
         let faces = FrameFaces {
@@ -326,7 +339,8 @@ impl Audit {
         // two lips of a slit): faces meeting there share it.
         let classes = same_position_classes(positions, threads);
         let rewelded;
-        let (triangles, stars) = if classes == self.classes {
+        let rest_classes = classes == self.classes;
+        let (triangles, stars) = if rest_classes {
             (
                 self.welded.as_deref().unwrap_or(&self.triangles),
                 &self.stars,
@@ -337,11 +351,23 @@ impl Audit {
             rewelded = (welded, stars);
             (&rewelded.0[..], &rewelded.1)
         };
-        let flat = stars.flat(&faces, threads);
+        let flat = FlatStars::new(stars, &faces);
+        // The loops hold for the rest classes only.
+        let patches = rest_classes.then(|| {
+            Patches::new(
+                &self.bvh,
+                &self.loops,
+                positions,
+                &faces.normals,
+                &sure,
+                threads,
+            )
+        });
         broad(&NarrowPhase {
             faces: &faces,
             triangles,
-            flat: &flat,
+            flat,
+            patches,
         })
     }
 }
@@ -372,8 +398,11 @@ impl FrameFaces<'_> {
 struct NarrowPhase<'a> {
     faces: &'a FrameFaces<'a>,
     triangles: &'a [[u32; 3]],
-    /// For each class, whether its star is flat (see [`Stars::flat`]).
-    flat: &'a [bool],
+    /// For each class, whether its star is flat.
+    flat: FlatStars<'a>,
+    /// The frame's embedded-patch certificates (`None` when its corners
+    /// coincide otherwise than at rest).
+    patches: Option<Patches<'a>>,
 }
 
 impl NarrowPhase<'_> {
@@ -385,7 +414,7 @@ impl NarrowPhase<'_> {
         for v in ti {
             if tj.contains(&v) {
                 shared += 1;
-                in_flat_star |= self.flat[v as usize];
+                in_flat_star = in_flat_star || self.flat.get(v);
             }
         }
         if in_flat_star {
@@ -561,64 +590,91 @@ impl Stars {
     /// on a boundary or a non-manifold edge, and faces with zero area, make the
     /// star not flat (their pairs are tested exactly). `faces` in the order of
     /// the triangles the stars were made from.
-    fn flat(&self, faces: &FrameFaces, threads: Threads) -> Vec<bool> {
+    fn is_flat(&self, v: usize, faces: &FrameFaces) -> bool {
         let (incident, star) = (&self.incident, &self.star);
-        (0..self.closed.len())
-            .into_par_iter()
-            .with_min_len(threads.min_len())
-            .map(|v| {
-                if !self.closed[v] {
-                    return false;
-                }
-                let range = incident[v] as usize..incident[v + 1] as usize;
-                // The faces' normals, kept for the second pass (a closed star has at most MAX_FAN).
-                let mut normals = [Vector3::zeros(); MAX_FAN];
-                let mut mean = Vector3::zeros();
-                for (slot, &f) in star[range.clone()].iter().enumerate() {
-                    let n = faces.normals[f as usize];
-                    if n == Vector3::zeros() {
-                        return false;
-                    }
-                    normals[slot] = n;
-                    mean += n;
-                }
-                let Some(mean) = mean.try_normalize(1e-12) else {
-                    return false;
-                };
-                let (u, w) = {
-                    let a = if mean.x.abs() < 0.9 {
-                        Vector3::x()
-                    } else {
-                        Vector3::y()
-                    };
-                    let u = (a - mean * mean.dot(&a)).normalize();
-                    (u, mean.cross(&u))
-                };
-                // Each face's turn at v in the plane, from its edge to b to its edge to c.
-                // The star's corners are (classes of) vertices at these positions.
-                let at = |x: u32| faces.positions[x as usize].coords;
-                let p = at(v as u32);
-                let mut total = 0.0;
-                for (slot, e) in range.enumerate() {
-                    if normals[slot].dot(&mean) < 0.26 {
-                        return false;
-                    }
-                    let [b, c] = self.ring[e];
-                    let (eb, ec) = (at(b) - p, at(c) - p);
-                    let (bx, by) = (eb.dot(&u), eb.dot(&w));
-                    let (cx, cy) = (ec.dot(&u), ec.dot(&w));
-                    let Some(turn) = positive_turn(bx * cx + by * cy, bx * cy - by * cx) else {
-                        return false; // this face is flipped against the others in the plane
-                    };
-                    total += turn;
-                }
-                // The turns of a closed fan add up to 2πk exactly (each
-                // face's far edge is the next one's near edge); the fan is
-                // simple when k = 1, and the turns' approximation error
-                // (below 0.002 each, at most 64 of them) cannot reach π.
-                total < 3.0 * std::f64::consts::PI
-            })
-            .collect()
+        if !self.closed[v] {
+            return false;
+        }
+        let range = incident[v] as usize..incident[v + 1] as usize;
+        // The faces' normals, kept for the second pass (a closed star has at most MAX_FAN).
+        let mut normals = [Vector3::zeros(); MAX_FAN];
+        let mut mean = Vector3::zeros();
+        for (slot, &f) in star[range.clone()].iter().enumerate() {
+            let n = faces.normals[f as usize];
+            if n == Vector3::zeros() {
+                return false;
+            }
+            normals[slot] = n;
+            mean += n;
+        }
+        let Some(mean) = mean.try_normalize(1e-12) else {
+            return false;
+        };
+        let (u, w) = {
+            let a = if mean.x.abs() < 0.9 {
+                Vector3::x()
+            } else {
+                Vector3::y()
+            };
+            let u = (a - mean * mean.dot(&a)).normalize();
+            (u, mean.cross(&u))
+        };
+        // Each face's turn at v in the plane, from its edge to b to its edge to c.
+        // The star's corners are (classes of) vertices at these positions.
+        let at = |x: u32| faces.positions[x as usize].coords;
+        let p = at(v as u32);
+        let mut total = 0.0;
+        for (slot, e) in range.enumerate() {
+            if normals[slot].dot(&mean) < 0.26 {
+                return false;
+            }
+            let [b, c] = self.ring[e];
+            let (eb, ec) = (at(b) - p, at(c) - p);
+            let (bx, by) = (eb.dot(&u), eb.dot(&w));
+            let (cx, cy) = (ec.dot(&u), ec.dot(&w));
+            let Some(turn) = positive_turn(bx * cx + by * cy, bx * cy - by * cx) else {
+                return false; // this face is flipped against the others in the plane
+            };
+            total += turn;
+        }
+        // The turns of a closed fan add up to 2πk exactly (each
+        // face's far edge is the next one's near edge); the fan is
+        // simple when k = 1, and the turns' approximation error
+        // (below 0.002 each, at most 64 of them) cannot reach π.
+        total < 3.0 * std::f64::consts::PI
+    }
+}
+
+/// Whether each class's star is flat ([`Stars::is_flat`]), found when first
+/// asked: most never are at a smooth frame, whose pairs lie in embedded
+/// patches. Threads asking at once compute the same answer.
+struct FlatStars<'a> {
+    stars: &'a Stars,
+    faces: &'a FrameFaces<'a>,
+    /// Per class: 0 not yet known, 1 flat, 2 not flat.
+    known: Vec<AtomicU8>,
+}
+
+impl<'a> FlatStars<'a> {
+    fn new(stars: &'a Stars, faces: &'a FrameFaces<'a>) -> FlatStars<'a> {
+        let known = (0..stars.closed.len()).map(|_| AtomicU8::new(0)).collect();
+        FlatStars {
+            stars,
+            faces,
+            known,
+        }
+    }
+
+    fn get(&self, v: u32) -> bool {
+        match self.known[v as usize].load(Ordering::Relaxed) {
+            1 => true,
+            2 => false,
+            _ => {
+                let flat = self.stars.is_flat(v as usize, self.faces);
+                self.known[v as usize].store(if flat { 1 } else { 2 }, Ordering::Relaxed);
+                flat
+            }
+        }
     }
 }
 
@@ -915,6 +971,117 @@ mod tests {
             } else if amount == 0.0 {
                 assert!(found.is_empty());
             }
+        }
+    }
+
+    /// The walk without the embedded-patch certificates (the reference they
+    /// must not change).
+    fn uncertified_pairs(audit: &Audit, positions: &[Point3<f64>]) -> Vec<(u32, u32)> {
+        audit.with_narrow_phase(positions, Threads::All, |narrow| {
+            audit.bvh.overlapping_pairs(
+                |i| narrow.faces.boxes[i],
+                |i, j| narrow.crosses(i, j),
+                |_| false,
+                Threads::All,
+            )
+        })
+    }
+
+    /// A strip of `turns` turns about the z axis, rising and falling so
+    /// that after one turn it comes back below, then above, itself: every
+    /// normal within 8° of +z, one boundary loop, and (past one turn) the
+    /// second layer passing through the first.
+    fn winding_ramp(turns: f64) -> (Vec<Point3<f64>>, Vec<[u32; 3]>) {
+        let (along, across) = (240usize, 6usize);
+        let end = turns * std::f64::consts::TAU;
+        let mut p = Vec::new();
+        for i in 0..=along {
+            let t = end * i as f64 / along as f64;
+            let h = 0.01 * (t - std::f64::consts::TAU).powi(2);
+            for j in 0..=across {
+                let r = 1.0 + j as f64 / across as f64;
+                p.push(Point3::new(r * t.cos(), r * t.sin(), h));
+            }
+        }
+        let at = |i: usize, j: usize| (i * (across + 1) + j) as u32;
+        let mut t = Vec::new();
+        for i in 0..along {
+            for j in 0..across {
+                t.push([at(i, j), at(i, j + 1), at(i + 1, j + 1)]);
+                t.push([at(i, j), at(i + 1, j + 1), at(i + 1, j)]);
+            }
+        }
+        (p, t)
+    }
+
+    /// The certificates skip no crossing: the audit finds exactly the pairs
+    /// the uncertified walk finds, on a tube bent smoothly (most of its
+    /// pairs certified away), the same tube with a wall pushed through the
+    /// other and with a local crumple, and a ramp that winds through itself
+    /// with every normal facing up (its boundary, seen from above, crosses
+    /// itself).
+    #[test]
+    fn certified_patches_skip_no_crossing() {
+        let tube = crate::mesh::procedural::s_bend_bumpy(1.0, 4.0, 48, 160, true).mesh;
+        let audit = Audit::new(&tube.positions, &tube.triangles);
+        let bend = |p: &Point3<f64>, k: f64| {
+            let (s, c) = (k * p.x).sin_cos();
+            Point3::new(s * (p.z + 1.0 / k), p.y, c * (p.z + 1.0 / k) - 1.0 / k)
+        };
+        let mut rng = crate::util::splitmix::SplitMix64::new(5);
+        let mut cases: Vec<(&str, Vec<Point3<f64>>, bool)> = Vec::new();
+        for k in [0.05, 0.2] {
+            let bent: Vec<Point3<f64>> = tube.positions.iter().map(|p| bend(p, k)).collect();
+            cases.push(("bent", bent.clone(), false));
+            // One vertex pushed through the tube's axis and out the far wall.
+            let mut dented = bent.clone();
+            let v = tube.positions.len() / 2;
+            let rest = &tube.positions;
+            // The far wall: the farthest vertex within a diameter and a bit.
+            let far = (0..rest.len())
+                .filter(|&u| (rest[u] - rest[v]).norm() < 2.2)
+                .max_by(|&a, &b| {
+                    (rest[a] - rest[v])
+                        .norm()
+                        .total_cmp(&(rest[b] - rest[v]).norm())
+                })
+                .unwrap();
+            let through = (dented[far] - dented[v]) * 1.2;
+            dented[v] += through;
+            cases.push(("dented", dented, true));
+            // A patch of the wall crumpled: vertices near one point jittered by an edge length.
+            let mut crumpled = bent.clone();
+            let p0 = crumpled[tube.positions.len() / 3];
+            for q in crumpled.iter_mut() {
+                if (*q - p0).norm() < 0.4 {
+                    *q += Vector3::new(rng.uniform(), rng.uniform(), rng.uniform())
+                        .map(|x| x - 0.5)
+                        * 0.15;
+                }
+            }
+            cases.push(("crumpled", crumpled, true));
+        }
+        for (name, positions, crossing) in &cases {
+            let found = audit.pairs(positions, Threads::All);
+            assert_eq!(found, uncertified_pairs(&audit, positions), "{name}");
+            assert_eq!(
+                audit.pairs(positions, Threads::One),
+                found,
+                "{name}, one thread"
+            );
+            assert_eq!(
+                !found.is_empty(),
+                *crossing,
+                "{name}: {} pairs",
+                found.len()
+            );
+        }
+        for (turns, crossing) in [(0.9, false), (1.8, true)] {
+            let (p, t) = winding_ramp(turns);
+            let audit = Audit::new(&p, &t);
+            let found = audit.pairs(&p, Threads::All);
+            assert_eq!(found, uncertified_pairs(&audit, &p), "{turns} turns");
+            assert_eq!(!found.is_empty(), crossing, "{turns} turns");
         }
     }
 

@@ -8,6 +8,7 @@
 
 pub mod attributes;
 pub mod builtin;
+pub mod embedded;
 pub mod exported;
 pub mod face_bvh;
 pub mod intersect;
