@@ -7,12 +7,12 @@
 //! the boundary of its faces — the edges not cancelled by the opposite edge
 //! of another of its faces — is one closed loop; and, at a frame
 //! ([`Patches::embedded`]), there is a direction `a` with every face's
-//! normal within 75° of it and the loop, projected along `a`, a simple
+//! normal within 84° of it and the loop, projected along `a`, a simple
 //! polygon. Then each face projects with the same orientation, their
 //! projected windings add up to the loop's (0 or 1 at every point), so the
 //! projection is one-to-one on the patch: no two faces meet except where
 //! they share corners, none crosses another, and no two sharing an edge
-//! are folded back (their normals are within 150° of each other). The
+//! are folded back (their normals are within 169° of each other). The
 //! argument needs no other topology (holes, handles and pinches all give a
 //! boundary that is not one loop). Every test has a margin many orders of
 //! magnitude above rounding, and a node that fails any test is simply
@@ -29,9 +29,9 @@ const MIN_FACES: usize = 32;
 /// Longest boundary loop kept (longer ones are walked: cost and memory).
 const MAX_LOOP: usize = 1 << 14;
 /// Every face's unit normal has at least this component along the
-/// direction `a` (cos 74.9°): two normals are then within 150° of each
-/// other, far from the audit's folded-back edge (dot −0.99).
-const MIN_ALONG: f64 = 0.26;
+/// direction `a` (cos 84.3°): two normals are then within 168.6° of each
+/// other (dot ≥ −0.98), short of the audit's folded-back edge (dot −0.99).
+const MIN_ALONG: f64 = 0.1;
 /// A face whose corner angle's sine is below this has a normal whose
 /// direction rounding may have changed: it is never certified.
 const MIN_SINE_SQUARED: f64 = 1e-20;
@@ -283,7 +283,7 @@ impl<'a> Patches<'a> {
             return false;
         }
         let faces = self.bvh.node_faces(i);
-        // Normals within 75° of their mean a add up to at least 0.26 a each.
+        // Normals within 84° of their mean a add up to at least 0.1 a each.
         let sum = self.sums[i as usize];
         let length = sum.norm();
         if length.is_nan() || length < MIN_ALONG * faces.len() as f64 {

@@ -1076,6 +1076,42 @@ mod tests {
                 found.len()
             );
         }
+        // Random bends and twists with a random patch of the wall shaken,
+        // from a barely visible to a tearing amount.
+        let small = crate::mesh::procedural::s_bend_bumpy(1.0, 4.0, 24, 64, true).mesh;
+        let audit_small = Audit::new(&small.positions, &small.triangles);
+        let mut crossings = 0;
+        for case in 0..40 {
+            let k = 0.02 + 0.4 * rng.uniform();
+            let twist = 2.0 * rng.uniform() - 1.0;
+            let p0 = small.positions[(rng.uniform() * small.positions.len() as f64) as usize];
+            let (reach, amount) = (0.2 + rng.uniform(), 0.3 * rng.uniform().powi(2));
+            let moved: Vec<Point3<f64>> = small
+                .positions
+                .iter()
+                .map(|p| {
+                    let (s, c) = (twist * p.x).sin_cos();
+                    let mut q = bend(&Point3::new(p.x, c * p.y - s * p.z, s * p.y + c * p.z), k);
+                    if (p - p0).norm() < reach {
+                        q += Vector3::new(rng.uniform(), rng.uniform(), rng.uniform())
+                            .map(|x| x - 0.5)
+                            * amount;
+                    }
+                    q
+                })
+                .collect();
+            let found = audit_small.pairs(&moved, Threads::One);
+            assert_eq!(
+                found,
+                uncertified_pairs(&audit_small, &moved),
+                "case {case}"
+            );
+            crossings += usize::from(!found.is_empty());
+        }
+        assert!(
+            crossings > 5 && crossings < 35,
+            "{crossings} of 40 cases cross"
+        );
         for (turns, crossing) in [(0.9, false), (1.8, true)] {
             let (p, t) = winding_ramp(turns);
             let audit = Audit::new(&p, &t);
