@@ -254,7 +254,7 @@ impl<'a> Patches<'a> {
     ) -> Patches<'a> {
         let mut sums: Vec<Vector3<f64>> = (0..bvh.node_count() as u32)
             .into_par_iter()
-            .with_min_len(threads.min_len().min(1 << 12))
+            .with_min_len(threads.min_len().max(1 << 12))
             .map(|i| match bvh.node_children(i) {
                 Some(_) => Vector3::zeros(),
                 None => normals[bvh.node_faces(i)].iter().sum(),
