@@ -18,6 +18,8 @@ use support::{peak_rss_mb, render_in_temp};
 use tubemorph::sequence::FrameTimings;
 
 fn main() {
+    // As `tubemorph render` does when it writes images (see `tubemorph::util::memory`).
+    tubemorph::util::memory::keep_freed_memory();
     let frames: usize = std::env::var("TUBEMORPH_BENCH_FRAMES")
         .ok()
         .and_then(|s| s.parse().ok())

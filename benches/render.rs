@@ -55,6 +55,8 @@ fn time(label: &str, frames: usize, mut f: impl FnMut()) {
 }
 
 fn main() {
+    // As `tubemorph render` does when it writes images (see `tubemorph::util::memory`).
+    tubemorph::util::memory::keep_freed_memory();
     let (positions, triangles) = bent_tube(1.0, 250, 200);
     let (lo, hi) = tubemorph::render::bounds(&positions).unwrap();
     let camera = Camera::auto(

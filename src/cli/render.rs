@@ -162,6 +162,10 @@ fn render_scene(
     quiet: bool,
 ) -> anyhow::Result<ExitCode> {
     let t_all = Instant::now();
+    if images {
+        // A frame's image buffers are tens of MB, freed and asked for again every frame.
+        tubemorph::util::memory::keep_freed_memory();
+    }
     let name = scene.name.clone();
     let n = scene.frames;
     let Slice { range, shard } = slice;
