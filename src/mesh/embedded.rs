@@ -26,8 +26,17 @@ use super::face_bvh::{FaceBvh, Threads};
 
 /// Fewest faces in a node worth certifying (below, the walk is as cheap).
 const MIN_FACES: usize = 32;
-/// Longest boundary loop kept (longer ones are walked: cost and memory).
+/// Longest boundary loop kept (longer ones are walked: cost and memory),
+/// and at most this many times the square root of the node's faces (a
+/// square patch's loop is ~2.8 √faces, a 16:1 strip's ~6): a mesh of long
+/// strips, whose every node's loop is as long as its faces, keeps no more
+/// than a few corners a face in all.
 const MAX_LOOP: usize = 1 << 14;
+const MAX_LOOP_PER_ROOT_FACE: f64 = 8.0;
+/// The polygon test gives up (the node is walked) past this many segment
+/// pairs per edge: a loop whose edges all overlap along the sweep (a
+/// crafted comb) costs no more than a tidy one.
+const MAX_PAIRS_PER_EDGE: usize = 32;
 /// Every face's unit normal has at least this component along the
 /// direction `a` (cos 84.3°): two normals are then within 168.6° of each
 /// other (dot ≥ −0.98), short of the audit's folded-back edge (dot −0.99).
@@ -125,7 +134,9 @@ fn boundaries(bvh: &FaceBvh, triangles: &[[u32; 3]], i: u32) -> Subtree {
             }
         }
     };
-    if faces.len() >= MIN_FACES && here.boundary.len() <= MAX_LOOP && !here.degenerate {
+    let longest = (MAX_LOOP_PER_ROOT_FACE * (faces.len() as f64).sqrt()) as usize + 32;
+    if faces.len() >= MIN_FACES && here.boundary.len() <= MAX_LOOP.min(longest) && !here.degenerate
+    {
         if let Some(ring) = one_loop(&here.boundary) {
             here.found.push((i, ring));
         }
@@ -369,11 +380,16 @@ fn is_simple_polygon(points: &[[f64; 2]]) -> bool {
         })
         .collect();
     spans.sort_unstable_by(|x, y| x.0.total_cmp(&y.0));
+    let mut budget = MAX_PAIRS_PER_EDGE * m + 1024;
     for (s, &(_, hi, i)) in spans.iter().enumerate() {
         for &(lo_j, _, j) in &spans[s + 1..] {
             if lo_j > hi + eps {
                 break;
             }
+            if budget == 0 {
+                return false; // unsure within the budget
+            }
+            budget -= 1;
             let consecutive = (i + 1) % m == j || (j + 1) % m == i;
             if consecutive {
                 continue;
@@ -429,6 +445,23 @@ mod tests {
         // A corner touching another edge.
         let touch = [[0.0, 0.0], [2.0, 0.0], [2.0, 2.0], [1.0, 0.0], [0.0, 2.0]];
         assert!(!is_simple_polygon(&touch));
+        // A serpentine closed by a straight wall: simple, and every one of
+        // its long runs overlaps every other along the sweep. A few runs
+        // pass; hundreds are past the pair budget (walked instead).
+        let serpentine = |runs: usize| {
+            let w = 10.0 * runs as f64;
+            let mut p = vec![[0.0, 0.0]];
+            for k in 0..runs {
+                // Runs at y = k, turning at x = w and x = 0.5 in turn.
+                let x = if k % 2 == 0 { w } else { 0.5 };
+                p.push([x, k as f64]);
+                p.push([x, k as f64 + 1.0]);
+            }
+            p.push([0.0, runs as f64]);
+            p
+        };
+        assert!(is_simple_polygon(&serpentine(12)));
+        assert!(!is_simple_polygon(&serpentine(400)));
         // A loop going round twice.
         let twice: Vec<[f64; 2]> = (0..16)
             .map(|k| {
