@@ -244,11 +244,12 @@ pub struct Patches<'a> {
     sums: Vec<Vector3<f64>>,
 }
 
-/// Whether a face with edges `e1`, `e2` from its first corner has a normal
-/// whose direction rounding cannot have turned (the sine of its corner
-/// angle is above 1e-10): the certificate takes no other face.
-pub fn normal_is_sure(e1: &Vector3<f64>, e2: &Vector3<f64>) -> bool {
-    e1.cross(e2).norm_squared() >= MIN_SINE_SQUARED * e1.norm_squared() * e2.norm_squared()
+/// Whether a face with edges `e1`, `e2` from its first corner (and their
+/// cross product `n`) has a normal whose direction rounding cannot have
+/// turned (the sine of its corner angle is above 1e-10): the certificate
+/// takes no other face.
+pub fn normal_is_sure(e1: &Vector3<f64>, e2: &Vector3<f64>, n: &Vector3<f64>) -> bool {
+    n.norm_squared() >= MIN_SINE_SQUARED * e1.norm_squared() * e2.norm_squared()
 }
 
 impl<'a> Patches<'a> {

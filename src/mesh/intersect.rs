@@ -134,17 +134,20 @@ struct Face {
 
 impl Face {
     /// Its corners at `positions`, with the normal of a face whose doubled
-    /// area exceeds `area_floor` (else zero).
-    fn at(t: &[u32; 3], positions: &[Point3<f64>], area_floor: f64) -> Face {
+    /// area exceeds `area_floor` (else zero), and whether that normal's
+    /// direction is sure ([`normal_is_sure`]).
+    fn at(t: &[u32; 3], positions: &[Point3<f64>], area_floor: f64) -> (Face, bool) {
         let p = t.map(|i| positions[i as usize].coords);
-        let n = (p[1] - p[0]).cross(&(p[2] - p[0]));
+        let (e1, e2) = (p[1] - p[0], p[2] - p[0]);
+        let n = e1.cross(&e2);
+        let sure = normal_is_sure(&e1, &e2, &n);
         let len = n.norm();
         let n = if len > area_floor && len.is_finite() {
             n / len
         } else {
             Vector3::zeros()
         };
-        Face { p, n }
+        (Face { p, n }, sure)
     }
 
     /// Its box; empty for a degenerate face (which is never marked).
@@ -324,8 +327,7 @@ impl Audit {
             .par_iter()
             .with_min_len(threads.min_len())
             .map(|t| {
-                let f = Face::at(t, positions, area_floor);
-                let sure = normal_is_sure(&(f.p[1] - f.p[0]), &(f.p[2] - f.p[0]));
+                let (f, sure) = Face::at(t, positions, area_floor);
                 (f.n, (f.aabb(), sure))
             })
             .unzip();
