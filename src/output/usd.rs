@@ -161,9 +161,13 @@ fn write_head<W: Write>(
 }
 
 fn normals_of(surface: &Surface, positions: &[Point3<f64>]) -> Vec<[f32; 3]> {
-    let n: Vec<Vector3<f64>> = surface.normals(positions);
+    laid_out_f32(surface, &surface.normals(positions))
+}
+
+/// Per-vertex normals (`#V`) in the surface's layout, in single precision.
+fn laid_out_f32(surface: &Surface, n: &[Vector3<f64>]) -> Vec<[f32; 3]> {
     surface
-        .layout(&n)
+        .layout(n)
         .iter()
         .map(|v| [v.x as f32, v.y as f32, v.z as f32])
         .collect()
@@ -258,6 +262,35 @@ impl UsdaWriter {
     /// # Errors
     /// The I/O error.
     pub fn add_frame(&mut self, frame: usize, positions: &[Point3<f64>]) -> std::io::Result<()> {
+        self.add_frame_with_normals(frame, positions, None)
+    }
+
+    /// [`UsdaWriter::add_frame`] with the frame's vertex normals already
+    /// computed (`surface.normals(positions)` of this writer's surface);
+    /// `None` computes them.
+    ///
+    /// # Errors
+    /// The I/O error.
+    ///
+    /// # Panics
+    /// If `normals` has another length than `positions` (a caller bug).
+    pub fn add_frame_with_normals(
+        &mut self,
+        frame: usize,
+        positions: &[Point3<f64>],
+        normals: Option<&[Vector3<f64>]>,
+    ) -> std::io::Result<()> {
+        let computed;
+        let normals = match normals {
+            Some(n) => {
+                assert_eq!(n.len(), positions.len(), "one normal per position");
+                n
+            }
+            None => {
+                computed = self.surface.normals(positions);
+                &computed[..]
+            }
+        };
         let layout = self.surface.layout(positions);
         let sep = if self.first.is_some() { ",\n" } else { "" };
         self.first.get_or_insert(frame);
@@ -267,7 +300,7 @@ impl UsdaWriter {
         write!(self.normals.out, "{sep}            {frame}: ")?;
         write_vec3s(
             &mut self.normals.out,
-            normals_of(&self.surface, positions).into_iter(),
+            laid_out_f32(&self.surface, normals).into_iter(),
         )?;
         write!(self.extents.out, "{sep}            {frame}: ")?;
         write_extent(&mut self.extents.out, extent(&layout))?;

@@ -185,11 +185,19 @@ impl Singles {
             w.write_frame_mapped(&sink.surface.layout(&p), yup_to_blender)
                 .map_err(io_err(&self.paths.pc2))?;
         }
+        // The morph file and the stage take the same normals: computed once.
+        let morph_normals = self.morph.as_ref().is_some_and(|m| m.writes_normals());
+        let normals = (morph_normals && self.usd.is_some()).then(|| sink.surface.normals(&p));
         if let Some(m) = &mut self.morph {
-            m.add_frame(&format!("{}.{frame:04}", sink.scene.name), &p);
+            m.add_frame_with_normals(
+                &format!("{}.{frame:04}", sink.scene.name),
+                &p,
+                normals.as_deref(),
+            );
         }
         if let Some(u) = &mut self.usd {
-            u.add_frame(frame, &p).map_err(io_err(&self.paths.usd))?;
+            u.add_frame_with_normals(frame, &p, normals.as_deref())
+                .map_err(io_err(&self.paths.usd))?;
         }
         Ok(())
     }

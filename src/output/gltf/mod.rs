@@ -414,6 +414,28 @@ impl MorphSequenceWriter {
     /// If `positions.len()` differs from the rest vertex count (a caller bug).
     #[track_caller]
     pub fn add_frame(&mut self, name: &str, positions: &[Point3<f64>]) {
+        self.add_frame_with_normals(name, positions, None);
+    }
+
+    /// Whether frames carry normal targets (see [`MorphSequenceWriter::with_normals`]).
+    pub fn writes_normals(&self) -> bool {
+        self.normals
+    }
+
+    /// [`MorphSequenceWriter::add_frame`] with the frame's vertex normals already
+    /// computed (`surface.normals(positions)` of this writer's surface, as
+    /// another writer of the same frame needs them too); `None` computes them.
+    ///
+    /// # Panics
+    /// If `positions.len()` differs from the rest vertex count, or `normals`
+    /// from `positions` (caller bugs).
+    #[track_caller]
+    pub fn add_frame_with_normals(
+        &mut self,
+        name: &str,
+        positions: &[Point3<f64>],
+        normals: Option<&[Vector3<f64>]>,
+    ) {
         assert_eq!(
             positions.len(),
             self.rest.len(),
@@ -430,8 +452,18 @@ impl MorphSequenceWriter {
         let at = |(offset, lo, hi): (usize, [f32; 3], [f32; 3])| (self.spooled + offset, lo, hi);
         let pos = at(append_vec3_iter(&mut bin, deltas));
         let normals = self.normals.then(|| {
-            let n = self.surface.normals(positions);
-            let n = self.surface.layout(&n);
+            let computed;
+            let n = match normals {
+                Some(n) => {
+                    assert_eq!(n.len(), positions.len(), "one normal per position");
+                    n
+                }
+                None => {
+                    computed = self.surface.normals(positions);
+                    &computed[..]
+                }
+            };
+            let n = self.surface.layout(n);
             let deltas = n
                 .iter()
                 .zip(&self.rest_normals)
