@@ -157,6 +157,26 @@ impl Surface {
             .collect()
     }
 
+    /// `given` (normals of `positions` on this surface, computed by a caller
+    /// whose other writer needs them too), or [`Surface::normals`] when `None`.
+    ///
+    /// # Panics
+    /// If `given` has another length than `positions` (a caller bug).
+    #[track_caller]
+    pub fn normals_unless_given<'a>(
+        &self,
+        positions: &[Point3<f64>],
+        given: Option<&'a [Vector3<f64>]>,
+    ) -> std::borrow::Cow<'a, [Vector3<f64>]> {
+        match given {
+            Some(n) => {
+                assert_eq!(n.len(), positions.len(), "one normal per position");
+                std::borrow::Cow::Borrowed(n)
+            }
+            None => std::borrow::Cow::Owned(self.normals(positions)),
+        }
+    }
+
     /// Positions of the welded surface (`#V_w`, each its first vertex's)
     /// and its faces (collapsed and duplicate faces left out).
     ///

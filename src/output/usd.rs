@@ -280,17 +280,7 @@ impl UsdaWriter {
         positions: &[Point3<f64>],
         normals: Option<&[Vector3<f64>]>,
     ) -> std::io::Result<()> {
-        let computed;
-        let normals = match normals {
-            Some(n) => {
-                assert_eq!(n.len(), positions.len(), "one normal per position");
-                n
-            }
-            None => {
-                computed = self.surface.normals(positions);
-                &computed[..]
-            }
-        };
+        let normals = self.surface.normals_unless_given(positions, normals);
         let layout = self.surface.layout(positions);
         let sep = if self.first.is_some() { ",\n" } else { "" };
         self.first.get_or_insert(frame);
@@ -300,7 +290,7 @@ impl UsdaWriter {
         write!(self.normals.out, "{sep}            {frame}: ")?;
         write_vec3s(
             &mut self.normals.out,
-            laid_out_f32(&self.surface, normals).into_iter(),
+            laid_out_f32(&self.surface, &normals).into_iter(),
         )?;
         write!(self.extents.out, "{sep}            {frame}: ")?;
         write_extent(&mut self.extents.out, extent(&layout))?;

@@ -452,18 +452,8 @@ impl MorphSequenceWriter {
         let at = |(offset, lo, hi): (usize, [f32; 3], [f32; 3])| (self.spooled + offset, lo, hi);
         let pos = at(append_vec3_iter(&mut bin, deltas));
         let normals = self.normals.then(|| {
-            let computed;
-            let n = match normals {
-                Some(n) => {
-                    assert_eq!(n.len(), positions.len(), "one normal per position");
-                    n
-                }
-                None => {
-                    computed = self.surface.normals(positions);
-                    &computed[..]
-                }
-            };
-            let n = self.surface.layout(n);
+            let n = self.surface.normals_unless_given(positions, normals);
+            let n = self.surface.layout(&n);
             let deltas = n
                 .iter()
                 .zip(&self.rest_normals)
