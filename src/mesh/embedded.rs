@@ -23,6 +23,7 @@ use nalgebra::{Point3, Vector3};
 use rayon::prelude::*;
 
 use super::face_bvh::{FaceBvh, Threads};
+use crate::curve::frames::any_perpendicular;
 
 /// Fewest faces in a node worth certifying (below, the walk is as cheap).
 const MIN_FACES: usize = 32;
@@ -100,20 +101,12 @@ fn boundaries(bvh: &FaceBvh, triangles: &[[u32; 3]], i: u32) -> Subtree {
     let faces = bvh.node_faces(i);
     let mut here = match bvh.node_children(i) {
         None => {
-            let mut edges: Boundary = Vec::with_capacity(3 * faces.len());
-            let mut degenerate = false;
-            for t in &triangles[faces.clone()] {
-                degenerate |= t[0] == t[1] || t[1] == t[2] || t[2] == t[0];
-                for k in 0..3 {
-                    let (u, v) = (t[k], t[(k + 1) % 3]);
-                    edges.push(if u < v { (u, v, 1) } else { (v, u, -1) });
-                }
-            }
-            edges.sort_unstable_by_key(|e| (e.0, e.1));
-            combine_in_place(&mut edges);
+            let leaf = &triangles[faces.clone()];
             Subtree {
-                boundary: edges,
-                degenerate,
+                boundary: boundary_of(leaf),
+                degenerate: leaf
+                    .iter()
+                    .any(|t| t[0] == t[1] || t[1] == t[2] || t[2] == t[0]),
                 found: Vec::new(),
             }
         }
@@ -142,6 +135,21 @@ fn boundaries(bvh: &FaceBvh, triangles: &[[u32; 3]], i: u32) -> Subtree {
         }
     }
     here
+}
+
+/// The boundary of a few triangles: their edges, sorted, with opposite
+/// ones cancelled.
+fn boundary_of(triangles: &[[u32; 3]]) -> Boundary {
+    let mut edges: Boundary = Vec::with_capacity(3 * triangles.len());
+    for t in triangles {
+        for k in 0..3 {
+            let (u, v) = (t[k], t[(k + 1) % 3]);
+            edges.push(if u < v { (u, v, 1) } else { (v, u, -1) });
+        }
+    }
+    edges.sort_unstable_by_key(|e| (e.0, e.1));
+    combine_in_place(&mut edges);
+    edges
 }
 
 /// Sorted edges with equal `(u, v)` summed, zero sums dropped, in place.
@@ -309,12 +317,7 @@ impl<'a> Patches<'a> {
             return false;
         }
         // The loop seen along a (about its first corner).
-        let helper = if a.x.abs() < 0.9 {
-            Vector3::x()
-        } else {
-            Vector3::y()
-        };
-        let u = (helper - a * a.dot(&helper)).normalize();
+        let u = any_perpendicular(&a);
         let w = a.cross(&u);
         let at = |v: u32| self.positions[v as usize].coords;
         let origin = at(ring[0]);
@@ -478,25 +481,7 @@ mod tests {
     fn one_loop_takes_a_disk_not_an_annulus() {
         // A fan of 6 triangles around corner 0: one loop 1..6.
         let fan: Vec<[u32; 3]> = (1..=6).map(|k| [0, k, k % 6 + 1]).collect();
-        let edges = |tris: &[[u32; 3]]| {
-            let mut e: Boundary = tris
-                .iter()
-                .flat_map(|t| {
-                    (0..3).map(move |k| {
-                        let (u, v) = (t[k], t[(k + 1) % 3]);
-                        if u < v {
-                            (u, v, 1)
-                        } else {
-                            (v, u, -1)
-                        }
-                    })
-                })
-                .collect();
-            e.sort_unstable_by_key(|e| (e.0, e.1));
-            combine_in_place(&mut e);
-            e
-        };
-        assert_eq!(one_loop(&edges(&fan)), Some(vec![1, 2, 3, 4, 5, 6]));
+        assert_eq!(one_loop(&boundary_of(&fan)), Some(vec![1, 2, 3, 4, 5, 6]));
         // The fan without corner 0: an annulus strip of a ring (two loops).
         let ring: Vec<[u32; 3]> = (0..6)
             .flat_map(|k| {
@@ -504,7 +489,7 @@ mod tests {
                 [[a, b, 6 + b], [a, 6 + b, 6 + a]]
             })
             .collect();
-        assert_eq!(one_loop(&edges(&ring)), None);
+        assert_eq!(one_loop(&boundary_of(&ring)), None);
         // Two fans sharing corner 1 only (a pinch).
         let mut pinch = fan.clone();
         pinch.extend(
@@ -512,7 +497,7 @@ mod tests {
                 .map(|k| [10, 10 + k, 10 + k % 6 + 1])
                 .map(|t| t.map(|v| if v == 11 { 1 } else { v })),
         );
-        assert_eq!(one_loop(&edges(&pinch)), None);
+        assert_eq!(one_loop(&boundary_of(&pinch)), None);
     }
 
     /// On a smoothly bent tube the certificates cover nearly every face
