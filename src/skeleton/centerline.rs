@@ -312,14 +312,16 @@ fn inward_normals(
 ///
 /// Every later ball touches `p` with the same normal and is smaller, so it
 /// lies inside the current one: once the ball is near its fixed point (a
-/// shrink kept more than 80 % of the radius), the points within it, found
-/// by one range query, answer all later nearest queries (the same answers,
-/// see `nearest_among`), unless there are more than 4096 of them.
-/// Near the fixed point a centre lies near the axis, where a whole ring of
-/// points is almost equally far (exactly so on a tube of circular rings),
-/// and a query of the whole surface visits all of them each time; earlier,
-/// the ball still holds many points that a query prunes cheaply, so the
-/// tree answers those.
+/// shrink kept more than 80 % of the radius) or already no larger than
+/// about the tube's radius (at most 0.3 `r0`, where `r0` is four times the
+/// distance to the coarse axis), the points within it, found by one range
+/// query, answer all later nearest queries (the same answers, see
+/// `nearest_among`), unless there are more than 4096 of them.
+/// Such a ball's centre lies near the axis, where a whole ring of points is
+/// almost equally far (exactly so on a tube of circular rings), and a query
+/// of the whole surface visits all of them each time; a larger ball still
+/// holds many points that a query prunes cheaply, so the tree answers
+/// those.
 pub fn shrink_ball(
     index: &PointIndex,
     positions: &[Point3<f64>],
@@ -371,7 +373,7 @@ fn shrink(
         if cos_sep > 0.94 {
             return accepted;
         }
-        let near_fixed_point = r_new > NEAR_FIXED_POINT * r;
+        let ring_sized = r_new > NEAR_FIXED_POINT * r || r_new <= RING_SIZED * r0;
         r = r_new;
         accepted = Some((c_new, r_new));
         // Later centres move toward p by |n| a unit of radius (so the later
@@ -382,7 +384,7 @@ fn shrink(
             // The next balls lie inside this smaller one too.
             let reach2 = reach * reach;
             candidates.retain(|&i| (positions[i] - c_new).norm_squared() <= reach2);
-        } else if range_query && !range_queried && near_fixed_point {
+        } else if range_query && !range_queried && ring_sized {
             let found = index.within(&c_new, reach);
             // A ball still full of points (a bumpy wall) stays with the
             // tree, whose queries prune them better than scans would.
@@ -396,6 +398,11 @@ fn shrink(
 /// A shrink that keeps more than this fraction of the radius: the ball is
 /// near its fixed point, where the queries' centres lie near the axis.
 const NEAR_FIXED_POINT: f64 = 0.8;
+
+/// A ball of at most this fraction of the starting radius (four times the
+/// distance to the coarse axis) is about the tube's size: its centre is near
+/// the axis.
+const RING_SIZED: f64 = 0.3;
 
 /// Most points a ball's range query may hand the later steps.
 const MAX_CANDIDATES: usize = 4096;

@@ -223,64 +223,78 @@ pub fn extract_skeleton_of_welded(
         .as_ref()
         .map(|c| c.iter().map(|p| p - origin).collect());
     let given_ends: Option<[Point3<f64>; 2]> = settings.ends.map(|[a, b]| [a - origin, b - origin]);
-    let initial = match (&given_centerline, &given_ends) {
-        (Some(points), _) => {
-            if points.len() < 2 || polyline::length(points) <= 0.0 {
-                return Err(SkeletonError::Input(
-                    "the centerline file needs at least two distinct points".into(),
-                ));
+    // The section cutter does not depend on the centerline: indexed on one
+    // core while the other searches for the ends (whose sweeps are serial).
+    let find_initial = || -> Result<centerline::InitialCenterline, SkeletonError> {
+        Ok(match (&given_centerline, &given_ends) {
+            (Some(points), _) => {
+                if points.len() < 2 || polyline::length(points) <= 0.0 {
+                    return Err(SkeletonError::Input(
+                        "the centerline file needs at least two distinct points".into(),
+                    ));
+                }
+                let typical = estimate_radius(&tube, points);
+                centerline::InitialCenterline {
+                    points: points.clone(),
+                    radii: vec![typical; points.len()],
+                    ends: [
+                        centerline::TubeEnd {
+                            point: points[0],
+                            open: false,
+                        },
+                        centerline::TubeEnd {
+                            point: *points.last().unwrap(),
+                            open: false,
+                        },
+                    ],
+                    typical_radius: typical,
+                }
             }
-            let typical = estimate_radius(&tube, points);
-            centerline::InitialCenterline {
-                points: points.clone(),
-                radii: vec![typical; points.len()],
-                ends: [
-                    centerline::TubeEnd {
-                        point: points[0],
-                        open: false,
+            (None, ends) => {
+                // The balls' surface and the normals do not depend on the ends:
+                // built on the other thread while the end search sweeps on one.
+                let ((ends, mut fields), surface) = rayon::join(
+                    || {
+                        let mut fields = centerline::GeodesicFields::default();
+                        let ends = match ends {
+                            Some(given) => {
+                                snapped_ends(&tube, &members, &loops, *given, mesh.diagonal())
+                            }
+                            None => centerline::find_ends(
+                                &tube.positions,
+                                &adjacency,
+                                &members,
+                                &loops,
+                                &mut fields,
+                            ),
+                        };
+                        (ends, fields)
                     },
-                    centerline::TubeEnd {
-                        point: *points.last().unwrap(),
-                        open: false,
-                    },
-                ],
-                typical_radius: typical,
-            }
-        }
-        (None, ends) => {
-            // The balls' surface and the normals do not depend on the ends:
-            // built on the other thread while the end search sweeps on one.
-            let ((ends, mut fields), surface) = rayon::join(
-                || {
-                    let mut fields = centerline::GeodesicFields::default();
-                    let ends = match ends {
-                        Some(given) => {
-                            snapped_ends(&tube, &members, &loops, *given, mesh.diagonal())
-                        }
-                        None => centerline::find_ends(
+                    || {
+                        centerline::BallSurface::new(
                             &tube.positions,
-                            &adjacency,
                             &members,
-                            &loops,
-                            &mut fields,
-                        ),
-                    };
-                    (ends, fields)
-                },
-                || centerline::BallSurface::new(&tube.positions, &members, tube.vertex_normals()),
-            );
-            let ends = ends?;
-            centerline::initial_centerline(
-                &tube.positions,
-                &tube.triangles,
-                &adjacency,
-                &members,
-                ends,
-                &mut fields,
-                &surface,
-            )?
-        }
+                            tube.vertex_normals(),
+                        )
+                    },
+                );
+                let ends = ends?;
+                centerline::initial_centerline(
+                    &tube.positions,
+                    &tube.triangles,
+                    &adjacency,
+                    &members,
+                    ends,
+                    &mut fields,
+                    &surface,
+                )?
+            }
+        })
     };
+    let (initial, cutter) = rayon::join(find_initial, || {
+        sections::SectionCutter::new(&tube.positions, tube.triangles.clone())
+    });
+    let initial = initial?;
     stats.open_ends = initial.ends.iter().filter(|e| e.open).count();
     stats.typical_radius = initial.typical_radius;
     stats.timings_ms.push(("initial_centerline".into(), ms(t)));
@@ -329,7 +343,6 @@ pub fn extract_skeleton_of_welded(
             2.5 * initial.radii[j].max(r)
         })
         .collect();
-    let cutter = sections::SectionCutter::new(&tube.positions, tube.triangles.clone());
     let mut ctx = smoothing::CutContext {
         cutter: &cutter,
         reach,
