@@ -379,7 +379,7 @@ pub fn render(
     let mut image = Image {
         width: settings.width,
         height: settings.height,
-        rgba: Vec::new(),
+        rgba: vec![[0.0; 4]; npix],
         rgba_clear: vec![target.background; npix],
         depth: vec![f32::INFINITY; npix],
         normal: vec![[0.0; 3]; npix],
@@ -397,16 +397,9 @@ pub fn render(
         &mut image.rgba_clear,
         &mut image.depth,
         &mut image.normal,
+        // The background under the frame.
+        (&mut image.rgba, bg_premultiplied),
     );
-    // The background under the frame ("over" is linear in premultiplied colour).
-    image.rgba = image
-        .rgba_clear
-        .iter()
-        .map(|p| {
-            let rest = 1.0 - p[3];
-            [0, 1, 2, 3].map(|k| p[k] + bg_premultiplied[k] * rest)
-        })
-        .collect();
     Ok(image)
 }
 

@@ -645,7 +645,9 @@ struct Scratch {
 }
 
 /// Render every tile, bands of tile rows in parallel, straight into the
-/// image buffers (`width × height`, already filled with the background).
+/// image buffers (`width × height`, already filled with the background);
+/// then, while the band is in cache, lay `under` (premultiplied) beneath
+/// its colour into `over` (`width × height`).
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn render_tiles(
     target: &Target,
@@ -658,53 +660,63 @@ pub(crate) fn render_tiles(
     rgba: &mut [[f32; 4]],
     depth: &mut [f32],
     normal: &mut [[f32; 3]],
+    (over, under): (&mut [[f32; 4]], [f32; 4]),
 ) {
     let band_len = (TILE * target.width) as usize;
     (
         rgba.par_chunks_mut(band_len),
         depth.par_chunks_mut(band_len),
         normal.par_chunks_mut(band_len),
+        over.par_chunks_mut(band_len),
     )
         .into_par_iter()
         .enumerate()
-        .for_each_init(Scratch::default, |scratch, (ty, (rgba, depth, normal))| {
-            let ty = ty as i32;
-            let mut band = Band {
-                y0: ty * TILE,
-                rgba,
-                depth,
-                normal,
-            };
-            for tx in 0..tri_bins.tiles_x {
-                let t = (ty * tri_bins.tiles_x + tx) as usize;
-                render_tile(
-                    target,
-                    tris,
-                    tri_bins.tile(t),
-                    shade,
-                    tx,
-                    &mut band,
-                    scratch,
-                );
-                let x0 = tx * TILE;
-                let w = TILE.min(target.width - x0);
-                let h = (band.depth.len() as i32) / target.width;
-                for &s in seg_bins.tile(t) {
-                    overlay::draw_segment(
-                        &segments[s as usize],
-                        x0,
-                        band.y0,
-                        w,
-                        h,
-                        target.width,
-                        band.rgba,
-                        band.depth,
-                        style,
-                        shade.proj.perspective,
+        .for_each_init(
+            Scratch::default,
+            |scratch, (ty, (rgba, depth, normal, over))| {
+                let ty = ty as i32;
+                let mut band = Band {
+                    y0: ty * TILE,
+                    rgba,
+                    depth,
+                    normal,
+                };
+                for tx in 0..tri_bins.tiles_x {
+                    let t = (ty * tri_bins.tiles_x + tx) as usize;
+                    render_tile(
+                        target,
+                        tris,
+                        tri_bins.tile(t),
+                        shade,
+                        tx,
+                        &mut band,
+                        scratch,
                     );
+                    let x0 = tx * TILE;
+                    let w = TILE.min(target.width - x0);
+                    let h = (band.depth.len() as i32) / target.width;
+                    for &s in seg_bins.tile(t) {
+                        overlay::draw_segment(
+                            &segments[s as usize],
+                            x0,
+                            band.y0,
+                            w,
+                            h,
+                            target.width,
+                            band.rgba,
+                            band.depth,
+                            style,
+                            shade.proj.perspective,
+                        );
+                    }
                 }
-            }
-        });
+                // "Over" is linear in premultiplied colour.
+                for (o, p) in over.iter_mut().zip(band.rgba.iter()) {
+                    let rest = 1.0 - p[3];
+                    *o = [0, 1, 2, 3].map(|k| p[k] + under[k] * rest);
+                }
+            },
+        );
 }
 
 /// A group of samples in one pixel that see the same triangle.
@@ -1004,21 +1016,19 @@ pub(crate) fn to_camera(
 
 /// Area-weighted unit vertex normals in camera space, from camera-space positions.
 pub(crate) fn vertex_normals(cam_pos: &[[f64; 3]], triangles: &[[u32; 3]]) -> Vec<[f32; 3]> {
-    let face: Vec<[f64; 3]> = triangles
-        .par_iter()
-        .map(|t| {
-            let [a, b, c] = t.map(|i| cam_pos[i as usize]);
-            let u = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
-            let v = [c[0] - a[0], c[1] - a[1], c[2] - a[2]];
-            [
-                u[1] * v[2] - u[2] * v[1],
-                u[2] * v[0] - u[0] * v[2],
-                u[0] * v[1] - u[1] * v[0],
-            ]
-        })
-        .collect();
+    // One pass, each face's normal added to its corners in face order: the
+    // sums are serial anyway, and a separate (parallel) pass over the faces
+    // cost its own buffer and more than it saved.
     let mut acc = vec![[0.0f64; 3]; cam_pos.len()];
-    for (t, n) in triangles.iter().zip(&face) {
+    for t in triangles {
+        let [a, b, c] = t.map(|i| cam_pos[i as usize]);
+        let u = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
+        let v = [c[0] - a[0], c[1] - a[1], c[2] - a[2]];
+        let n = [
+            u[1] * v[2] - u[2] * v[1],
+            u[2] * v[0] - u[0] * v[2],
+            u[0] * v[1] - u[1] * v[0],
+        ];
         for &i in t {
             let a = &mut acc[i as usize];
             a[0] += n[0];
