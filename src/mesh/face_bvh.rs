@@ -19,34 +19,53 @@ use rayon::prelude::*;
 /// Most faces in a leaf.
 pub const LEAF: usize = 8;
 
-/// An axis-aligned box (`lo ≤ hi` on every axis for a real box; NaN
-/// corners overlap nothing).
+/// An axis-aligned box in `f32`, rounded outward from the `f64` corners
+/// it is made of (`lo ≤ hi` on every axis for a real box; NaN corners
+/// overlap nothing). Never smaller than the `f64` box, so a walk over these
+/// boxes keeps every pair the `f64` boxes would (the caller's exact test
+/// decides), at half the bytes: a frame's face boxes are ~5 MB at 200k
+/// faces, two frames are audited at once in a sequence, and the walk reads
+/// them many times (the `f64` boxes made the one-thread audit of a 100k
+/// tube ~25 % slower).
 #[derive(Clone, Copy, Debug)]
 pub struct Aabb {
-    pub lo: Vector3<f64>,
-    pub hi: Vector3<f64>,
+    pub lo: [f32; 3],
+    pub hi: [f32; 3],
 }
 
 impl Aabb {
     /// The box that holds nothing (the identity of [`Aabb::union`]).
     pub const EMPTY: Aabb = Aabb {
-        lo: Vector3::new(f64::INFINITY, f64::INFINITY, f64::INFINITY),
-        hi: Vector3::new(f64::NEG_INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY),
+        lo: [f32::INFINITY; 3],
+        hi: [f32::NEG_INFINITY; 3],
     };
+
+    /// The box from `lo` to `hi`, rounded outward to `f32`: each corner
+    /// moved out by 2⁻²² of its size (plus the least normal `f32`) before
+    /// the nearest `f32` is taken, which is at least one `f32` step (a
+    /// rounding that went the wrong way by up to half a step is undone),
+    /// and held inside the finite `f32` range on the inner side. No
+    /// branches: the rounding direction is a coin toss a face, which a
+    /// branch mispredicted half the time.
+    pub fn around(lo: &Vector3<f64>, hi: &Vector3<f64>) -> Aabb {
+        const OUT: f64 = 1.0 / (1u64 << 22) as f64;
+        let least = f64::from(f32::MIN_POSITIVE);
+        Aabb {
+            lo: [0, 1, 2].map(|k| ((lo[k] - (lo[k].abs() * OUT + least)) as f32).min(f32::MAX)),
+            hi: [0, 1, 2].map(|k| ((hi[k] + (hi[k].abs() * OUT + least)) as f32).max(-f32::MAX)),
+        }
+    }
 
     /// The box of three corners.
     pub fn of_triangle(p: &[Vector3<f64>; 3]) -> Aabb {
-        Aabb {
-            lo: p[0].inf(&p[1]).inf(&p[2]),
-            hi: p[0].sup(&p[1]).sup(&p[2]),
-        }
+        Aabb::around(&p[0].inf(&p[1]).inf(&p[2]), &p[0].sup(&p[1]).sup(&p[2]))
     }
 
     /// The smallest box holding both.
     pub fn union(&self, other: &Aabb) -> Aabb {
         Aabb {
-            lo: self.lo.inf(&other.lo),
-            hi: self.hi.sup(&other.hi),
+            lo: [0, 1, 2].map(|k| self.lo[k].min(other.lo[k])),
+            hi: [0, 1, 2].map(|k| self.hi[k].max(other.hi[k])),
         }
     }
 
@@ -409,27 +428,26 @@ mod tests {
             let corner = |rng: &mut crate::util::splitmix::SplitMix64| {
                 Vector3::new(rng.uniform(), rng.uniform(), rng.uniform()) * 40.0
             };
-            let boxes: Vec<Aabb> = (0..n)
+            let corners: Vec<(Vector3<f64>, Vector3<f64>)> = (0..n)
                 .map(|_| {
                     let lo = corner(&mut rng);
-                    Aabb {
-                        lo,
-                        hi: lo + Vector3::repeat(1.0 + rng.uniform()),
-                    }
+                    (lo, lo + Vector3::repeat(1.0 + rng.uniform()))
                 })
                 .collect();
-            let centroids: Vec<Vector3<f64>> = boxes.iter().map(|b| (b.lo + b.hi) / 2.0).collect();
+            let boxes: Vec<Aabb> = corners
+                .iter()
+                .map(|(lo, hi)| Aabb::around(lo, hi))
+                .collect();
+            let centroids: Vec<Vector3<f64>> =
+                corners.iter().map(|(lo, hi)| (lo + hi) / 2.0).collect();
             let bvh = FaceBvh::new(&centroids);
             // Refit for boxes moved from where the tree was shaped: still every pair.
-            let moved: Vec<Aabb> = boxes
+            let moved: Vec<Aabb> = corners
                 .iter()
                 .enumerate()
-                .map(|(i, b)| {
+                .map(|(i, (lo, hi))| {
                     let d = Vector3::new((i % 7) as f64, 0.0, -((i % 3) as f64));
-                    Aabb {
-                        lo: b.lo + d,
-                        hi: b.hi + d,
-                    }
+                    Aabb::around(&(lo + d), &(hi + d))
                 })
                 .collect();
             for set in [&boxes, &moved] {
@@ -461,16 +479,17 @@ mod tests {
     #[test]
     fn a_skipped_node_loses_only_its_own_pairs() {
         let mut rng = crate::util::splitmix::SplitMix64::new(3);
-        let boxes: Vec<Aabb> = (0..2000)
-            .map(|_| {
-                let lo = Vector3::new(rng.uniform(), rng.uniform(), rng.uniform()) * 20.0;
-                Aabb {
-                    lo,
-                    hi: lo + Vector3::repeat(1.5),
-                }
-            })
+        let corners: Vec<Vector3<f64>> = (0..2000)
+            .map(|_| Vector3::new(rng.uniform(), rng.uniform(), rng.uniform()) * 20.0)
             .collect();
-        let centroids: Vec<Vector3<f64>> = boxes.iter().map(|b| (b.lo + b.hi) / 2.0).collect();
+        let boxes: Vec<Aabb> = corners
+            .iter()
+            .map(|lo| Aabb::around(lo, &(lo + Vector3::repeat(1.5))))
+            .collect();
+        let centroids: Vec<Vector3<f64>> = corners
+            .iter()
+            .map(|lo| lo + Vector3::repeat(0.75))
+            .collect();
         let bvh = FaceBvh::new(&centroids);
         let order = bvh.order();
         let all = bvh.overlapping_pairs(
@@ -549,15 +568,32 @@ mod tests {
 
     #[test]
     fn nan_boxes_overlap_nothing() {
-        let b = Aabb {
-            lo: Vector3::new(f64::NAN, 0.0, 0.0),
-            hi: Vector3::repeat(1.0),
-        };
+        let b = Aabb::around(&Vector3::new(f64::NAN, 0.0, 0.0), &Vector3::repeat(1.0));
         assert!(!b.overlaps(&b));
-        let unit = Aabb {
-            lo: Vector3::zeros(),
-            hi: Vector3::repeat(1.0),
-        };
+        let unit = Aabb::around(&Vector3::zeros(), &Vector3::repeat(1.0));
         assert!(!b.overlaps(&unit) && !unit.overlaps(&b) && unit.overlaps(&unit));
+    }
+
+    /// The `f32` box holds the `f64` box it rounds: boxes a hair apart in
+    /// `f64` may touch in `f32`, boxes that touch in `f64` always do; at
+    /// any scale, including zero, subnormal and beyond the `f32` range.
+    #[test]
+    fn rounded_boxes_hold_their_f64_corners() {
+        let mut rng = crate::util::splitmix::SplitMix64::new(11);
+        for i in 0..20_000 {
+            let scale = [1e3, 1.0, 1e-30, 1e-42, 1e39, 1e300][i % 6];
+            let lo = (Vector3::new(rng.uniform(), rng.uniform(), rng.uniform())
+                - Vector3::repeat(0.5))
+                * scale;
+            let lo = if i % 12 == 0 { Vector3::zeros() } else { lo };
+            let hi = lo + Vector3::repeat(rng.uniform() * 1e-3 * scale);
+            let b = Aabb::around(&lo, &hi);
+            for k in 0..3 {
+                assert!(f64::from(b.lo[k]) <= lo[k] && f64::from(b.hi[k]) >= hi[k]);
+            }
+            // A box touching this one's far corner in f64 overlaps in f32.
+            let touching = Aabb::around(&hi, &(hi + Vector3::repeat(1e-9)));
+            assert!(b.overlaps(&touching));
+        }
     }
 }

@@ -251,7 +251,7 @@ impl Audit {
     pub fn pairs(&self, positions: &[Point3<f64>], threads: Threads) -> Vec<(u32, u32)> {
         self.with_narrow_phase(positions, threads, |narrow| {
             self.bvh.overlapping_pairs(
-                |i| narrow.faces.boxes[i].aabb(),
+                |i| narrow.faces.boxes[i],
                 |i, j| narrow.crosses(i, j),
                 |node| narrow.patches.as_ref().is_some_and(|p| p.embedded(node)),
                 threads,
@@ -321,14 +321,14 @@ impl Audit {
         }
         // Degenerate if twice the area is below this (relative to the mesh size).
         let area_floor = 1e-26 * diag * diag;
-        type PerFace = (Vec<Vector3<f64>>, (Vec<OuterBox>, Vec<bool>));
+        type PerFace = (Vec<Vector3<f64>>, (Vec<Aabb>, Vec<bool>));
         let (normals, (boxes, sure)): PerFace = self
             .triangles
             .par_iter()
             .with_min_len(threads.min_len())
             .map(|t| {
                 let (f, sure) = Face::at(t, positions, area_floor);
-                (f.n, (OuterBox::around(&f.aabb()), sure))
+                (f.n, (f.aabb(), sure))
             })
             .unzip();
         let faces = FrameFaces {
@@ -376,55 +376,13 @@ impl Audit {
 
 /// One frame's faces in leaf order: their corners (input vertex numbers)
 /// at the frame's positions, their unit normals (zero when degenerate) and
-/// outward-rounded boxes (empty when degenerate): 48 bytes a face instead
+/// boxes (`f32`, rounded outward; empty when degenerate): 48 bytes a face instead
 /// of a copy of three corners besides.
 struct FrameFaces<'a> {
     positions: &'a [Point3<f64>],
     corners: &'a [[u32; 3]],
     normals: Vec<Vector3<f64>>,
-    boxes: Vec<OuterBox>,
-}
-
-/// A face's box in `f32`, rounded outward: half the bytes of its `f64`
-/// box (a frame's boxes are ~10 MB at 200k faces in `f64`, and two
-/// frames are audited at once), and never smaller, so the broad phase
-/// keeps every pair the `f64` boxes keep (the narrow phase decides).
-#[derive(Clone, Copy)]
-struct OuterBox {
-    lo: [f32; 3],
-    hi: [f32; 3],
-}
-
-impl OuterBox {
-    fn around(b: &Aabb) -> OuterBox {
-        let down = |x: f64| {
-            let y = x as f32;
-            if f64::from(y) > x {
-                y.next_down()
-            } else {
-                y
-            }
-        };
-        let up = |x: f64| {
-            let y = x as f32;
-            if f64::from(y) < x {
-                y.next_up()
-            } else {
-                y
-            }
-        };
-        OuterBox {
-            lo: [0, 1, 2].map(|k| down(b.lo[k])),
-            hi: [0, 1, 2].map(|k| up(b.hi[k])),
-        }
-    }
-
-    fn aabb(&self) -> Aabb {
-        Aabb {
-            lo: Vector3::from(self.lo.map(f64::from)),
-            hi: Vector3::from(self.hi.map(f64::from)),
-        }
-    }
+    boxes: Vec<Aabb>,
 }
 
 impl FrameFaces<'_> {
@@ -995,9 +953,7 @@ mod tests {
                 let mut out = Vec::new();
                 for i in 0..n {
                     for j in i + 1..n {
-                        if narrow.faces.boxes[i]
-                            .aabb()
-                            .overlaps(&narrow.faces.boxes[j].aabb())
+                        if narrow.faces.boxes[i].overlaps(&narrow.faces.boxes[j])
                             && narrow.crosses(i, j)
                         {
                             let (f, g) = (order[i], order[j]);
@@ -1025,7 +981,7 @@ mod tests {
     fn uncertified_pairs(audit: &Audit, positions: &[Point3<f64>]) -> Vec<(u32, u32)> {
         audit.with_narrow_phase(positions, Threads::All, |narrow| {
             audit.bvh.overlapping_pairs(
-                |i| narrow.faces.boxes[i].aabb(),
+                |i| narrow.faces.boxes[i],
                 |i, j| narrow.crosses(i, j),
                 |_| false,
                 Threads::All,
