@@ -84,6 +84,10 @@ pub struct SkeletonSettings {
     pub weld_tolerance: Option<f64>,
 }
 
+/// Up to this many faces the section cutter is indexed beside the initial
+/// centerline (~35 ms sooner at 200k faces); above, after it.
+const CUTTER_BESIDE_CENTERLINE_FACES: usize = 600_000;
+
 /// Counts and timings of the extraction, for reports.
 #[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct SkeletonStats {
@@ -224,7 +228,11 @@ pub fn extract_skeleton_of_welded(
         .map(|c| c.iter().map(|p| p - origin).collect());
     let given_ends: Option<[Point3<f64>; 2]> = settings.ends.map(|[a, b]| [a - origin, b - origin]);
     // The section cutter does not depend on the centerline: indexed on one
-    // core while the other searches for the ends (whose sweeps are serial).
+    // core while the other searches for the ends (whose sweeps are serial),
+    // unless the mesh is so large that its index's transient buffers (~80
+    // bytes a face) beside the centerline's would raise the peak memory
+    // (+60–90 MB at 1M vertices): then after it, as the two steps' buffers
+    // are freed in turn.
     let find_initial = || -> Result<centerline::InitialCenterline, SkeletonError> {
         Ok(match (&given_centerline, &given_ends) {
             (Some(points), _) => {
@@ -291,9 +299,13 @@ pub fn extract_skeleton_of_welded(
             }
         })
     };
-    let (initial, cutter) = rayon::join(find_initial, || {
-        sections::SectionCutter::new(&tube.positions, tube.triangles.clone())
-    });
+    let index_cutter = || sections::SectionCutter::new(&tube.positions, tube.triangles.clone());
+    let (initial, cutter) = if tube.triangles.len() <= CUTTER_BESIDE_CENTERLINE_FACES {
+        rayon::join(find_initial, index_cutter)
+    } else {
+        let initial = find_initial()?;
+        (Ok(initial), index_cutter())
+    };
     let initial = initial?;
     stats.open_ends = initial.ends.iter().filter(|e| e.open).count();
     stats.typical_radius = initial.typical_radius;
