@@ -25,8 +25,8 @@ pub const LEAF: usize = 8;
 /// boxes keeps every pair the `f64` boxes would (the caller's exact test
 /// decides), at half the bytes: a frame's face boxes are ~5 MB at 200k
 /// faces, two frames are audited at once in a sequence, and the walk reads
-/// them many times (the `f64` boxes made the one-thread audit of a 100k
-/// tube ~25 % slower).
+/// them many times (with `f64` boxes the one-thread audit of a 100k tube
+/// took ~1.4× as long).
 #[derive(Clone, Copy, Debug)]
 pub struct Aabb {
     pub lo: [f32; 3],

@@ -376,8 +376,8 @@ impl Audit {
 
 /// One frame's faces in leaf order: their corners (input vertex numbers)
 /// at the frame's positions, their unit normals (zero when degenerate) and
-/// boxes (`f32`, rounded outward; empty when degenerate): 48 bytes a face instead
-/// of a copy of three corners besides.
+/// boxes (`f32`, rounded outward; empty when degenerate): 48 bytes a face
+/// instead of a copy of three corners besides.
 struct FrameFaces<'a> {
     positions: &'a [Point3<f64>],
     corners: &'a [[u32; 3]],
