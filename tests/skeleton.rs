@@ -198,3 +198,40 @@ fn translated_far_from_origin_gives_the_same_skeleton() {
         );
     }
 }
+
+/// A deeply pleated tube (a bellows: the wall folds in and out 16 times, so
+/// the shortest path over the surface between its ends is several times its
+/// axis) with its axis given as the centerline: accepted, every section
+/// around its point. The short-cut rule judges extracted centerlines (a
+/// medial path that jumped a gap); a pleated wall is long by nature.
+#[test]
+fn a_given_axis_through_a_pleated_tube_is_not_a_short_cut() {
+    let (length, pleats) = (8.0, 16.0);
+    let axis = [Point3::origin(), Point3::new(length, 0.0, 0.0)];
+    let tube = procedural::sweep_tube(
+        &axis,
+        &|s, _| {
+            let x = (s * pleats).fract();
+            1.0 + 0.8 * (1.0 - 2.0 * (x - 0.5).abs())
+        },
+        48,
+        1200,
+        true,
+    );
+    let skel = extract_skeleton(
+        &tube.mesh,
+        &SkeletonSettings {
+            centerline: Some(axis.to_vec()),
+            ..Default::default()
+        },
+    )
+    .expect("a given axis through a bellows is its centerline");
+    assert_eq!(skel.stats.missing_sections, 0);
+    assert_eq!(skel.stats.empty_sections, 0);
+    assert!(
+        (skel.length() - length).abs() < 0.05 * length,
+        "length {}",
+        skel.length()
+    );
+    check_frames_and_sections(&skel);
+}

@@ -433,7 +433,12 @@ pub fn extract_skeleton_of_welded(
         in_tube,
         stats,
     };
-    verdict::check(mesh, &mut skeleton, &adjacency)?;
+    verdict::check(
+        mesh,
+        &mut skeleton,
+        &adjacency,
+        settings.centerline.is_some(),
+    )?;
     Ok(skeleton)
 }
 

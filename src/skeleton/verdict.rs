@@ -35,7 +35,10 @@
 //!   tube's open ends can run up to half way round each rim, and edge paths
 //!   exceed true geodesics by up to about 15% on triangle meshes; a coil's
 //!   surface path along its inner side is shorter than its centerline,
-//!   never longer.
+//!   never longer. Only for an extracted centerline: a centerline the user
+//!   gave (`--centerline`) is judged by its sections alone, since a
+//!   pleated wall (a bellows) runs several times its axis between the ends
+//!   by nature, and the rule would refuse the very axis it asks for.
 //!
 //! Fewer bad sections pass, counted in the statistics (`empty_sections`,
 //! `missing_sections`) for reports and warnings. Near the ends they are
@@ -222,6 +225,8 @@ pub fn recover(mesh: &TriMesh, skeleton: &mut Skeleton) -> usize {
 /// finds broken (see the module docs), naming what and where. Records
 /// `empty_sections`, `missing_sections` and `recovered_sections` in the
 /// skeleton's statistics, and its time as the `verdict` stage (in `total`).
+/// `given_centerline`: the centerline is the user's, not extracted (no
+/// short-cut rule).
 ///
 /// # Errors
 /// [`SkeletonError::NotATube`], one line.
@@ -229,6 +234,7 @@ pub fn check(
     mesh: &TriMesh,
     skeleton: &mut Skeleton,
     adjacency: &Adjacency,
+    given_centerline: bool,
 ) -> Result<(), SkeletonError> {
     let t = std::time::Instant::now();
     skeleton.stats.recovered_sections = recover(mesh, skeleton);
@@ -282,7 +288,7 @@ pub fn check(
             where_(&bad)
         )));
     }
-    if a.short_cut {
+    if a.short_cut && !given_centerline {
         return Err(SkeletonError::NotATube(format!(
             "the centerline (length {:.4}) is far shorter than the surface between its ends \
              ({:.4}): it cuts across instead of following the tube (give --ends or --centerline)",

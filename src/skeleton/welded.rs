@@ -26,7 +26,7 @@ pub fn weld_settings(settings: &SkeletonSettings) -> Result<f64, SkeletonError> 
 /// # Errors
 /// [`SkeletonError::NotATube`] when no centerline joins two ends through the
 /// inside, or when the result fails [`super::verdict`] (empty sections,
-/// sections that miss the surface, a centerline far shorter than the
+/// sections that miss the surface, an extracted centerline far shorter than the
 /// surface between its ends); [`SkeletonError::Input`] for unusable settings.
 pub fn extract_skeleton(
     mesh: &TriMesh,
