@@ -20,7 +20,6 @@
 //! would reject, and a frame's pairs are the same with or without it.
 
 use nalgebra::{Point3, Vector3};
-use rayon::prelude::*;
 
 use super::face_bvh::{FaceBvh, Threads};
 use crate::curve::frames::any_perpendicular;
@@ -272,19 +271,11 @@ impl<'a> Patches<'a> {
         sure: &'a [bool],
         threads: Threads,
     ) -> Patches<'a> {
-        let mut sums: Vec<Vector3<f64>> = (0..bvh.node_count() as u32)
-            .into_par_iter()
-            .with_min_len(threads.min_len().max(1 << 12))
-            .map(|i| match bvh.node_children(i) {
-                Some(_) => Vector3::zeros(),
-                None => normals[bvh.node_faces(i)].iter().sum(),
-            })
-            .collect();
-        for i in (0..sums.len() as u32).rev() {
-            if let Some((l, r)) = bvh.node_children(i) {
-                sums[i as usize] = sums[l as usize] + sums[r as usize];
-            }
-        }
+        let sums = bvh.from_leaves_up(
+            |faces| normals[faces].iter().sum(),
+            |l, r| l + r,
+            threads.min_len().max(1 << 12),
+        );
         Patches {
             bvh,
             loops,

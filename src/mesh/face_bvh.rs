@@ -33,6 +33,13 @@ pub struct Aabb {
     pub hi: [f32; 3],
 }
 
+/// The box that holds nothing.
+impl Default for Aabb {
+    fn default() -> Aabb {
+        Aabb::EMPTY
+    }
+}
+
 impl Aabb {
     /// The box that holds nothing (the identity of [`Aabb::union`]).
     pub const EMPTY: Aabb = Aabb {
@@ -204,22 +211,38 @@ impl FaceBvh {
     /// Every node's box from the faces' boxes: leaves from their faces,
     /// inner nodes from their children (children come after their parent).
     fn refit(&self, face_box: &(impl Fn(usize) -> Aabb + Sync), threads: Threads) -> Vec<Aabb> {
-        let mut out: Vec<Aabb> = self
+        self.from_leaves_up(
+            |faces| faces.fold(Aabb::EMPTY, |b, i| b.union(&face_box(i))),
+            |l, r| l.union(r),
+            threads.min_len(),
+        )
+    }
+
+    /// A value per node (indexed by node): each leaf's from its faces' leaf
+    /// places (`leaf`, nodes in parallel, at least `min_len` a job), each
+    /// inner node's from its children's (`join(left, right)`).
+    pub fn from_leaves_up<V: Copy + Default + Send>(
+        &self,
+        leaf: impl Fn(std::ops::Range<usize>) -> V + Sync,
+        join: impl Fn(&V, &V) -> V,
+        min_len: usize,
+    ) -> Vec<V> {
+        let mut out: Vec<V> = self
             .nodes
             .par_iter()
-            .with_min_len(threads.min_len())
+            .with_min_len(min_len)
             .map(|n| {
                 if n.is_leaf() {
-                    (n.start..n.end).fold(Aabb::EMPTY, |b, i| b.union(&face_box(i as usize)))
+                    leaf(n.start as usize..n.end as usize)
                 } else {
-                    Aabb::EMPTY
+                    V::default()
                 }
             })
             .collect();
         for i in (0..self.nodes.len()).rev() {
             let n = self.nodes[i];
             if !n.is_leaf() {
-                out[i] = out[i + 1].union(&out[n.right as usize]);
+                out[i] = join(&out[i + 1], &out[n.right as usize]);
             }
         }
         out

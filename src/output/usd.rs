@@ -257,24 +257,17 @@ impl UsdaWriter {
         })
     }
 
-    /// Add frame `frame` (its number, increasing) with `positions` (`#V`).
-    ///
-    /// # Errors
-    /// The I/O error.
-    pub fn add_frame(&mut self, frame: usize, positions: &[Point3<f64>]) -> std::io::Result<()> {
-        self.add_frame_with_normals(frame, positions, None)
-    }
-
-    /// [`UsdaWriter::add_frame`] with the frame's vertex normals already
-    /// computed (`surface.normals(positions)` of this writer's surface);
-    /// `None` computes them.
+    /// Add frame `frame` (its number, increasing) with `positions` (`#V`)
+    /// and their vertex normals when already computed
+    /// (`surface.normals(positions)` of this writer's surface, as another
+    /// writer of the frame needs them too); `None` computes them.
     ///
     /// # Errors
     /// The I/O error.
     ///
     /// # Panics
     /// If `normals` has another length than `positions` (a caller bug).
-    pub fn add_frame_with_normals(
+    pub fn add_frame(
         &mut self,
         frame: usize,
         positions: &[Point3<f64>],

@@ -196,7 +196,7 @@ impl Singles {
             );
         }
         if let Some(u) = &mut self.usd {
-            u.add_frame_with_normals(frame, &p, normals.as_deref())
+            u.add_frame(frame, &p, normals.as_deref())
                 .map_err(io_err(&self.paths.usd))?;
         }
         Ok(())

@@ -373,7 +373,7 @@ fn shrink(
         if cos_sep > 0.94 {
             return accepted;
         }
-        let ring_sized = r_new > NEAR_FIXED_POINT * r || r_new <= RING_SIZED * r0;
+        let range_query_pays = r_new > NEAR_FIXED_POINT * r || r_new <= RING_SIZED * r0;
         r = r_new;
         accepted = Some((c_new, r_new));
         // Later centres move toward p by |n| a unit of radius (so the later
@@ -384,7 +384,7 @@ fn shrink(
             // The next balls lie inside this smaller one too.
             let reach2 = reach * reach;
             candidates.retain(|&i| (positions[i] - c_new).norm_squared() <= reach2);
-        } else if range_query && !range_queried && ring_sized {
+        } else if range_query && !range_queried && range_query_pays {
             let found = index.within(&c_new, reach);
             // A ball still full of points (a bumpy wall) stays with the
             // tree, whose queries prune them better than scans would.
